@@ -1,0 +1,14 @@
+# NGSIM I-80 4:00-4:15 pm, 75 six-vehicle platoons (EMD-smoothed reconstruction)
+name: ngsim_i80_platoons
+history: 50
+loader:
+  _target_: cpidlm.data.readers.read_wide_platoons
+  path: ${paths.data_root}/ngsim-i80-platoons
+  vehicle_length: 4.5       # the files give no lengths
+  negative_gaps: trim       # 3 files have front-to-front spacings below 4.5 m for a few steps
+  min_steps: 100
+split:
+  method: groups            # platoons share vehicles: whole connected groups per split
+  fractions: [0.6, 0.2, 0.2]
+  seed: 0
+  weight: steps             # 18 groups of 1-26 platoons: balance data volume, not group count

@@ -1,0 +1,7 @@
+# Where things are. Relative paths are taken from the directory you run the command in.
+root: .
+# Real data: $CPIDLM_DATA if set (CI and development point it at ../shared/data),
+# else data/raw, where `python -m cpidlm.data.fetch` puts the official NGSIM files.
+data_root: ${oc.env:CPIDLM_DATA,${paths.root}/data/raw}
+cache: ${paths.root}/data/cache
+runs: ${paths.root}/outputs/runs

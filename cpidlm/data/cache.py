@@ -1,0 +1,67 @@
+"""Fingerprints of data and configuration, and the on-disk cache of processed data.
+
+A cache entry is a folder named by the fingerprint of (source files' contents, reader
+configuration, split and window settings). It holds the processed platoons in the
+interchange format, the split, the normaliser and the window index sets, so a second run
+with the same data and configuration skips reading, extraction and smoothing.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cpidlm.data.platoon import Platoon
+
+CACHE_VERSION = 1  # bump when the cached layout or the processing changes meaning
+
+
+def _update_with_file(h: "hashlib._Hash", path: Path) -> None:
+    with path.open("rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+
+
+def fingerprint_files(paths: Iterable[str | Path]) -> str:
+    """SHA-256 over the names and contents of files (folders: every file inside, sorted)."""
+    h = hashlib.sha256()
+    for p in sorted(Path(p) for p in paths):
+        files = sorted(f for f in p.rglob("*") if f.is_file()) if p.is_dir() else [p]
+        for f in files:
+            h.update(str(f.relative_to(p.parent)).encode())
+            _update_with_file(h, f)
+    return h.hexdigest()
+
+
+def fingerprint_config(config: Mapping[str, Any]) -> str:
+    """SHA-256 of a JSON-serialisable configuration (key order does not matter)."""
+    return hashlib.sha256(json.dumps(config, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def fingerprint_platoons(platoons: Iterable[Platoon]) -> str:
+    """SHA-256 over the ids, time grid and arrays of platoons (what a model actually sees)."""
+    h = hashlib.sha256()
+    for p in platoons:
+        h.update(p.platoon_id.encode())
+        h.update("|".join(p.vehicle_ids).encode())
+        h.update(np.asarray([p.dt, p.t0]).tobytes())
+        for arr in (p.x, p.v, p.a, p.length):
+            h.update(np.ascontiguousarray(arr).tobytes())
+    return h.hexdigest()
+
+
+def combine(*fingerprints: str) -> str:
+    """One fingerprint from several, order-sensitive; 16 hex digits for folder names."""
+    return hashlib.sha256(f"v{CACHE_VERSION}|".encode() + "|".join(fingerprints).encode()).hexdigest()[:16]
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write a text file so that a reader never sees it half-written."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)

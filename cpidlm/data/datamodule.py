@@ -1,0 +1,174 @@
+"""From a data configuration to windows ready for training and evaluation.
+
+``prepare_data(cfg.data)`` reads the dataset with the configured loader, applies the
+leakage-free split of PROTOCOL.md, fits the normaliser on the training split only, and
+caches the result by fingerprint. Windows of any split, kind and stride are then cut (and
+cached) on request.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+
+from cpidlm.data.cache import atomic_write_text, combine, fingerprint_config, fingerprint_files, fingerprint_platoons
+from cpidlm.data.errors import DataError
+from cpidlm.data.interchange import read_interchange, write_interchange
+from cpidlm.data.platoon import Platoon
+from cpidlm.data.report import LoadResult
+from cpidlm.data.splits import SPLITS, check_disjoint, save_split, split_platoons
+from cpidlm.data.windows import Normalizer, WindowSet, make_windows
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class PreparedData:
+    """A dataset read, split and normalised; windows are cut on request.
+
+    Attributes:
+        name: dataset name from the config.
+        splits: platoons per split (``train``, ``val``, ``test``).
+        normalizer: feature statistics of the training split (None without one).
+        fingerprint: of the source data and the settings that shaped these platoons.
+        report: what the reader dropped or assumed (lines).
+        history: P, steps.
+        cache_dir: the cache entry folder, or None when caching is off.
+    """
+
+    name: str
+    splits: dict[str, list[Platoon]]
+    normalizer: Normalizer | None
+    fingerprint: str
+    report: list[str]
+    history: int
+    cache_dir: Path | None = None
+    _windows: dict[tuple, WindowSet] = field(default_factory=dict, repr=False)
+
+    def windows(self, split: str, future: int, stride: int, kind: str = "pair") -> WindowSet:
+        """Windows of one split: P history steps, ``future`` steps, every ``stride`` steps."""
+        key = (split, future, stride, kind)
+        if key in self._windows:
+            return self._windows[key]
+        if split not in self.splits:
+            raise KeyError(f"unknown split {split!r}; have {list(self.splits)}")
+        path = None
+        if self.cache_dir is not None:
+            path = self.cache_dir / f"windows-{split}-{kind}-P{self.history}-F{future}-s{stride}.npz"
+            if path.exists():
+                self._windows[key] = WindowSet.load(path)
+                return self._windows[key]
+        if not self.splits[split]:
+            raise DataError(self.name, f"split {split!r} is empty: too few vehicle groups for the fractions")
+        ws = make_windows(self.splits[split], self.history, future, stride, kind)  # type: ignore[arg-type]
+        if path is not None:
+            ws.save(path)
+        self._windows[key] = ws
+        return ws
+
+    def counts(self, future: int, train_stride: int, eval_stride: int) -> dict[str, dict[str, int]]:
+        """Platoons, vehicles and pair windows per split (train at the training stride)."""
+        out = {}
+        for name, items in self.splits.items():
+            stride = train_stride if name == "train" else eval_stride
+            n_windows = len(self.windows(name, future, stride)) if items else 0
+            out[name] = {
+                "platoons": len(items),
+                "vehicles": len({v for p in items for v in p.vehicle_ids}),
+                "windows": n_windows,
+            }
+        return out
+
+
+def _plain(cfg: Any) -> Any:
+    return OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else cfg
+
+
+def _source_fingerprint(loader_cfg: Mapping[str, Any]) -> str:
+    paths = [loader_cfg[k] for k in ("path", "root") if k in loader_cfg and loader_cfg[k]]
+    for p in paths:
+        if not Path(p).exists():
+            raise DataError(p, "data not found: set paths.data_root=... or $CPIDLM_DATA, or fetch it "
+                               "(python -m cpidlm.data.fetch)")
+    return fingerprint_files(paths) if paths else "no-files"
+
+
+def _split(platoons: list[Platoon], split_cfg: Mapping[str, Any]) -> dict[str, list[Platoon]]:
+    method = split_cfg.get("method", "groups")
+    if method == "groups":
+        return split_platoons(
+            platoons, fractions=tuple(split_cfg.get("fractions", (0.6, 0.2, 0.2))),
+            seed=int(split_cfg.get("seed", 0)), weight=split_cfg.get("weight", "groups"),
+        )
+    if method == "all_test":
+        return {"train": [], "val": [], "test": list(platoons)}
+    if method == "meta":
+        # e.g. {key: period, assign: {"0400-0415": train, ...}}: split by a metadata field
+        key, assign = split_cfg["key"], dict(split_cfg["assign"])
+        out: dict[str, list[Platoon]] = {name: [] for name in SPLITS}
+        for p in platoons:
+            value = str(p.meta.get(key))
+            if value not in assign:
+                raise DataError(p.where, f"split by {key!r}: value {value!r} not in data.split.assign")
+            out[assign[value]].append(p)
+        check_disjoint(out)
+        return out
+    raise ValueError(f"data.split.method must be 'groups', 'meta' or 'all_test', got {method!r}")
+
+
+def prepare_data(data_cfg: Mapping[str, Any] | DictConfig, cache_root: str | Path | None = None) -> PreparedData:
+    """Read, split and normalise the dataset described by ``data_cfg``.
+
+    ``data_cfg`` has ``name``, ``loader`` (a ``_target_`` returning a
+    :class:`~cpidlm.data.report.LoadResult`), ``split`` and ``history``. With
+    ``cache_root`` the processed platoons are cached under the fingerprint.
+    """
+    cfg = _plain(data_cfg)
+    name = cfg.get("name", "data")
+    loader_cfg, split_cfg = cfg["loader"], cfg.get("split", {})
+    history = int(cfg.get("history", 50))
+    fp = combine(_source_fingerprint(loader_cfg), fingerprint_config({"loader": loader_cfg, "split": split_cfg}))
+    entry = Path(cache_root) / f"{name}-{fp}" if cache_root else None
+    if entry is not None and (entry / "meta.json").exists():
+        meta = json.loads((entry / "meta.json").read_text())
+        platoons = read_interchange(entry / "platoons.parquet", negative_gaps="error").platoons
+        by_id = {p.platoon_id: p for p in platoons}
+        splits = {s: [by_id[i] for i in meta["split"][s]] for s in SPLITS}
+        log.info("data %s: cache hit %s", name, entry)
+        return PreparedData(
+            name=name, splits=splits, normalizer=Normalizer.from_dict(meta["normalizer"]) if meta["normalizer"] else None,
+            fingerprint=meta["fingerprint"], report=meta["report"], history=history, cache_dir=entry,
+        )
+    # build a partial and call it ourselves, so a DataError reaches the user unwrapped
+    result: LoadResult = instantiate(loader_cfg, _partial_=True, _convert_="all")()
+    if not isinstance(result, LoadResult):
+        raise TypeError(f"data.loader._target_ must return a LoadResult, got {type(result).__name__}")
+    if not result.platoons:
+        raise DataError(name, "the loader returned no platoons; see the report: " + "; ".join(result.report.lines()))
+    splits = _split(result.platoons, split_cfg)
+    # statistics from the training split only; a test-only dataset has none (the model
+    # evaluated on it carries the statistics of its own training data)
+    normalizer = Normalizer.fit(splits["train"]) if splits["train"] else None
+    data_fp = fingerprint_platoons(result.platoons)
+    prepared = PreparedData(
+        name=name, splits=splits, normalizer=normalizer, fingerprint=data_fp[:16],
+        report=result.report.lines(), history=history, cache_dir=entry,
+    )
+    if entry is not None:
+        entry.mkdir(parents=True, exist_ok=True)
+        write_interchange(result.platoons, entry / "platoons.parquet")
+        save_split(splits, entry / "split.json")
+        meta = {
+            "fingerprint": prepared.fingerprint, "report": prepared.report,
+            "normalizer": normalizer.to_dict() if normalizer else None,
+            "split": {s: [p.platoon_id for p in splits[s]] for s in SPLITS},
+        }
+        atomic_write_text(entry / "meta.json", json.dumps(meta, indent=1))
+    return prepared

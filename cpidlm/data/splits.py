@@ -1,0 +1,132 @@
+"""Leakage-free splits (PROTOCOL.md): by unit, never by sample.
+
+Platoons (or pairs) that share a vehicle are grouped into connected components, and a
+group goes whole into one split. The assignment is seeded and saved with the run; loading
+a saved split checks again that no vehicle id sits in two splits.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from cpidlm.data.errors import DataError
+from cpidlm.data.platoon import Platoon
+
+SPLITS: tuple[str, ...] = ("train", "val", "test")
+Weight = Literal["groups", "platoons", "steps"]
+
+
+def vehicle_groups(platoons: Sequence[Platoon]) -> list[list[int]]:
+    """Indices of platoons grouped into connected components of shared vehicle ids,
+    each group sorted, groups ordered by their first platoon."""
+    parent = list(range(len(platoons)))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    owner: dict[str, int] = {}
+    for k, p in enumerate(platoons):
+        for vid in p.vehicle_ids:
+            if vid in owner:
+                parent[find(k)] = find(owner[vid])
+            else:
+                owner[vid] = k
+    groups: dict[int, list[int]] = {}
+    for k in range(len(platoons)):
+        groups.setdefault(find(k), []).append(k)
+    return sorted(groups.values(), key=lambda g: g[0])
+
+
+def split_platoons(
+    platoons: Sequence[Platoon],
+    fractions: Sequence[float] = (0.6, 0.2, 0.2),
+    seed: int = 0,
+    weight: Weight = "groups",
+) -> dict[str, list[Platoon]]:
+    """Split platoons into train/val/test by groups of shared vehicles.
+
+    Groups are shuffled with ``seed`` and each is given to the split furthest below its
+    target share, measured in ``weight``: number of ``groups`` (PROTOCOL.md's default),
+    of ``platoons``, or of vehicle-``steps`` (closer shares of data when groups differ a
+    lot in size). A split may end up empty when there are fewer groups than splits.
+
+    Returns:
+        ``{"train": [...], "val": [...], "test": [...]}``.
+    """
+    fractions = np.asarray(fractions, dtype=float)
+    if fractions.shape != (3,) or (fractions < 0).any() or not np.isclose(fractions.sum(), 1.0):
+        raise ValueError(f"split fractions must be three non-negative numbers summing to 1, got {list(fractions)}")
+    groups = vehicle_groups(platoons)
+    order = np.random.default_rng(seed).permutation(len(groups))
+    sizes = {
+        "groups": lambda g: 1.0,
+        "platoons": lambda g: float(len(g)),
+        "steps": lambda g: float(sum(platoons[k].n_steps * platoons[k].n_vehicles for k in g)),
+    }
+    if weight not in sizes:
+        raise ValueError(f"split weight must be one of {list(sizes)}, got {weight!r}")
+    total = sum(sizes[weight](g) for g in groups)
+    filled = np.zeros(3)
+    assigned: dict[str, list[Platoon]] = {name: [] for name in SPLITS}
+    for gi in order:
+        group = groups[gi]
+        deficit = fractions * total - filled
+        target = int(np.argmax(deficit))
+        filled[target] += sizes[weight](group)
+        assigned[SPLITS[target]].extend(platoons[k] for k in group)
+    check_disjoint(assigned)
+    return assigned
+
+
+def check_disjoint(split: dict[str, Sequence[Platoon]] | dict[str, Sequence[str]]) -> None:
+    """Raise :class:`DataError` if a vehicle id appears in two splits.
+
+    Accepts splits of platoons or of vehicle-id lists (as saved in ``split.json``).
+    """
+    seen: dict[str, str] = {}
+    for name, items in split.items():
+        ids = set()
+        for item in items:
+            ids.update(item.vehicle_ids if isinstance(item, Platoon) else [str(item)])
+        for vid in ids:
+            if vid in seen and seen[vid] != name:
+                raise DataError("split", f"vehicle {vid} is in both {seen[vid]} and {name}: leakage")
+            seen[vid] = name
+
+
+def save_split(split: dict[str, Sequence[Platoon]], path: str | Path) -> Path:
+    """Write the platoon and vehicle ids of each split to JSON (saved with every run)."""
+    path = Path(path)
+    doc = {
+        name: {
+            "platoons": [p.platoon_id for p in items],
+            "vehicles": sorted({v for p in items for v in p.vehicle_ids}),
+        }
+        for name, items in split.items()
+    }
+    path.write_text(json.dumps(doc, indent=1))
+    return path
+
+
+def load_split(path: str | Path, platoons: Sequence[Platoon]) -> dict[str, list[Platoon]]:
+    """Re-apply a saved split to freshly loaded platoons (matched by ``platoon_id``)."""
+    path = Path(path)
+    doc = json.loads(path.read_text())
+    check_disjoint({name: entry["vehicles"] for name, entry in doc.items()})
+    by_id = {p.platoon_id: p for p in platoons}
+    out: dict[str, list[Platoon]] = {}
+    for name, entry in doc.items():
+        missing = [pid for pid in entry["platoons"] if pid not in by_id]
+        if missing:
+            raise DataError(path, f"split {name} names platoons not in the data, e.g. {missing[:3]}: "
+                            "was the run made on other data or other reader settings?")
+        out[name] = [by_id[pid] for pid in entry["platoons"]]
+    return out

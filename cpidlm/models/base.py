@@ -1,0 +1,84 @@
+"""What every predictor shares: normalisation buffers, the rollout, the output type.
+
+A model maps a :class:`~cpidlm.data.windows.WindowBatch` (history of all vehicles, the
+front vehicle's future as the boundary) to a :class:`Prediction` of every follower over
+the future steps. Each model only defines how follower accelerations are produced
+(:meth:`Predictor.acceleration_fn`); the integration is the shared
+:func:`cpidlm.physics.rollout.rollout`, so no model ever sees a follower's true future.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from torch import nn
+
+from cpidlm.data.platoon import FEATURES
+from cpidlm.data.windows import Normalizer, WindowBatch
+from cpidlm.physics.rollout import AccelerationFn, Trajectory, rollout
+
+
+@dataclass
+class Prediction:
+    """Predicted future of a batch of windows.
+
+    Attributes:
+        trajectory: positions, speeds, accelerations of all vehicles, (B, n, F); row 0 is
+            the front vehicle's boundary.
+        extras: model-specific outputs per follower and step, e.g. ``"idm_params"``
+            (B, n - 1, F, 5) or ``"k"`` (B, n - 1, F).
+    """
+
+    trajectory: Trajectory
+    extras: dict[str, torch.Tensor] = field(default_factory=dict)
+
+    @property
+    def speed(self) -> torch.Tensor:
+        """Followers' speeds, m/s, (B, n - 1, F)."""
+        return self.trajectory.v[:, 1:]
+
+    @property
+    def gap(self) -> torch.Tensor:
+        """Followers' net gaps, m, (B, n - 1, F)."""
+        return self.trajectory.gap
+
+
+class Predictor(nn.Module, ABC):
+    """Base class: holds the training split's feature statistics as buffers, so a checkpoint
+    is self-contained, and runs the closed-loop rollout.
+
+    Args:
+        dt: step, s.
+        normalizer: feature statistics of the training split (None: identity, for models
+            that do not look at normalised features).
+    """
+
+    name = "predictor"
+    needs_training = True
+
+    def __init__(self, dt: float = 0.1, normalizer: Normalizer | None = None) -> None:
+        super().__init__()
+        self.dt = float(dt)
+        mean = np.zeros(len(FEATURES)) if normalizer is None else normalizer.mean
+        std = np.ones(len(FEATURES)) if normalizer is None else normalizer.std
+        self.register_buffer("feature_mean", torch.as_tensor(mean, dtype=torch.float32))
+        self.register_buffer("feature_std", torch.as_tensor(std, dtype=torch.float32))
+
+    def normalise(self, features: torch.Tensor) -> torch.Tensor:
+        """Standardise features (..., 5) with the training statistics."""
+        return (features - self.feature_mean) / self.feature_std
+
+    @abstractmethod
+    def acceleration_fn(self, batch: WindowBatch) -> tuple[AccelerationFn, dict[str, list]]:
+        """Encode the history and return the per-step acceleration callback, plus a dict
+        whose lists the callback fills with per-step extras (stacked on axis 2)."""
+
+    def forward(self, batch: WindowBatch) -> Prediction:
+        accel_fn, extras = self.acceleration_fn(batch)
+        leader_x, leader_v, leader_a = batch.leader_future()
+        traj = rollout(accel_fn, batch.initial_state(), leader_x, leader_v, leader_a, self.dt)
+        stacked = {k: torch.stack(v, dim=2) for k, v in extras.items() if v}
+        return Prediction(trajectory=traj, extras=stacked)

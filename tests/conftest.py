@@ -1,0 +1,48 @@
+"""Shared fixtures: the real-data root and small hand-made platoons."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cpidlm.data.platoon import Platoon
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def shared_data_root() -> Path:
+    """``$CPIDLM_DATA``, else ``../shared/data`` beside the repository."""
+    return Path(os.environ.get("CPIDLM_DATA", REPO.parent / "shared" / "data"))
+
+
+@pytest.fixture
+def data_root() -> Path:
+    root = shared_data_root()
+    if not root.is_dir():
+        pytest.skip(f"real data not found at {root}: set CPIDLM_DATA to the shared data folder")
+    return root
+
+
+def require_folder(root: Path, name: str) -> Path:
+    folder = root / name
+    if not folder.exists():
+        pytest.skip(f"{folder} is absent from the data root")
+    return folder
+
+
+def make_platoon(n_vehicles: int = 3, steps: int = 120, speed: float = 10.0, spacing: float = 20.0,
+                 accel: float = 0.0, pid: str = "p", ids: tuple[str, ...] | None = None) -> Platoon:
+    """Vehicles at constant acceleration ``accel`` with front-to-front ``spacing``."""
+    t = 0.1 * np.arange(steps)
+    v = np.clip(speed + accel * t, 0, None)
+    x0 = speed * t + 0.5 * accel * t**2
+    x = np.stack([x0 - spacing * i for i in range(n_vehicles)])
+    return Platoon(
+        platoon_id=pid,
+        vehicle_ids=ids or tuple(f"{pid}:{i}" for i in range(n_vehicles)),
+        x=x, v=np.tile(v, (n_vehicles, 1)), a=np.full((n_vehicles, steps), accel),
+        length=np.full(n_vehicles, 4.5), dt=0.1,
+    )

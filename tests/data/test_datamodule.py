@@ -1,0 +1,47 @@
+import numpy as np
+import pytest
+
+from cpidlm.data.datamodule import prepare_data
+from cpidlm.data.errors import DataError
+
+SYNTH = {
+    "name": "synthetic",
+    "history": 50,
+    "loader": {"_target_": "cpidlm.data.synthetic.generate_platoons", "n_platoons": 10, "duration": 20.0},
+    "split": {"method": "groups", "fractions": [0.6, 0.2, 0.2], "seed": 0},
+}
+
+
+def test_cache_hit_gives_the_same_data(tmp_path):
+    first = prepare_data(SYNTH, cache_root=tmp_path)
+    entries = list(tmp_path.iterdir())
+    assert len(entries) == 1 and (entries[0] / "platoons.parquet").exists()
+    w1 = first.windows("train", 50, 5)
+    second = prepare_data(SYNTH, cache_root=tmp_path)
+    assert second.fingerprint == first.fingerprint
+    assert [p.platoon_id for p in second.splits["test"]] == [p.platoon_id for p in first.splits["test"]]
+    w2 = second.windows("train", 50, 5)
+    assert (entries[0] / "windows-train-pair-P50-F50-s5.npz").exists()
+    np.testing.assert_allclose(w1.gather(np.arange(10)).v.numpy(), w2.gather(np.arange(10)).v.numpy())
+    np.testing.assert_allclose(first.normalizer.mean, second.normalizer.mean)
+
+
+def test_other_config_other_cache_entry(tmp_path):
+    prepare_data(SYNTH, cache_root=tmp_path)
+    other = {**SYNTH, "loader": {**SYNTH["loader"], "seed": 1}}
+    prepare_data(other, cache_root=tmp_path)
+    assert len(list(tmp_path.iterdir())) == 2
+
+
+def test_normaliser_comes_from_training_split_only(tmp_path):
+    data = prepare_data(SYNTH)
+    feats = np.concatenate([p.features().reshape(-1, 5) for p in data.splits["train"]])
+    np.testing.assert_allclose(data.normalizer.mean, feats.mean(axis=0))
+    counts = data.counts(50, 5, 5)
+    assert sum(c["platoons"] for c in counts.values()) == 10
+
+
+def test_missing_data_root_says_what_to_do(tmp_path):
+    cfg = {**SYNTH, "loader": {"_target_": "cpidlm.data.readers.read_wide_platoons", "path": str(tmp_path / "nope")}}
+    with pytest.raises(DataError, match="CPIDLM_DATA"):
+        prepare_data(cfg)

@@ -1,0 +1,139 @@
+import numpy as np
+import pandas as pd
+import pytest
+
+from cpidlm.data.errors import DataError
+from cpidlm.data.readers import MAKE_LENGTHS_M, read_pair_manifest, read_wide_platoons
+from cpidlm.data.units import FOOT
+from tests.conftest import require_folder
+
+
+def _wide_frame(n_vehicles=3, steps=60, speed=10.0, spacing=20.0):
+    t = 0.1 * np.arange(steps)
+    cols = {"t1": t}
+    for k in range(1, n_vehicles + 1):
+        cols[f"ID{k}"] = 100 + k
+        cols[f"Y{k}"] = speed * t - spacing * (k - 1) + 100
+        cols[f"v{k}"] = speed
+        cols[f"a{k}"] = 0.0
+    return pd.DataFrame(cols)
+
+
+def test_wide_platoon_reader_reads_front_to_back(tmp_path):
+    _wide_frame().to_csv(tmp_path / "p.csv", index=False)
+    result = read_wide_platoons(tmp_path)
+    (p,) = result.platoons
+    assert p.vehicle_ids == ("ngsim-i80-platoons:101", "ngsim-i80-platoons:102", "ngsim-i80-platoons:103")
+    np.testing.assert_allclose(p.gap, 20.0 - 4.5)
+    assert any("4.5 m" in n for n in result.report.notes)
+
+
+@pytest.mark.parametrize(
+    "mutate, message",
+    [
+        (lambda df: df.drop(columns=["v2"]), "missing column"),
+        (lambda df: df.assign(Y2=df["Y2"].where(df.index != 7)), "NaN or inf at row 7"),
+        (lambda df: df.assign(t1=df["t1"].where(df.index != 9, 0.5)), "time not increasing"),
+        (lambda df: df.assign(t1=df["t1"].where(df.index != 9, df["t1"][8])), "duplicate frame"),
+        (lambda df: df.assign(**{f"v{k}": df[f"v{k}"] * 5 / FOOT for k in (1, 2, 3)}), "feet"),
+        (lambda df: df.assign(Y2=df["Y1"] - 1.0), "negative net gap"),
+    ],
+)
+def test_wide_reader_bad_input_is_one_line(tmp_path, mutate, message):
+    mutate(_wide_frame()).to_csv(tmp_path / "bad.csv", index=False)
+    with pytest.raises(DataError, match=message) as err:
+        read_wide_platoons(tmp_path / "bad.csv")
+    assert "bad.csv" in str(err.value) and "\n" not in str(err.value)
+
+
+def test_negative_gap_policies(tmp_path):
+    df = _wide_frame(steps=200)
+    df.loc[:20, "Y3"] = df.loc[:20, "Y2"] - 2.0  # overlap in the first 21 steps
+    df.to_csv(tmp_path / "p.csv", index=False)
+    trimmed = read_wide_platoons(tmp_path, negative_gaps="trim", min_steps=100)
+    assert trimmed.platoons[0].n_steps == 179
+    assert trimmed.report.dropped[0]["count"] == 21
+    dropped = read_wide_platoons(tmp_path, negative_gaps="drop")
+    assert dropped.platoons == [] and dropped.report.dropped[0]["what"] == "platoons"
+
+
+def _pair_folder(tmp_path, units="ft", scale=1 / FOOT, leader_length=14.0, spacing="net"):
+    t = np.round(0.1 * np.arange(80) + 10, 1)
+    v = np.full_like(t, 10.0) * scale
+    x_l = 200 * scale + v * (t - 10)
+    x_f = x_l - 25 * scale
+    spacing_col = x_l - x_f - (leader_length if spacing == "net" else 0.0)
+    df = pd.DataFrame({"t": t, "x_follower": x_f, "v_follower": v, "a_follower": 0.0, "x_leader": x_l,
+                       "v_leader": v, "a_leader": 0.0, "leader_length": leader_length,
+                       "spacing": spacing_col, "dv": 0.0})
+    df.to_csv(tmp_path / "pair1.csv", index=False)
+    pd.DataFrame({"src": ["per"], "follower": [2], "leader": [1], "units": [units], "path": ["sub/pair1.csv"],
+                  "lane": [3]}).to_csv(tmp_path / "manifest.csv", index=False)
+    return tmp_path
+
+
+def test_pair_manifest_converts_feet_and_reads_spacing(tmp_path):
+    result = read_pair_manifest(_pair_folder(tmp_path))
+    (p,) = result.platoons
+    np.testing.assert_allclose(p.v, 10.0)  # ft/s converted
+    assert p.length[0] == pytest.approx(14.0 * FOOT)
+    np.testing.assert_allclose(p.gap, 25 - 14 * FOOT, atol=1e-9)
+    assert p.vehicle_ids == (f"{tmp_path.name}:per:1", f"{tmp_path.name}:per:2")
+    assert p.lane == 3
+
+
+def test_pair_manifest_missing_file_and_bad_units(tmp_path):
+    folder = _pair_folder(tmp_path)
+    (folder / "pair1.csv").rename(folder / "other.csv")
+    with pytest.raises(DataError, match="pair1.csv, which is not in"):
+        read_pair_manifest(folder)
+    (folder / "other.csv").rename(folder / "pair1.csv")
+    m = pd.read_csv(folder / "manifest.csv").assign(units="furlong")
+    m.to_csv(folder / "manifest.csv", index=False)
+    with pytest.raises(DataError, match="unknown units"):
+        read_pair_manifest(folder)
+
+
+def test_pair_manifest_feet_declared_as_metres_is_caught(tmp_path):
+    folder = _pair_folder(tmp_path, units="m", scale=5 / FOOT)
+    with pytest.raises(DataError, match="feet versus metres"):
+        read_pair_manifest(folder)
+
+
+# -- the real folders ---------------------------------------------------------------------
+@pytest.mark.realdata
+def test_ngsim_i80_platoons_folder(data_root):
+    result = read_wide_platoons(require_folder(data_root, "ngsim-i80-platoons"), negative_gaps="trim", min_steps=100)
+    assert len(result.platoons) == 75
+    assert all(p.n_vehicles == 6 for p in result.platoons)
+    assert len({v for p in result.platoons for v in p.vehicle_ids}) == 210
+    assert all((p.gap > 0).all() for p in result.platoons)
+    assert len(result.report.dropped) == 3  # three files overlap for a few steps
+
+
+@pytest.mark.realdata
+def test_ngsim_i80_pairs_folder(data_root):
+    result = read_pair_manifest(require_folder(data_root, "ngsim-i80-pairs"))
+    assert len(result.platoons) == 120
+    speeds = np.concatenate([p.v.ravel() for p in result.platoons])
+    assert 3 < np.median(speeds) < 20  # m/s: feet were converted
+    assert result.report.dropped[0]["count"] == 242  # unlisted files are reported, not read
+    assert all(p.meta["split"] in ("train", "test") for p in result.platoons)
+
+
+@pytest.mark.realdata
+def test_openacc_folder_pairs_and_platoons(data_root):
+    folder = require_folder(data_root, "openacc-astazero")
+    with pytest.raises(DataError, match="spacing="):
+        read_pair_manifest(folder)  # leader_length 0: the reader refuses to guess
+    pairs = read_pair_manifest(folder, spacing="net")
+    assert len(pairs.platoons) == 40
+    platoons = read_pair_manifest(folder, spacing="net", assemble_platoons=True)
+    assert len(platoons.platoons) == 10
+    for p in platoons.platoons:
+        assert p.n_vehicles == 5 and (p.gap > 0).all()
+        assert set(p.length) <= set(MAKE_LENGTHS_M.values())
+    # chained gaps equal the pair files' spacings
+    first = platoons.platoons[0]
+    pair = next(q for q in pairs.platoons if q.meta["run"] == first.meta["run"] and q.meta["follower_position"] == 2)
+    np.testing.assert_allclose(first.gap[0], pair.gap[0], atol=1e-9)

@@ -1,0 +1,64 @@
+import numpy as np
+import pytest
+
+from cpidlm.data.errors import DataError
+from cpidlm.data.readers import read_wide_platoons
+from cpidlm.data.splits import check_disjoint, load_split, save_split, split_platoons, vehicle_groups
+from tests.conftest import make_platoon, require_folder
+
+
+def _chain(n=30):
+    # platoon k shares a vehicle with k+1 for even k: groups of two platoons
+    return [make_platoon(2, pid=f"p{k}", ids=(f"v{k}", f"v{k + 1 if k % 2 == 0 else k + 100}")) for k in range(n)]
+
+
+def test_groups_are_connected_components():
+    groups = vehicle_groups(_chain(6))
+    assert groups == [[0, 1], [2, 3], [4, 5]]
+
+
+@pytest.mark.parametrize("weight", ["groups", "platoons", "steps"])
+def test_split_keeps_groups_whole_and_fills_fractions(weight):
+    platoons = _chain(30)
+    split = split_platoons(platoons, (0.6, 0.2, 0.2), seed=3, weight=weight)
+    assert sorted(len(v) for v in split.values()) == [6, 6, 18]
+    check_disjoint(split)
+    again = split_platoons(platoons, (0.6, 0.2, 0.2), seed=3, weight=weight)
+    assert {k: [p.platoon_id for p in v] for k, v in split.items()} == {
+        k: [p.platoon_id for p in v] for k, v in again.items()
+    }
+
+
+def test_check_disjoint_catches_leakage():
+    a, b = make_platoon(2, pid="a", ids=("x", "y")), make_platoon(2, pid="b", ids=("y", "z"))
+    with pytest.raises(DataError, match="vehicle y is in both"):
+        check_disjoint({"train": [a], "test": [b]})
+
+
+def test_saved_split_reloads(tmp_path):
+    platoons = _chain(10)
+    split = split_platoons(platoons, seed=1)
+    path = save_split(split, tmp_path / "split.json")
+    back = load_split(path, platoons)
+    assert {k: [p.platoon_id for p in v] for k, v in back.items()} == {
+        k: [p.platoon_id for p in v] for k, v in split.items()
+    }
+    with pytest.raises(DataError, match="not in the data"):
+        load_split(path, platoons[:3])
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4])
+@pytest.mark.parametrize("weight", ["groups", "steps"])
+def test_no_vehicle_in_two_splits_for_ngsim_i80_platoons(data_root, seed, weight):
+    platoons = read_wide_platoons(require_folder(data_root, "ngsim-i80-platoons"), negative_gaps="trim").platoons
+    split = split_platoons(platoons, seed=seed, weight=weight)
+    ids = {name: {v for p in items for v in p.vehicle_ids} for name, items in split.items()}
+    assert not ids["train"] & ids["val"] and not ids["train"] & ids["test"] and not ids["val"] & ids["test"]
+    assert sum(len(v) for v in split.values()) == 75
+    # the platoons really do share vehicles: a split by platoon would leak
+    assert len({v for p in platoons for v in p.vehicle_ids}) < sum(p.n_vehicles for p in platoons)
+    assert all(len(items) > 0 for items in split.values())
+    if weight == "steps":
+        share = len(split["train"]) / 75
+        assert 0.45 < share < 0.75
