@@ -2,6 +2,7 @@
 defaults:
   - paths: default
   - eval: default
+  - override hydra/job_logging: stdout   # log to the terminal; evaluation writes no run folder
   - _self_
 
 run: latest

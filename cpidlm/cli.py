@@ -17,7 +17,13 @@ from cpidlm.data.datamodule import PreparedData, prepare_data
 from cpidlm.data.errors import DataError
 from cpidlm.data.splits import load_split, save_split
 from cpidlm.evaluation.evaluate import evaluate_predictor
-from cpidlm.evaluation.tables import horizon_table, position_table, provenance, to_markdown, write_tables
+from cpidlm.evaluation.tables import (
+    horizon_table,
+    position_table,
+    provenance,
+    to_markdown,
+    write_tables,
+)
 from cpidlm.models.reference import ConstantAcceleration, ConstantSpeed
 from cpidlm.training.runs import build_model, find_run, load_run
 from cpidlm.training.trainer import TrainConfig, fit
@@ -58,9 +64,13 @@ def train_main(cfg: DictConfig) -> float | None:
     model_cfg = _container(cfg.model)
     model = build_model(model_cfg, dt, data.normalizer)
     extra = {
-        "model_cfg": model_cfg, "dt": dt, "history": data.history,
+        "model_cfg": model_cfg,
+        "dt": dt,
+        "history": data.history,
         "normalizer": data.normalizer.to_dict() if data.normalizer else None,
-        "data_cfg": _container(cfg.data), "data_fingerprint": data.fingerprint, "counts": counts,
+        "data_cfg": _container(cfg.data),
+        "data_fingerprint": data.fingerprint,
+        "counts": counts,
     }
     if not model.needs_training:
         from cpidlm.training.trainer import save_checkpoint
@@ -70,18 +80,30 @@ def train_main(cfg: DictConfig) -> float | None:
         return None
     result = fit(model, data, train_cfg, run_dir, seed=int(cfg.seed), checkpoint_extra=extra)
     best = result["history"][result["best_epoch"]]
-    log.info("trained %s in %.1f s (%d epochs, %.0f windows/s); best val speed RMSE %.3f m/s, "
-             "gap RMSE %.3f m at h=%d; run folder %s", model_cfg["name"], result["wall_time_s"],
-             result["epochs_run"], result["train_windows_per_s"], best["val_speed_rmse"],
-             best["val_gap_rmse"], train_cfg.future, run_dir)
+    log.info(
+        "trained %s in %.1f s (%d epochs, %.0f windows/s); best val speed RMSE %.3f m/s, "
+        "gap RMSE %.3f m at h=%d; run folder %s",
+        model_cfg["name"],
+        result["wall_time_s"],
+        result["epochs_run"],
+        result["train_windows_per_s"],
+        best["val_speed_rmse"],
+        best["val_gap_rmse"],
+        train_cfg.future,
+        run_dir,
+    )
     return best["val_speed_rmse"]
 
 
-def _data_for_eval(cfg: DictConfig, ckpt: dict[str, Any], run_dir: Path) -> tuple[PreparedData, str]:
+def _data_for_eval(
+    cfg: DictConfig, ckpt: dict[str, Any], run_dir: Path
+) -> tuple[PreparedData, str]:
     if cfg.data is None:
         data = prepare_data(ckpt["data_cfg"], cache_root=cfg.paths.cache)
         # the saved split, not a re-derived one: the test split is exactly the run's own
-        data.splits = load_split(run_dir / "split.json", [p for s in data.splits.values() for p in s])
+        data.splits = load_split(
+            run_dir / "split.json", [p for s in data.splits.values() for p in s]
+        )
         return data, ckpt["data_cfg"]["name"]
     data_file = CONFIG_DIR / "data" / f"{cfg.data}.yaml"
     if not data_file.exists():
@@ -103,7 +125,10 @@ def evaluate_main(cfg: DictConfig) -> dict[str, Any]:
     if ev.reference_rows:
         models["constant_speed"] = ConstantSpeed(dt=ckpt["dt"])
         models["constant_acceleration"] = ConstantAcceleration(dt=ckpt["dt"])
-    results = {name: evaluate_predictor(m, windows, batch_size=int(ev.batch_size)) for name, m in models.items()}
+    results = {
+        name: evaluate_predictor(m, windows, batch_size=int(ev.batch_size))
+        for name, m in models.items()
+    }
     tables = {}
     for metric in ("speed_rmse", "gap_rmse", "speed_final", "gap_final", "speed_mape", "gap_mape"):
         tables[metric] = horizon_table(results, metric, horizons)
@@ -112,10 +137,16 @@ def evaluate_main(cfg: DictConfig) -> dict[str, Any]:
         tables[f"{metric}_by_position"] = position_table(results[main_name], metric, max(horizons))
     out_dir = Path(ev.out_dir) if ev.out_dir else run_dir / "eval" / f"{ev.setting}-{ev.split}"
     title = f"{ev.setting} setting, {ev.split} split of {data_name}: {len(windows)} windows"
-    prov = provenance(OmegaConf.to_yaml(cfg), data.fingerprint, {
-        "run": str(run_dir), "protocol": "PROTOCOL.md", "setting": ev.setting,
-        "windows": f"{len(windows)} (stride {ev.stride}, P = {data.history})",
-    })
+    prov = provenance(
+        OmegaConf.to_yaml(cfg),
+        data.fingerprint,
+        {
+            "run": str(run_dir),
+            "protocol": "PROTOCOL.md",
+            "setting": ev.setting,
+            "windows": f"{len(windows)} (stride {ev.stride}, P = {data.history})",
+        },
+    )
     md = write_tables(out_dir, title, tables, prov)
     print(f"\n{title}\n")
     for metric, unit in (("speed_rmse", "m/s"), ("gap_rmse", "m")):

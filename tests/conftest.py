@@ -33,8 +33,15 @@ def require_folder(root: Path, name: str) -> Path:
     return folder
 
 
-def make_platoon(n_vehicles: int = 3, steps: int = 120, speed: float = 10.0, spacing: float = 20.0,
-                 accel: float = 0.0, pid: str = "p", ids: tuple[str, ...] | None = None) -> Platoon:
+def make_platoon(
+    n_vehicles: int = 3,
+    steps: int = 120,
+    speed: float = 10.0,
+    spacing: float = 20.0,
+    accel: float = 0.0,
+    pid: str = "p",
+    ids: tuple[str, ...] | None = None,
+) -> Platoon:
     """Vehicles at constant acceleration ``accel`` with front-to-front ``spacing``."""
     t = 0.1 * np.arange(steps)
     v = np.clip(speed + accel * t, 0, None)
@@ -43,6 +50,9 @@ def make_platoon(n_vehicles: int = 3, steps: int = 120, speed: float = 10.0, spa
     return Platoon(
         platoon_id=pid,
         vehicle_ids=ids or tuple(f"{pid}:{i}" for i in range(n_vehicles)),
-        x=x, v=np.tile(v, (n_vehicles, 1)), a=np.full((n_vehicles, steps), accel),
-        length=np.full(n_vehicles, 4.5), dt=0.1,
+        x=x,
+        v=np.tile(v, (n_vehicles, 1)),
+        a=np.full((n_vehicles, steps), accel),
+        length=np.full(n_vehicles, 4.5),
+        dt=0.1,
     )

@@ -21,7 +21,7 @@ from cpidlm.data.platoon import Platoon
 CACHE_VERSION = 1  # bump when the cached layout or the processing changes meaning
 
 
-def _update_with_file(h: "hashlib._Hash", path: Path) -> None:
+def _update_with_file(h: hashlib._Hash, path: Path) -> None:
     with path.open("rb") as f:
         for chunk in iter(lambda: f.read(1 << 20), b""):
             h.update(chunk)
@@ -57,7 +57,9 @@ def fingerprint_platoons(platoons: Iterable[Platoon]) -> str:
 
 def combine(*fingerprints: str) -> str:
     """One fingerprint from several, order-sensitive; 16 hex digits for folder names."""
-    return hashlib.sha256(f"v{CACHE_VERSION}|".encode() + "|".join(fingerprints).encode()).hexdigest()[:16]
+    return hashlib.sha256(
+        f"v{CACHE_VERSION}|".encode() + "|".join(fingerprints).encode()
+    ).hexdigest()[:16]
 
 
 def atomic_write_text(path: Path, text: str) -> None:

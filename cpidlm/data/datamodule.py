@@ -18,7 +18,13 @@ from typing import Any
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from cpidlm.data.cache import atomic_write_text, combine, fingerprint_config, fingerprint_files, fingerprint_platoons
+from cpidlm.data.cache import (
+    atomic_write_text,
+    combine,
+    fingerprint_config,
+    fingerprint_files,
+    fingerprint_platoons,
+)
 from cpidlm.data.errors import DataError
 from cpidlm.data.interchange import read_interchange, write_interchange
 from cpidlm.data.platoon import Platoon
@@ -61,13 +67,25 @@ class PreparedData:
             raise KeyError(f"unknown split {split!r}; have {list(self.splits)}")
         path = None
         if self.cache_dir is not None:
-            path = self.cache_dir / f"windows-{split}-{kind}-P{self.history}-F{future}-s{stride}.npz"
+            path = (
+                self.cache_dir / f"windows-{split}-{kind}-P{self.history}-F{future}-s{stride}.npz"
+            )
             if path.exists():
                 self._windows[key] = WindowSet.load(path)
                 return self._windows[key]
         if not self.splits[split]:
-            raise DataError(self.name, f"split {split!r} is empty: too few vehicle groups for the fractions")
+            raise DataError(
+                self.name, f"split {split!r} is empty: too few vehicle groups for the fractions"
+            )
         ws = make_windows(self.splits[split], self.history, future, stride, kind)  # type: ignore[arg-type]
+        if ws.n_short_platoons:
+            log.warning(
+                "%s/%s: %d platoons shorter than P + F = %d steps give no window",
+                self.name,
+                split,
+                ws.n_short_platoons,
+                self.history + future,
+            )
         if path is not None:
             ws.save(path)
         self._windows[key] = ws
@@ -95,17 +113,37 @@ def _source_fingerprint(loader_cfg: Mapping[str, Any]) -> str:
     paths = [loader_cfg[k] for k in ("path", "root") if k in loader_cfg and loader_cfg[k]]
     for p in paths:
         if not Path(p).exists():
-            raise DataError(p, "data not found: set paths.data_root=... or $CPIDLM_DATA, or fetch it "
-                               "(python -m cpidlm.data.fetch)")
+            raise DataError(
+                p,
+                "data not found: set paths.data_root=... or $CPIDLM_DATA, or fetch it "
+                "(python -m cpidlm.data.fetch)",
+            )
     return fingerprint_files(paths) if paths else "no-files"
+
+
+def _json_meta(meta: Mapping[str, Any]) -> dict[str, Any]:
+    """The scalar, JSON-safe part of a platoon's metadata (arrays stay out of the cache)."""
+    out = {}
+    for key, value in meta.items():
+        if isinstance(value, (str, int, float, bool)) or value is None:
+            out[str(key)] = value
+        elif hasattr(value, "item") and getattr(value, "ndim", 1) == 0:
+            out[str(key)] = value.item()
+        elif isinstance(value, (list, tuple)) and all(
+            isinstance(v, (str, int, float, bool)) for v in value
+        ):
+            out[str(key)] = list(value)
+    return out
 
 
 def _split(platoons: list[Platoon], split_cfg: Mapping[str, Any]) -> dict[str, list[Platoon]]:
     method = split_cfg.get("method", "groups")
     if method == "groups":
         return split_platoons(
-            platoons, fractions=tuple(split_cfg.get("fractions", (0.6, 0.2, 0.2))),
-            seed=int(split_cfg.get("seed", 0)), weight=split_cfg.get("weight", "groups"),
+            platoons,
+            fractions=tuple(split_cfg.get("fractions", (0.6, 0.2, 0.2))),
+            seed=int(split_cfg.get("seed", 0)),
+            weight=split_cfg.get("weight", "groups"),
         )
     if method == "all_test":
         return {"train": [], "val": [], "test": list(platoons)}
@@ -116,14 +154,18 @@ def _split(platoons: list[Platoon], split_cfg: Mapping[str, Any]) -> dict[str, l
         for p in platoons:
             value = str(p.meta.get(key))
             if value not in assign:
-                raise DataError(p.where, f"split by {key!r}: value {value!r} not in data.split.assign")
+                raise DataError(
+                    p.where, f"split by {key!r}: value {value!r} not in data.split.assign"
+                )
             out[assign[value]].append(p)
         check_disjoint(out)
         return out
     raise ValueError(f"data.split.method must be 'groups', 'meta' or 'all_test', got {method!r}")
 
 
-def prepare_data(data_cfg: Mapping[str, Any] | DictConfig, cache_root: str | Path | None = None) -> PreparedData:
+def prepare_data(
+    data_cfg: Mapping[str, Any] | DictConfig, cache_root: str | Path | None = None
+) -> PreparedData:
     """Read, split and normalise the dataset described by ``data_cfg``.
 
     ``data_cfg`` has ``name``, ``loader`` (a ``_target_`` returning a
@@ -134,41 +176,63 @@ def prepare_data(data_cfg: Mapping[str, Any] | DictConfig, cache_root: str | Pat
     name = cfg.get("name", "data")
     loader_cfg, split_cfg = cfg["loader"], cfg.get("split", {})
     history = int(cfg.get("history", 50))
-    fp = combine(_source_fingerprint(loader_cfg), fingerprint_config({"loader": loader_cfg, "split": split_cfg}))
+    fp = combine(
+        _source_fingerprint(loader_cfg),
+        fingerprint_config({"loader": loader_cfg, "split": split_cfg}),
+    )
     entry = Path(cache_root) / f"{name}-{fp}" if cache_root else None
     if entry is not None and (entry / "meta.json").exists():
         meta = json.loads((entry / "meta.json").read_text())
         platoons = read_interchange(entry / "platoons.parquet", negative_gaps="error").platoons
+        for p in platoons:
+            object.__setattr__(p, "meta", dict(meta["platoon_meta"].get(p.platoon_id, {})))
         by_id = {p.platoon_id: p for p in platoons}
         splits = {s: [by_id[i] for i in meta["split"][s]] for s in SPLITS}
         log.info("data %s: cache hit %s", name, entry)
         return PreparedData(
-            name=name, splits=splits, normalizer=Normalizer.from_dict(meta["normalizer"]) if meta["normalizer"] else None,
-            fingerprint=meta["fingerprint"], report=meta["report"], history=history, cache_dir=entry,
+            name=name,
+            splits=splits,
+            normalizer=Normalizer.from_dict(meta["normalizer"]) if meta["normalizer"] else None,
+            fingerprint=meta["fingerprint"],
+            report=meta["report"],
+            history=history,
+            cache_dir=entry,
         )
     # build a partial and call it ourselves, so a DataError reaches the user unwrapped
     result: LoadResult = instantiate(loader_cfg, _partial_=True, _convert_="all")()
     if not isinstance(result, LoadResult):
-        raise TypeError(f"data.loader._target_ must return a LoadResult, got {type(result).__name__}")
+        raise TypeError(
+            f"data.loader._target_ must return a LoadResult, got {type(result).__name__}"
+        )
     if not result.platoons:
-        raise DataError(name, "the loader returned no platoons; see the report: " + "; ".join(result.report.lines()))
+        raise DataError(
+            name,
+            "the loader returned no platoons; see the report: " + "; ".join(result.report.lines()),
+        )
     splits = _split(result.platoons, split_cfg)
     # statistics from the training split only; a test-only dataset has none (the model
     # evaluated on it carries the statistics of its own training data)
     normalizer = Normalizer.fit(splits["train"]) if splits["train"] else None
     data_fp = fingerprint_platoons(result.platoons)
     prepared = PreparedData(
-        name=name, splits=splits, normalizer=normalizer, fingerprint=data_fp[:16],
-        report=result.report.lines(), history=history, cache_dir=entry,
+        name=name,
+        splits=splits,
+        normalizer=normalizer,
+        fingerprint=data_fp[:16],
+        report=result.report.lines(),
+        history=history,
+        cache_dir=entry,
     )
     if entry is not None:
         entry.mkdir(parents=True, exist_ok=True)
         write_interchange(result.platoons, entry / "platoons.parquet")
         save_split(splits, entry / "split.json")
         meta = {
-            "fingerprint": prepared.fingerprint, "report": prepared.report,
+            "fingerprint": prepared.fingerprint,
+            "report": prepared.report,
             "normalizer": normalizer.to_dict() if normalizer else None,
             "split": {s: [p.platoon_id for p in splits[s]] for s in SPLITS},
+            "platoon_meta": {p.platoon_id: _json_meta(p.meta) for p in result.platoons},
         }
         atomic_write_text(entry / "meta.json", json.dumps(meta, indent=1))
     return prepared

@@ -31,7 +31,17 @@ from cpidlm.data.readers import check_time_column
 from cpidlm.data.report import LoadReport, LoadResult
 from cpidlm.data.units import DEFAULT_DT
 
-COLUMNS: tuple[str, ...] = ("platoon_id", "vehicle_id", "position", "t", "x", "v", "a", "length", "lane")
+COLUMNS: tuple[str, ...] = (
+    "platoon_id",
+    "vehicle_id",
+    "position",
+    "t",
+    "x",
+    "v",
+    "a",
+    "length",
+    "lane",
+)
 _NUMERIC = ("position", "t", "x", "v", "a", "length")
 
 
@@ -89,7 +99,9 @@ def read_interchange(
     try:
         df = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
     except Exception as err:  # noqa: BLE001 - any parser failure becomes one line for the user
-        raise DataError(path, f"cannot read as {path.suffix or 'CSV'} ({type(err).__name__}: {err})") from None
+        raise DataError(
+            path, f"cannot read as {path.suffix or 'CSV'} ({type(err).__name__}: {err})"
+        ) from None
     missing = [c for c in COLUMNS if c not in df.columns and c != "lane"]
     if missing:
         raise DataError(path, f"missing column(s) {missing}; expected {list(COLUMNS)}")
@@ -97,7 +109,10 @@ def read_interchange(
         values = pd.to_numeric(df[col], errors="coerce").to_numpy(np.float64)
         bad = ~np.isfinite(values)
         if bad.any():
-            raise DataError(path, f"column {col!r} has NaN, inf or non-numbers at row {int(np.flatnonzero(bad)[0])}")
+            raise DataError(
+                path,
+                f"column {col!r} has NaN, inf or non-numbers at row {int(np.flatnonzero(bad)[0])}",
+            )
     report = LoadReport(str(path))
     platoons = []
     for platoon_id, group in df.groupby("platoon_id", sort=False):
@@ -108,11 +123,15 @@ def read_interchange(
         for position, veh in group.groupby("position", sort=True):
             vid = veh["vehicle_id"].unique()
             if len(vid) != 1:
-                raise DataError(where, f"position {position} holds several vehicle ids {list(vid[:3])}")
+                raise DataError(
+                    where, f"position {position} holds several vehicle ids {list(vid[:3])}"
+                )
             t = veh["t"].to_numpy(np.float64)
             check_time_column(t, f"{where} vehicle {vid[0]}", dt=dt)
             if times is not None and (len(t) != len(times) or np.abs(t - times).max() > 1e-6):
-                raise DataError(where, f"vehicle {vid[0]} is not on the same time steps as the leader")
+                raise DataError(
+                    where, f"vehicle {vid[0]} is not on the same time steps as the leader"
+                )
             times = t
             ids.append(vid[0])
             x.append(veh["x"].to_numpy(np.float64))

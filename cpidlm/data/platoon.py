@@ -73,7 +73,9 @@ class Platoon:
         if n < 1:
             raise DataError(self.where, "a platoon needs at least one vehicle")
         if len(set(self.vehicle_ids)) != n:
-            raise DataError(self.where, f"vehicle ids repeat within the platoon: {self.vehicle_ids}")
+            raise DataError(
+                self.where, f"vehicle ids repeat within the platoon: {self.vehicle_ids}"
+            )
         for name in ("x", "v", "a"):
             arr = getattr(self, name)
             if arr.ndim != 2 or arr.shape[0] != n:

@@ -55,7 +55,8 @@ def apply_gap_policy(
             report.drop("platoons", 1, f"{p.platoon_id}: net gap <= 0 at {int((~ok).sum())} steps")
             continue
         report.drop(
-            "steps", p.n_steps - (stop - start),
+            "steps",
+            p.n_steps - (stop - start),
             f"{p.platoon_id}: trimmed to its longest stretch with positive net gaps",
         )
         kept.append(p.slice_time(start, stop))

@@ -27,7 +27,9 @@ from cpidlm.data.report import LoadReport, LoadResult
 from cpidlm.data.units import DEFAULT_DT, DEFAULT_VEHICLE_LENGTH, FOOT
 
 
-def check_time_column(t: np.ndarray, where: object, dt: float = DEFAULT_DT, column: str = "t") -> None:
+def check_time_column(
+    t: np.ndarray, where: object, dt: float = DEFAULT_DT, column: str = "t"
+) -> None:
     """Raise :class:`DataError` unless ``t`` is finite, strictly increasing and on a ``dt`` grid.
 
     Args:
@@ -100,28 +102,32 @@ def read_wide_platoon_file(
     path = Path(path)
     df = _read_csv(path)
     _require_columns(df, ["t1"], path)
-    positions = sorted(
-        {int(m.group(2)) for c in df.columns if (m := _WIDE_COLUMN.match(c))}
-    )
+    positions = sorted({int(m.group(2)) for c in df.columns if (m := _WIDE_COLUMN.match(c))})
     if not positions:
         raise DataError(path, "no vehicle columns (ID1, Y1, v1, a1, ...) found")
     columns = [f"{q}{k}" for k in positions for q in ("ID", "Y", "v", "a")]
     _require_columns(df, columns, path)
     if positions != list(range(1, len(positions) + 1)):
-        raise DataError(path, f"vehicle columns are numbered {positions}, expected 1..n without holes")
+        raise DataError(
+            path, f"vehicle columns are numbered {positions}, expected 1..n without holes"
+        )
     _check_finite(df, ["t1", *columns], path)
     check_time_column(df["t1"].to_numpy(np.float64), path, dt=dt, column="t1")
     ids = []
     for k in positions:
         unique = df[f"ID{k}"].unique()
         if len(unique) != 1:
-            raise DataError(path, f"column ID{k} holds several vehicle ids {unique[:5]}; one expected")
+            raise DataError(
+                path, f"column ID{k} holds several vehicle ids {unique[:5]}; one expected"
+            )
         ids.append(f"{id_prefix}:{int(unique[0])}")
     x = np.stack([df[f"Y{k}"].to_numpy(np.float64) for k in positions])
     v = np.stack([df[f"v{k}"].to_numpy(np.float64) for k in positions])
     a = np.stack([df[f"a{k}"].to_numpy(np.float64) for k in positions])
     if np.median(v) > 45.0:  # 45 m/s ~ 100 mph: a median above it means feet per second
-        raise DataError(path, f"median speed {np.median(v):.1f} is implausible in m/s: are the units feet?")
+        raise DataError(
+            path, f"median speed {np.median(v):.1f} is implausible in m/s: are the units feet?"
+        )
     platoon = Platoon(
         platoon_id=path.stem,
         vehicle_ids=tuple(ids),
@@ -163,8 +169,16 @@ def read_wide_platoons(
 
 # -- pair CSVs with a manifest ------------------------------------------------------------
 PAIR_COLUMNS = [
-    "t", "x_follower", "v_follower", "a_follower", "x_leader", "v_leader", "a_leader",
-    "leader_length", "spacing", "dv",
+    "t",
+    "x_follower",
+    "v_follower",
+    "a_follower",
+    "x_leader",
+    "v_leader",
+    "a_leader",
+    "leader_length",
+    "spacing",
+    "dv",
 ]
 
 MAKE_LENGTHS_M = {
@@ -206,14 +220,24 @@ def _read_pair_file(
     _require_columns(df, PAIR_COLUMNS, path)
     _check_finite(df, PAIR_COLUMNS, path)
     check_time_column(df["t"].to_numpy(np.float64), path, dt=dt)
-    for col in ("x_follower", "v_follower", "a_follower", "x_leader", "v_leader", "a_leader",
-                "leader_length", "spacing", "dv"):
+    for col in (
+        "x_follower",
+        "v_follower",
+        "a_follower",
+        "x_leader",
+        "v_leader",
+        "a_leader",
+        "leader_length",
+        "spacing",
+        "dv",
+    ):
         df[col] = df[col].to_numpy(np.float64) * units
     median_speed = float(np.median(df["v_follower"]))
     if median_speed > 45.0:
         raise DataError(
-            path, f"median speed {median_speed:.1f} m/s after conversion is implausible: "
-            "are the units in manifest.csv right (feet versus metres)?"
+            path,
+            f"median speed {median_speed:.1f} m/s after conversion is implausible: "
+            "are the units in manifest.csv right (feet versus metres)?",
         )
     # The files' "spacing" must agree with the positions, as either front-to-front distance
     # or net gap (ngsim-i80-pairs turns out to store the net gap: x_l - x_f - leader_length).
@@ -222,17 +246,22 @@ def _read_pair_file(
     error_net = float(np.abs(front_to_front - df["leader_length"] - df["spacing"]).max())
     if min(error_front, error_net) > 0.5:
         raise DataError(
-            path, f"spacing differs from x_leader - x_follower (and from the net gap) by up to "
-            f"{min(error_front, error_net):.2f} m: positions and spacing disagree"
+            path,
+            f"spacing differs from x_leader - x_follower (and from the net gap) by up to "
+            f"{min(error_front, error_net):.2f} m: positions and spacing disagree",
         )
-    df.attrs["spacing_is"] = "net gap" if error_net <= error_front else "front-to-front"
+    if float(df["leader_length"].iloc[0]) <= 0:
+        df.attrs["spacing_is"] = "undetermined by the file (leader_length 0)"
+    else:
+        df.attrs["spacing_is"] = "the net gap" if error_net <= error_front else "front-to-front"
     leader_length = _pair_length(float(df["leader_length"].iloc[0]), leader_make, 1.0, report)
     df.attrs["leader_length_m"] = leader_length
     if spacing == "auto":
         if float(df["leader_length"].iloc[0]) <= 0:
             raise DataError(
-                path, "leader_length is 0, so spacing could be front-to-front or bumper-to-"
-                "bumper: set spacing='net' or spacing='front' for this dataset"
+                path,
+                "leader_length is 0, so spacing could be front-to-front or bumper-to-"
+                "bumper: set spacing='net' or spacing='front' for this dataset",
             )
         df["net_gap"] = front_to_front - df["leader_length"]
     elif spacing == "net":
@@ -293,7 +322,8 @@ def read_pair_manifest(
     has_positions = {"follower_position", "leader_position"} <= set(manifest.columns)
     if not (has_ids or has_positions):
         raise DataError(
-            manifest_path, "needs columns follower/leader (ids) or follower_position/leader_position"
+            manifest_path,
+            "needs columns follower/leader (ids) or follower_position/leader_position",
         )
     run_col = "src" if "src" in manifest.columns else "run" if "run" in manifest.columns else None
 
@@ -316,12 +346,23 @@ def read_pair_manifest(
         else:
             f_key, l_key = f"p{int(row.follower_position)}", f"p{int(row.leader_position)}"
         df = _read_pair_file(file, units, dt, spacing, row_s.get("leader_make"), report)
-        report.note(f"spacing column checked against positions: it is the {df.attrs['spacing_is']}")
+        report.note(
+            f"spacing column checked against positions: {df.attrs['spacing_is']}; read as "
+            + {
+                "auto": "the file says",
+                "net": "the net gap (spacing=net)",
+                "front": "front-to-front (spacing=front)",
+            }[spacing]
+        )
         pairs.append((run, f_key, l_key, df, row_s, file))
 
     unlisted = sorted(set(folder.rglob("*.csv")) - set(listed) - {manifest_path})
     if unlisted and not include_unlisted:
-        report.drop("pair files", len(unlisted), "not listed in manifest.csv (include_unlisted=true reads them)")
+        report.drop(
+            "pair files",
+            len(unlisted),
+            "not listed in manifest.csv (include_unlisted=true reads them)",
+        )
     elif unlisted:
         digests = {hashlib.md5(f.read_bytes()).hexdigest() for f in listed}
         duplicates = 0
@@ -333,7 +374,9 @@ def read_pair_manifest(
             digests.add(digest)
             m = re.search(r"run(.+)_f(\d+)_l(\d+)_\d+\.csv$", file.name)
             if not m:
-                report.drop("pair files", 1, f"{file.name}: name does not give run, follower and leader")
+                report.drop(
+                    "pair files", 1, f"{file.name}: name does not give run, follower and leader"
+                )
                 continue
             units = FOOT if "ngsim" in file.name else 1.0
             df = _read_pair_file(file, units, dt, spacing, None, report)
@@ -375,7 +418,9 @@ def _lane(meta: dict) -> int | None:
         return None
 
 
-def _assemble(pairs, prefix: str, follower_length: float, dt: float, report: LoadReport) -> list[Platoon]:
+def _assemble(
+    pairs, prefix: str, follower_length: float, dt: float, report: LoadReport
+) -> list[Platoon]:
     """Chain pairs of each run (leader of pair k = follower of pair k-1) on their common time."""
     by_run: dict[str, list] = {}
     for item in pairs:
@@ -415,23 +460,43 @@ def _assemble(pairs, prefix: str, follower_length: float, dt: float, report: Loa
             x.append(x[-1] - lengths[k] - frame["net_gap"].to_numpy())
         v = [frames[0]["v_leader"].to_numpy()] + [f["v_follower"].to_numpy() for f in frames]
         a = [frames[0]["a_leader"].to_numpy()] + [f["a_follower"].to_numpy() for f in frames]
-        speed_mismatch = max(
-            float(np.abs(frames[k]["v_leader"].to_numpy() - frames[k - 1]["v_follower"].to_numpy()).max())
-            for k in range(1, len(frames))
-        ) if len(frames) > 1 else 0.0
+        speed_mismatch = (
+            max(
+                float(
+                    np.abs(
+                        frames[k]["v_leader"].to_numpy() - frames[k - 1]["v_follower"].to_numpy()
+                    ).max()
+                )
+                for k in range(1, len(frames))
+            )
+            if len(frames) > 1
+            else 0.0
+        )
         if speed_mismatch > 0.1:
-            report.drop("runs", 1, f"run {run}: chained pairs disagree on speeds by {speed_mismatch:.2f} m/s")
+            report.drop(
+                "runs",
+                1,
+                f"run {run}: chained pairs disagree on speeds by {speed_mismatch:.2f} m/s",
+            )
             continue
         report.note("chained platoons: follower positions rebuilt from the leader and the net gaps")
         ids = [f"{prefix}:{run}:{chain[0][2]}"] + [f"{prefix}:{run}:{it[1]}" for it in chain]
         meta = {"run": run, "files": [it[5].name for it in chain]}
         if chain[0][4] is not None:
-            meta.update({k: chain[0][4].get(k) for k in ("acc_engaged", "is_av_follower") if k in chain[0][4]})
+            meta.update(
+                {
+                    k: chain[0][4].get(k)
+                    for k in ("acc_engaged", "is_av_follower")
+                    if k in chain[0][4]
+                }
+            )
         platoons.append(
             Platoon(
                 platoon_id=f"{prefix}:{run}",
                 vehicle_ids=tuple(ids),
-                x=np.stack(x), v=np.stack(v), a=np.stack(a),
+                x=np.stack(x),
+                v=np.stack(v),
+                a=np.stack(a),
                 length=np.array(lengths),
                 dt=dt,
                 t0=float(t_common[0]),

@@ -63,7 +63,10 @@ def split_platoons(
     """
     fractions = np.asarray(fractions, dtype=float)
     if fractions.shape != (3,) or (fractions < 0).any() or not np.isclose(fractions.sum(), 1.0):
-        raise ValueError(f"split fractions must be three non-negative numbers summing to 1, got {list(fractions)}")
+        raise ValueError(
+            "split fractions must be three non-negative numbers summing to 1, "
+            f"got {list(fractions)}"
+        )
     groups = vehicle_groups(platoons)
     order = np.random.default_rng(seed).permutation(len(groups))
     sizes = {
@@ -98,7 +101,9 @@ def check_disjoint(split: dict[str, Sequence[Platoon]] | dict[str, Sequence[str]
             ids.update(item.vehicle_ids if isinstance(item, Platoon) else [str(item)])
         for vid in ids:
             if vid in seen and seen[vid] != name:
-                raise DataError("split", f"vehicle {vid} is in both {seen[vid]} and {name}: leakage")
+                raise DataError(
+                    "split", f"vehicle {vid} is in both {seen[vid]} and {name}: leakage"
+                )
             seen[vid] = name
 
 
@@ -126,7 +131,10 @@ def load_split(path: str | Path, platoons: Sequence[Platoon]) -> dict[str, list[
     for name, entry in doc.items():
         missing = [pid for pid in entry["platoons"] if pid not in by_id]
         if missing:
-            raise DataError(path, f"split {name} names platoons not in the data, e.g. {missing[:3]}: "
-                            "was the run made on other data or other reader settings?")
+            raise DataError(
+                path,
+                f"split {name} names platoons not in the data, e.g. {missing[:3]}: "
+                "was the run made on other data or other reader settings?",
+            )
         out[name] = [by_id[pid] for pid in entry["platoons"]]
     return out

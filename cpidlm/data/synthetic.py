@@ -100,13 +100,21 @@ def generate_platoons(cfg: SyntheticConfig | None = None, **overrides) -> LoadRe
 
     v_leader = _leader_profile(cfg, rng, steps)  # (P, steps + 1)
     a_leader = np.gradient(v_leader, cfg.dt, axis=1)
-    x_leader = np.concatenate(
-        [np.zeros((cfg.n_platoons, 1)), np.cumsum(0.5 * (v_leader[:, 1:] + v_leader[:, :-1]) * cfg.dt, axis=1)],
-        axis=1,
-    ) + 1000.0
+    x_leader = (
+        np.concatenate(
+            [
+                np.zeros((cfg.n_platoons, 1)),
+                np.cumsum(0.5 * (v_leader[:, 1:] + v_leader[:, :-1]) * cfg.dt, axis=1),
+            ],
+            axis=1,
+        )
+        + 1000.0
+    )
 
     ranges = dict(cfg.param_ranges)
-    base = np.stack([rng.uniform(*ranges[n], size=(cfg.n_platoons, n_f)) for n in PARAM_NAMES], axis=-1)
+    base = np.stack(
+        [rng.uniform(*ranges[n], size=(cfg.n_platoons, n_f)) for n in PARAM_NAMES], axis=-1
+    )
     t = cfg.dt * np.arange(steps)
     period = rng.uniform(*cfg.drift_period, size=(cfg.n_platoons, n_f, 1, 5))
     phase = rng.uniform(0, 2 * np.pi, size=(cfg.n_platoons, n_f, 1, 5))
@@ -118,19 +126,27 @@ def generate_platoons(cfg: SyntheticConfig | None = None, **overrides) -> LoadRe
     v_f = v_start[:, 1:]
     ratio = np.clip(1 - (v_f / p0[..., 0]) ** 4, 0.05, 1.0)
     s_eq = (p0[..., 4] + v_f * p0[..., 1]) / np.sqrt(ratio)
-    spacing = np.concatenate([np.zeros((cfg.n_platoons, 1)), np.cumsum(s_eq + cfg.vehicle_length, axis=1)], axis=1)
+    spacing = np.concatenate(
+        [np.zeros((cfg.n_platoons, 1)), np.cumsum(s_eq + cfg.vehicle_length, axis=1)], axis=1
+    )
     x_start = x_leader[:, :1] - spacing
 
     length = np.full((cfg.n_platoons, cfg.n_vehicles), cfg.vehicle_length)
     as_t = lambda arr: torch.as_tensor(arr, dtype=torch.float64)  # noqa: E731
     with torch.no_grad():
         initial = PlatoonState(
-            x=as_t(x_start), v=as_t(v_start), a=torch.zeros(cfg.n_platoons, cfg.n_vehicles, dtype=torch.float64),
+            x=as_t(x_start),
+            v=as_t(v_start),
+            a=torch.zeros(cfg.n_platoons, cfg.n_vehicles, dtype=torch.float64),
             length=as_t(length),
         )
         traj = rollout(
-            idm_accel_fn(as_t(params)), initial, as_t(x_leader[:, 1:]), as_t(v_leader[:, 1:]),
-            as_t(a_leader[:, 1:]), cfg.dt,
+            idm_accel_fn(as_t(params)),
+            initial,
+            as_t(x_leader[:, 1:]),
+            as_t(v_leader[:, 1:]),
+            as_t(a_leader[:, 1:]),
+            cfg.dt,
         )
     x = np.concatenate([x_start[..., None], traj.x.numpy()], axis=-1)
     v = np.concatenate([v_start[..., None], traj.v.numpy()], axis=-1)
@@ -150,7 +166,9 @@ def generate_platoons(cfg: SyntheticConfig | None = None, **overrides) -> LoadRe
         Platoon(
             platoon_id=f"synthetic-{cfg.seed}-{k:04d}",
             vehicle_ids=tuple(f"synthetic-{cfg.seed}-{k:04d}:{j}" for j in range(cfg.n_vehicles)),
-            x=x[k], v=v[k], a=a[k],
+            x=x[k],
+            v=v[k],
+            a=a[k],
             length=length[k],
             dt=cfg.dt,
             source="synthetic",

@@ -69,7 +69,9 @@ class WindowBatch:
     def initial_state(self) -> PlatoonState:
         """State of all vehicles at the prediction time t (step P - 1), tensors (B, n)."""
         t = self.history - 1
-        return PlatoonState(x=self.x[..., t], v=self.v[..., t], a=self.a[..., t], length=self.length)
+        return PlatoonState(
+            x=self.x[..., t], v=self.v[..., t], a=self.a[..., t], length=self.length
+        )
 
     def leader_future(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """The front vehicle's true x, v, a over the future steps, each (B, F)."""
@@ -97,6 +99,7 @@ class WindowSet:
         platoon_ids: (n_platoons,) names.
         window_platoon, window_first, window_n, window_start: per window, the platoon, its
             first vehicle, its number of vehicles and its start step, (W,).
+        n_short_platoons: platoons too short for one window (they have none).
     """
 
     history: int
@@ -113,6 +116,7 @@ class WindowSet:
     window_first: np.ndarray
     window_n: np.ndarray
     window_start: np.ndarray
+    n_short_platoons: int = 0
 
     def __len__(self) -> int:
         return int(len(self.window_start))
@@ -127,7 +131,9 @@ class WindowSet:
         indices = np.asarray(indices, dtype=np.int64)
         n = np.unique(self.window_n[indices])
         if len(n) != 1:
-            raise ValueError(f"a batch mixes windows of {list(n)} vehicles; use WindowSet.batches()")
+            raise ValueError(
+                f"a batch mixes windows of {list(n)} vehicles; use WindowSet.batches()"
+            )
         n = int(n[0])
         vehicles = self.window_first[indices, None] + np.arange(n)  # (B, n)
         plat = self.window_platoon[indices, None]
@@ -137,8 +143,11 @@ class WindowSet:
         x = x - x[:, -1:, self.history - 1 : self.history]
         as_t = lambda arr: torch.from_numpy(np.ascontiguousarray(arr, dtype=np.float32))  # noqa: E731
         return WindowBatch(
-            x=as_t(x), v=as_t(self.v[flat]), a=as_t(self.a[flat]),
-            length=as_t(self.lengths[plat, vehicles]), history=self.history,
+            x=as_t(x),
+            v=as_t(self.v[flat]),
+            a=as_t(self.a[flat]),
+            length=as_t(self.lengths[plat, vehicles]),
+            history=self.history,
             index=torch.from_numpy(indices),
         )
 
@@ -181,6 +190,7 @@ class WindowSet:
         for name in ("history", "future"):
             fields[name] = int(fields[name])
         fields["dt"] = float(fields["dt"])
+        fields["n_short_platoons"] = int(fields.get("n_short_platoons", 0))
         fields["kind"] = str(fields["kind"])
         return cls(**fields)
 
@@ -191,6 +201,7 @@ def make_windows(
     future: int = 50,
     stride: int = 1,
     kind: WindowKind = "pair",
+    short: str = "skip",
 ) -> WindowSet:
     """Index every window of ``history + future`` steps starting every ``stride`` steps.
 
@@ -200,14 +211,21 @@ def make_windows(
         future: F, steps to predict.
         stride: steps between window starts.
         kind: ``"pair"`` (one window per follower) or ``"platoon"`` (all vehicles).
+        short: platoons shorter than P + F steps are counted in ``n_short_platoons`` and
+            give no window (``"skip"``), or raise :class:`DataError` (``"error"``).
 
     Raises:
-        DataError: when no platoon is long enough for a single window.
+        DataError: when no platoon is long enough for a single window, or for the first
+            short one with ``short="error"``.
     """
+    if short not in ("skip", "error"):
+        raise ValueError(f"short must be 'skip' or 'error', got {short!r}")
     if kind not in ("pair", "platoon"):
         raise ValueError(f"window kind must be 'pair' or 'platoon', got {kind!r}")
     if history < 1 or future < 1 or stride < 1:
-        raise ValueError(f"history ({history}), future ({future}) and stride ({stride}) must be >= 1")
+        raise ValueError(
+            f"history ({history}), future ({future}) and stride ({stride}) must be >= 1"
+        )
     if not platoons:
         raise DataError("windows", "no platoons to cut windows from")
     dts = {round(p.dt, 9) for p in platoons}
@@ -217,7 +235,7 @@ def make_windows(
     max_n = max(p.n_vehicles for p in platoons)
     series_start = np.full((len(platoons), max_n), -1, dtype=np.int64)
     lengths = np.zeros((len(platoons), max_n))
-    offset = 0
+    offset, n_short = 0, 0
     xs, vs, as_ = [], [], []
     w_platoon, w_first, w_n, w_start = [], [], [], []
     for k, p in enumerate(platoons):
@@ -227,7 +245,14 @@ def make_windows(
         xs.append(p.x.ravel())
         vs.append(p.v.ravel())
         as_.append(p.a.ravel())
-        if p.n_steps < span or p.n_vehicles < 2:
+        if p.n_steps < span:
+            if short == "error":
+                raise DataError(
+                    p.where, f"platoon has {p.n_steps} steps, shorter than P + F = {span}"
+                )
+            n_short += 1
+            continue
+        if p.n_vehicles < 2:
             continue
         starts = np.arange(0, p.n_steps - span + 1, stride)
         firsts = np.arange(p.n_vehicles - 1) if kind == "pair" else np.zeros(1, dtype=np.int64)
@@ -240,17 +265,27 @@ def make_windows(
     if not w_start:
         longest = max(p.n_steps for p in platoons)
         raise DataError(
-            "windows", f"no platoon has the {span} steps one window needs (P = {history} + F = "
-            f"{future}); the longest has {longest}"
+            "windows",
+            f"no platoon has the {span} steps one window needs (P = {history} + F = "
+            f"{future}); the longest has {longest}",
         )
     cat = lambda parts: np.concatenate(parts).astype(np.int64)  # noqa: E731
     return WindowSet(
-        history=history, future=future, kind=kind, dt=float(platoons[0].dt),
-        x=np.concatenate(xs), v=np.concatenate(vs), a=np.concatenate(as_),
-        series_start=series_start, lengths=lengths,
+        history=history,
+        future=future,
+        kind=kind,
+        dt=float(platoons[0].dt),
+        x=np.concatenate(xs),
+        v=np.concatenate(vs),
+        a=np.concatenate(as_),
+        series_start=series_start,
+        lengths=lengths,
         platoon_ids=np.array([p.platoon_id for p in platoons]),
-        window_platoon=cat(w_platoon), window_first=cat(w_first), window_n=cat(w_n),
+        window_platoon=cat(w_platoon),
+        window_first=cat(w_first),
+        window_n=cat(w_n),
         window_start=cat(w_start),
+        n_short_platoons=n_short,
     )
 
 
@@ -268,7 +303,9 @@ class Normalizer:
     @classmethod
     def fit(cls, platoons: Sequence[Platoon]) -> Normalizer:
         """Statistics over every follower step of the (training) platoons."""
-        feats = np.concatenate([p.features().reshape(-1, len(FEATURES)) for p in platoons if p.n_vehicles > 1])
+        feats = np.concatenate(
+            [p.features().reshape(-1, len(FEATURES)) for p in platoons if p.n_vehicles > 1]
+        )
         std = feats.std(axis=0)
         if (std < 1e-8).any():
             flat = [FEATURES[i] for i in np.flatnonzero(std < 1e-8)]
@@ -287,5 +324,7 @@ class Normalizer:
     @classmethod
     def from_dict(cls, d: dict) -> Normalizer:
         if list(d["features"]) != list(FEATURES):
-            raise DataError("normalizer", f"saved for features {d['features']}, expected {list(FEATURES)}")
+            raise DataError(
+                "normalizer", f"saved for features {d['features']}, expected {list(FEATURES)}"
+            )
         return cls(mean=np.asarray(d["mean"]), std=np.asarray(d["std"]))

@@ -36,5 +36,11 @@ def evaluate_predictor(
         batch = windows.gather(index)
         pred = model(batch)
         true_v, true_gap = batch.future_truth()
-        acc.update(pred.speed, true_v, pred.gap, true_gap, follower_positions(windows, index, true_v.shape[1]))
+        acc.update(
+            pred.speed,
+            true_v,
+            pred.gap,
+            true_gap,
+            follower_positions(windows, index, true_v.shape[1]),
+        )
     return acc

@@ -69,7 +69,11 @@ class ErrorAccumulator:
         for q, pred, true in (("speed", pred_speed, true_speed), ("gap", pred_gap, true_gap)):
             err = (pred - true).detach().double()
             sq = (err**2).reshape(-1, self.future).numpy()
-            rel = (err.abs() / true.detach().double().abs().clamp(min=MAPE_FLOOR[q])).reshape(-1, self.future).numpy()
+            rel = (
+                (err.abs() / true.detach().double().abs().clamp(min=MAPE_FLOOR[q]))
+                .reshape(-1, self.future)
+                .numpy()
+            )
             np.add.at(self.sse[q], flat_pos, sq)
             np.add.at(self.sape[q], flat_pos, rel)
         np.add.at(self.count, flat_pos, np.ones((len(flat_pos), self.future)))
@@ -87,7 +91,9 @@ class ErrorAccumulator:
         sse, _, count = self._select(position)
         return np.sqrt(sse[quantity] / np.maximum(count, 1))
 
-    def summary(self, horizons: Sequence[int] = HORIZONS, position: int | None = None) -> dict[str, dict[int, float]]:
+    def summary(
+        self, horizons: Sequence[int] = HORIZONS, position: int | None = None
+    ) -> dict[str, dict[int, float]]:
         """``{metric: {h: value}}`` with metrics ``speed_rmse, speed_final, speed_mape,
         gap_rmse, gap_final, gap_mape`` for every horizon h <= F (all positions pooled,
         or one ``position``)."""
@@ -96,9 +102,21 @@ class ErrorAccumulator:
         out: dict[str, dict[int, float]] = {}
         for q in QUANTITIES:
             cum_sse, cum_sape = np.cumsum(sse[q]), np.cumsum(sape[q])
-            out[f"{q}_rmse"] = {h: float(np.sqrt(cum_sse[h - 1] / cum_count[h - 1])) for h in horizons if h <= self.future}
-            out[f"{q}_final"] = {h: float(np.sqrt(sse[q][h - 1] / count[h - 1])) for h in horizons if h <= self.future}
-            out[f"{q}_mape"] = {h: float(100 * cum_sape[h - 1] / cum_count[h - 1]) for h in horizons if h <= self.future}
+            out[f"{q}_rmse"] = {
+                h: float(np.sqrt(cum_sse[h - 1] / cum_count[h - 1]))
+                for h in horizons
+                if h <= self.future
+            }
+            out[f"{q}_final"] = {
+                h: float(np.sqrt(sse[q][h - 1] / count[h - 1]))
+                for h in horizons
+                if h <= self.future
+            }
+            out[f"{q}_mape"] = {
+                h: float(100 * cum_sape[h - 1] / cum_count[h - 1])
+                for h in horizons
+                if h <= self.future
+            }
         return out
 
     @property

@@ -9,22 +9,34 @@ from pathlib import Path
 
 import pandas as pd
 
-from cpidlm.evaluation.metrics import ErrorAccumulator, HORIZONS, MAPE_FLOOR
+from cpidlm.evaluation.metrics import HORIZONS, MAPE_FLOOR, ErrorAccumulator
 
 
 def git_revision(cwd: str | Path | None = None) -> str:
     """The current git commit (with ``-dirty`` when the tree has changes), or ``unknown``."""
     try:
-        rev = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=cwd, capture_output=True,
-                             text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=cwd,
-                               capture_output=True, text=True, check=True).stdout.strip()
+        rev = subprocess.run(
+            ["git", "rev-parse", "--short=12", "HEAD"],
+            cwd=cwd,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=cwd,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
         return rev + ("-dirty" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
 
 
-def horizon_table(results: Mapping[str, ErrorAccumulator], metric: str, horizons: Sequence[int] = HORIZONS) -> pd.DataFrame:
+def horizon_table(
+    results: Mapping[str, ErrorAccumulator], metric: str, horizons: Sequence[int] = HORIZONS
+) -> pd.DataFrame:
     """Rows: models; columns: horizons; values: ``metric`` (e.g. ``speed_rmse``)."""
     rows = {}
     for name, acc in results.items():
@@ -37,7 +49,11 @@ def horizon_table(results: Mapping[str, ErrorAccumulator], metric: str, horizons
 def position_table(acc: ErrorAccumulator, metric: str, horizon: int) -> pd.DataFrame:
     """Rows: follower positions; one column: ``metric`` at ``horizon``."""
     return pd.DataFrame(
-        {f"{metric} h={horizon}": {p: acc.summary([horizon], position=p)[metric][horizon] for p in acc.positions}}
+        {
+            f"{metric} h={horizon}": {
+                p: acc.summary([horizon], position=p)[metric][horizon] for p in acc.positions
+            }
+        }
     )
 
 
@@ -52,7 +68,9 @@ def to_markdown(df: pd.DataFrame, digits: int = 3) -> str:
     return "\n".join(lines)
 
 
-def provenance(config_text: str, data_fingerprint: str, extra: Mapping[str, str] | None = None) -> str:
+def provenance(
+    config_text: str, data_fingerprint: str, extra: Mapping[str, str] | None = None
+) -> str:
     lines = [
         f"- command: `{' '.join(sys.argv)}`",
         f"- git revision: `{git_revision()}`",
@@ -60,7 +78,16 @@ def provenance(config_text: str, data_fingerprint: str, extra: Mapping[str, str]
         f"- MAPE floor: {MAPE_FLOOR['speed']} m/s for speed, {MAPE_FLOOR['gap']} m for gap",
     ]
     lines += [f"- {k}: {v}" for k, v in (extra or {}).items()]
-    lines += ["", "<details><summary>config</summary>", "", "```yaml", config_text.strip(), "```", "", "</details>"]
+    lines += [
+        "",
+        "<details><summary>config</summary>",
+        "",
+        "```yaml",
+        config_text.strip(),
+        "```",
+        "",
+        "</details>",
+    ]
     return "\n".join(lines)
 
 

@@ -21,9 +21,13 @@ from cpidlm.models.base import Predictor
 def build_model(model_cfg: dict[str, Any], dt: float, normalizer: Normalizer | None) -> Predictor:
     """Instantiate ``model.net`` with the dataset's step and the training statistics."""
     # partial, then call: Hydra would turn the Normalizer dataclass into a config node
-    model = instantiate(model_cfg["net"], _partial_=True, _convert_="all")(dt=dt, normalizer=normalizer)
+    model = instantiate(model_cfg["net"], _partial_=True, _convert_="all")(
+        dt=dt, normalizer=normalizer
+    )
     if not isinstance(model, Predictor):
-        raise TypeError(f"model.net._target_ must build a cpidlm Predictor, got {type(model).__name__}")
+        raise TypeError(
+            f"model.net._target_ must build a cpidlm Predictor, got {type(model).__name__}"
+        )
     return model
 
 
@@ -36,7 +40,9 @@ def find_run(run: str | Path, runs_root: str | Path) -> Path:
         return path
     candidates = sorted(Path(runs_root).glob("*/checkpoint.pt"), key=lambda p: p.stat().st_mtime)
     if not candidates:
-        raise DataError(runs_root, "no trained run found: run `python train.py` first, or pass run=<folder>")
+        raise DataError(
+            runs_root, "no trained run found: run `python train.py` first, or pass run=<folder>"
+        )
     return candidates[-1].parent
 
 

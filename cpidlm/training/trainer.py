@@ -111,7 +111,9 @@ def fit(
             keep[rng.choice(len(train_windows), cfg.max_train_windows, replace=False)] = True
             epoch_windows = train_windows.subset(keep)
         losses = []
-        batches = list(epoch_windows.batches(cfg.batch_size, shuffle=True, seed=seed * 1000 + epoch))
+        batches = list(
+            epoch_windows.batches(cfg.batch_size, shuffle=True, seed=seed * 1000 + epoch)
+        )
         for index in tqdm(batches, desc=f"epoch {epoch}", leave=False, disable=None):
             batch = epoch_windows.gather(index)
             loss, parts = loss_fn(model, batch, cfg.gap_weight)
@@ -130,14 +132,33 @@ def fit(
         writer.add_scalar("loss/train", train_loss, epoch)
         writer.add_scalar(f"val/speed_rmse_h{cfg.future}", val_v, epoch)
         writer.add_scalar(f"val/gap_rmse_h{cfg.future}", val_gap, epoch)
-        history.append({"epoch": epoch, "train_loss": train_loss, "val_speed_rmse": val_v, "val_gap_rmse": val_gap})
-        log.info("epoch %d: train loss %.4f, val speed RMSE %.3f m/s, gap RMSE %.3f m (h=%d)",
-                 epoch, train_loss, val_v, val_gap, cfg.future)
+        history.append(
+            {
+                "epoch": epoch,
+                "train_loss": train_loss,
+                "val_speed_rmse": val_v,
+                "val_gap_rmse": val_gap,
+            }
+        )
+        log.info(
+            "epoch %d: train loss %.4f, val speed RMSE %.3f m/s, gap RMSE %.3f m (h=%d)",
+            epoch,
+            train_loss,
+            val_v,
+            val_gap,
+            cfg.future,
+        )
         if val_score < best:
             best, best_epoch, stale = val_score, epoch, 0
-            save_checkpoint(ckpt_path, {"model_state": model.state_dict(), "epoch": epoch,
-                                        "val": {"speed_rmse": val_v, "gap_rmse": val_gap},
-                                        **(checkpoint_extra or {})})
+            save_checkpoint(
+                ckpt_path,
+                {
+                    "model_state": model.state_dict(),
+                    "epoch": epoch,
+                    "val": {"speed_rmse": val_v, "gap_rmse": val_gap},
+                    **(checkpoint_extra or {}),
+                },
+            )
         else:
             stale += 1
             if stale >= cfg.patience:
@@ -146,8 +167,12 @@ def fit(
     writer.close()
     elapsed = time.perf_counter() - started
     result = {
-        "epochs_run": len(history), "best_epoch": best_epoch, "history": history,
-        "wall_time_s": elapsed, "train_windows_per_s": seen / elapsed, "checkpoint": str(ckpt_path),
+        "epochs_run": len(history),
+        "best_epoch": best_epoch,
+        "history": history,
+        "wall_time_s": elapsed,
+        "train_windows_per_s": seen / elapsed,
+        "checkpoint": str(ckpt_path),
     }
     (run_dir / "train_summary.json").write_text(json.dumps(result, indent=1))
     return result

@@ -7,7 +7,11 @@ from cpidlm.data.errors import DataError
 SYNTH = {
     "name": "synthetic",
     "history": 50,
-    "loader": {"_target_": "cpidlm.data.synthetic.generate_platoons", "n_platoons": 10, "duration": 20.0},
+    "loader": {
+        "_target_": "cpidlm.data.synthetic.generate_platoons",
+        "n_platoons": 10,
+        "duration": 20.0,
+    },
     "split": {"method": "groups", "fractions": [0.6, 0.2, 0.2], "seed": 0},
 }
 
@@ -19,10 +23,14 @@ def test_cache_hit_gives_the_same_data(tmp_path):
     w1 = first.windows("train", 50, 5)
     second = prepare_data(SYNTH, cache_root=tmp_path)
     assert second.fingerprint == first.fingerprint
-    assert [p.platoon_id for p in second.splits["test"]] == [p.platoon_id for p in first.splits["test"]]
+    assert [p.platoon_id for p in second.splits["test"]] == [
+        p.platoon_id for p in first.splits["test"]
+    ]
     w2 = second.windows("train", 50, 5)
     assert (entries[0] / "windows-train-pair-P50-F50-s5.npz").exists()
-    np.testing.assert_allclose(w1.gather(np.arange(10)).v.numpy(), w2.gather(np.arange(10)).v.numpy())
+    np.testing.assert_allclose(
+        w1.gather(np.arange(10)).v.numpy(), w2.gather(np.arange(10)).v.numpy()
+    )
     np.testing.assert_allclose(first.normalizer.mean, second.normalizer.mean)
 
 
@@ -42,6 +50,32 @@ def test_normaliser_comes_from_training_split_only(tmp_path):
 
 
 def test_missing_data_root_says_what_to_do(tmp_path):
-    cfg = {**SYNTH, "loader": {"_target_": "cpidlm.data.readers.read_wide_platoons", "path": str(tmp_path / "nope")}}
+    cfg = {
+        **SYNTH,
+        "loader": {
+            "_target_": "cpidlm.data.readers.read_wide_platoons",
+            "path": str(tmp_path / "nope"),
+        },
+    }
     with pytest.raises(DataError, match="CPIDLM_DATA"):
         prepare_data(cfg)
+
+
+def test_cache_keeps_scalar_metadata(tmp_path, data_root):
+    from tests.conftest import require_folder
+
+    cfg = {
+        "name": "pairs",
+        "history": 50,
+        "loader": {
+            "_target_": "cpidlm.data.readers.read_pair_manifest",
+            "path": str(require_folder(data_root, "ngsim-i80-pairs")),
+        },
+        "split": {"method": "groups", "seed": 0},
+    }
+    first = prepare_data(cfg, cache_root=tmp_path)
+    second = prepare_data(cfg, cache_root=tmp_path)
+    p1, p2 = first.splits["test"][0], second.splits["test"][0]
+    assert p1.platoon_id == p2.platoon_id
+    assert p2.meta["split"] == p1.meta["split"] and p2.meta["lane"] == p1.meta["lane"]
+    np.testing.assert_allclose(p1.v, p2.v)

@@ -29,11 +29,20 @@ def _frame():
     [
         (lambda df: df.drop(columns=["v"]), "missing column"),
         (lambda df: df.assign(x=df["x"].where(df.index != 4)), "'x' has NaN"),
-        (lambda df: df.assign(v=df["v"].astype(object).where(df.index != 2, "fast")), "non-numbers"),
+        (
+            lambda df: df.assign(v=df["v"].astype(object).where(df.index != 2, "fast")),
+            "non-numbers",
+        ),
         (lambda df: df.drop(index=[5]), "not dt"),
         (lambda df: pd.concat([df, df.iloc[[3]]]), "duplicate frame"),
-        (lambda df: df.assign(x=np.where(df["position"] == 2, df["x"] + 30.0, df["x"])), "negative net gap"),
-        (lambda df: df.assign(t=np.where(df["position"] == 1, df["t"] + 0.1, df["t"])), "same time steps"),
+        (
+            lambda df: df.assign(x=np.where(df["position"] == 2, df["x"] + 30.0, df["x"])),
+            "negative net gap",
+        ),
+        (
+            lambda df: df.assign(t=np.where(df["position"] == 1, df["t"] + 0.1, df["t"])),
+            "same time steps",
+        ),
     ],
 )
 def test_bad_input_is_one_line_naming_the_file(tmp_path, mutate, message):

@@ -55,7 +55,9 @@ def test_validate_names_the_problem(mutate, message):
     p = make_platoon()
     fields = {"x": p.x.copy(), "v": p.v.copy(), "a": p.a.copy()}
     mutate(fields)
-    bad = Platoon("bad", p.vehicle_ids, fields["x"], fields["v"], fields["a"], p.length, source="f.csv")
+    bad = Platoon(
+        "bad", p.vehicle_ids, fields["x"], fields["v"], fields["a"], p.length, source="f.csv"
+    )
     with pytest.raises(DataError, match=message) as err:
         bad.validate()
     assert str(err.value).startswith("f.csv")

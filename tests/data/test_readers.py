@@ -23,7 +23,11 @@ def test_wide_platoon_reader_reads_front_to_back(tmp_path):
     _wide_frame().to_csv(tmp_path / "p.csv", index=False)
     result = read_wide_platoons(tmp_path)
     (p,) = result.platoons
-    assert p.vehicle_ids == ("ngsim-i80-platoons:101", "ngsim-i80-platoons:102", "ngsim-i80-platoons:103")
+    assert p.vehicle_ids == (
+        "ngsim-i80-platoons:101",
+        "ngsim-i80-platoons:102",
+        "ngsim-i80-platoons:103",
+    )
     np.testing.assert_allclose(p.gap, 20.0 - 4.5)
     assert any("4.5 m" in n for n in result.report.notes)
 
@@ -63,12 +67,31 @@ def _pair_folder(tmp_path, units="ft", scale=1 / FOOT, leader_length=14.0, spaci
     x_l = 200 * scale + v * (t - 10)
     x_f = x_l - 25 * scale
     spacing_col = x_l - x_f - (leader_length if spacing == "net" else 0.0)
-    df = pd.DataFrame({"t": t, "x_follower": x_f, "v_follower": v, "a_follower": 0.0, "x_leader": x_l,
-                       "v_leader": v, "a_leader": 0.0, "leader_length": leader_length,
-                       "spacing": spacing_col, "dv": 0.0})
+    df = pd.DataFrame(
+        {
+            "t": t,
+            "x_follower": x_f,
+            "v_follower": v,
+            "a_follower": 0.0,
+            "x_leader": x_l,
+            "v_leader": v,
+            "a_leader": 0.0,
+            "leader_length": leader_length,
+            "spacing": spacing_col,
+            "dv": 0.0,
+        }
+    )
     df.to_csv(tmp_path / "pair1.csv", index=False)
-    pd.DataFrame({"src": ["per"], "follower": [2], "leader": [1], "units": [units], "path": ["sub/pair1.csv"],
-                  "lane": [3]}).to_csv(tmp_path / "manifest.csv", index=False)
+    pd.DataFrame(
+        {
+            "src": ["per"],
+            "follower": [2],
+            "leader": [1],
+            "units": [units],
+            "path": ["sub/pair1.csv"],
+            "lane": [3],
+        }
+    ).to_csv(tmp_path / "manifest.csv", index=False)
     return tmp_path
 
 
@@ -103,7 +126,9 @@ def test_pair_manifest_feet_declared_as_metres_is_caught(tmp_path):
 # -- the real folders ---------------------------------------------------------------------
 @pytest.mark.realdata
 def test_ngsim_i80_platoons_folder(data_root):
-    result = read_wide_platoons(require_folder(data_root, "ngsim-i80-platoons"), negative_gaps="trim", min_steps=100)
+    result = read_wide_platoons(
+        require_folder(data_root, "ngsim-i80-platoons"), negative_gaps="trim", min_steps=100
+    )
     assert len(result.platoons) == 75
     assert all(p.n_vehicles == 6 for p in result.platoons)
     assert len({v for p in result.platoons for v in p.vehicle_ids}) == 210
@@ -135,5 +160,9 @@ def test_openacc_folder_pairs_and_platoons(data_root):
         assert set(p.length) <= set(MAKE_LENGTHS_M.values())
     # chained gaps equal the pair files' spacings
     first = platoons.platoons[0]
-    pair = next(q for q in pairs.platoons if q.meta["run"] == first.meta["run"] and q.meta["follower_position"] == 2)
+    pair = next(
+        q
+        for q in pairs.platoons
+        if q.meta["run"] == first.meta["run"] and q.meta["follower_position"] == 2
+    )
     np.testing.assert_allclose(first.gap[0], pair.gap[0], atol=1e-9)

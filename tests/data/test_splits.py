@@ -1,15 +1,23 @@
-import numpy as np
 import pytest
 
 from cpidlm.data.errors import DataError
 from cpidlm.data.readers import read_wide_platoons
-from cpidlm.data.splits import check_disjoint, load_split, save_split, split_platoons, vehicle_groups
+from cpidlm.data.splits import (
+    check_disjoint,
+    load_split,
+    save_split,
+    split_platoons,
+    vehicle_groups,
+)
 from tests.conftest import make_platoon, require_folder
 
 
 def _chain(n=30):
     # platoon k shares a vehicle with k+1 for even k: groups of two platoons
-    return [make_platoon(2, pid=f"p{k}", ids=(f"v{k}", f"v{k + 1 if k % 2 == 0 else k + 100}")) for k in range(n)]
+    return [
+        make_platoon(2, pid=f"p{k}", ids=(f"v{k}", f"v{k + 1 if k % 2 == 0 else k + 100}"))
+        for k in range(n)
+    ]
 
 
 def test_groups_are_connected_components():
@@ -51,10 +59,16 @@ def test_saved_split_reloads(tmp_path):
 @pytest.mark.parametrize("seed", [0, 1, 2, 3, 4])
 @pytest.mark.parametrize("weight", ["groups", "steps"])
 def test_no_vehicle_in_two_splits_for_ngsim_i80_platoons(data_root, seed, weight):
-    platoons = read_wide_platoons(require_folder(data_root, "ngsim-i80-platoons"), negative_gaps="trim").platoons
+    platoons = read_wide_platoons(
+        require_folder(data_root, "ngsim-i80-platoons"), negative_gaps="trim"
+    ).platoons
     split = split_platoons(platoons, seed=seed, weight=weight)
     ids = {name: {v for p in items for v in p.vehicle_ids} for name, items in split.items()}
-    assert not ids["train"] & ids["val"] and not ids["train"] & ids["test"] and not ids["val"] & ids["test"]
+    assert (
+        not ids["train"] & ids["val"]
+        and not ids["train"] & ids["test"]
+        and not ids["val"] & ids["test"]
+    )
     assert sum(len(v) for v in split.values()) == 75
     # the platoons really do share vehicles: a split by platoon would leak
     assert len({v for p in platoons for v in p.vehicle_ids}) < sum(p.n_vehicles for p in platoons)

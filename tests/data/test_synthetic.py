@@ -30,8 +30,12 @@ def test_heterogeneous_drifting_drivers_and_stop_and_go():
 
 
 def test_followers_obey_the_idm_up_to_noise():
-    p = generate_platoons(n_platoons=1, duration=30.0, seed=2, noise_x=0.0, noise_v=0.0, noise_a=0.0).platoons[0]
+    p = generate_platoons(
+        n_platoons=1, duration=30.0, seed=2, noise_x=0.0, noise_v=0.0, noise_a=0.0
+    ).platoons[0]
     # Euler: v[k+1] = v[k] + a[k] dt for the followers
-    np.testing.assert_allclose(p.v[1:, 1:], np.clip(p.v[1:, :-1] + p.a[1:, :-1] * p.dt, 0, None), atol=1e-9)
+    np.testing.assert_allclose(
+        p.v[1:, 1:], np.clip(p.v[1:, :-1] + p.a[1:, :-1] * p.dt, 0, None), atol=1e-9
+    )
     noisy = generate_platoons(n_platoons=1, duration=30.0, seed=2).platoons[0]
     assert 0.03 < np.std(noisy.v - p.v) < 0.07

@@ -28,7 +28,9 @@ def test_pair_window_count_and_content():
     batch = ws.gather([k])
     p = platoons[ws.window_platoon[k]]
     first, start = ws.window_first[k], ws.window_start[k]
-    np.testing.assert_allclose(batch.v[0].numpy(), p.v[first : first + 2, start : start + 80], rtol=1e-5)
+    np.testing.assert_allclose(
+        batch.v[0].numpy(), p.v[first : first + 2, start : start + 80], rtol=1e-5
+    )
     # positions are shifted so the follower is at 0 at the prediction time, gaps unchanged
     assert batch.x[0, 1, 49].item() == pytest.approx(0.0, abs=1e-5)
     _, gap = batch.future_truth()
@@ -79,3 +81,14 @@ def test_normalizer_uses_only_given_platoons():
 def test_constant_feature_is_reported():
     with pytest.raises(DataError, match="constant"):
         Normalizer.fit([make_platoon(3)])  # every feature constant
+
+
+def test_short_platoons_are_counted_or_refused():
+    platoons = [
+        make_platoon(3, steps=150, pid="long", accel=0.2),
+        make_platoon(3, steps=70, pid="short"),
+    ]
+    ws = make_windows(platoons, 50, 50, 5)
+    assert ws.n_short_platoons == 1 and set(ws.window_platoon) == {0}
+    with pytest.raises(DataError, match="short.*shorter than P \\+ F = 100"):
+        make_windows(platoons, 50, 50, 5, short="error")

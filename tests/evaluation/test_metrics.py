@@ -35,14 +35,24 @@ def test_accumulating_batches_equals_one_pass():
     parts = ErrorAccumulator(4)
     for chunk in (slice(0, 3), slice(3, 10)):
         t = torch.tensor(e[chunk])
-        parts.update(t + 10, torch.full_like(t, 10.0), t + 20, torch.full_like(t, 20.0), np.tile([1, 2], (t.shape[0], 1)))
+        parts.update(
+            t + 10,
+            torch.full_like(t, 10.0),
+            t + 20,
+            torch.full_like(t, 20.0),
+            np.tile([1, 2], (t.shape[0], 1)),
+        )
     assert whole.summary([4]) == parts.summary([4])
 
 
 def test_mape_floor_and_positions():
     # true speed 0.5 m/s is floored at 1 m/s: |0.5| / 1 = 50 %
-    acc = _acc_with([[[0.5, 0.5, 0.5, 0.5]], [[1.0, 1.0, 1.0, 1.0]]], [[[0.0] * 4]] * 2,
-                    true_v=[[[0.5] * 4], [[10.0] * 4]], positions=[[1], [3]])
+    acc = _acc_with(
+        [[[0.5, 0.5, 0.5, 0.5]], [[1.0, 1.0, 1.0, 1.0]]],
+        [[[0.0] * 4]] * 2,
+        true_v=[[[0.5] * 4], [[10.0] * 4]],
+        positions=[[1], [3]],
+    )
     assert acc.summary([4])["speed_mape"][4] == pytest.approx((50 + 10) / 2)
     assert acc.positions == [1, 3]
     assert acc.summary([4], position=3)["speed_rmse"][4] == pytest.approx(1.0)

@@ -12,7 +12,9 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def _run(args, cwd=REPO):
-    return subprocess.run([sys.executable, *args], cwd=cwd, capture_output=True, text=True, timeout=600)
+    return subprocess.run(
+        [sys.executable, *args], cwd=cwd, capture_output=True, text=True, timeout=600
+    )
 
 
 def test_default_config_composes_with_every_data_and_model_config():
@@ -21,7 +23,9 @@ def test_default_config_composes_with_every_data_and_model_config():
         assert cfg.data.name == "synthetic" and cfg.model.name == "lstm"
         for data in (REPO / "configs" / "data").glob("*.yaml"):
             for model in (REPO / "configs" / "model").glob("*.yaml"):
-                c = compose(config_name="config", overrides=[f"data={data.stem}", f"model={model.stem}"])
+                c = compose(
+                    config_name="config", overrides=[f"data={data.stem}", f"model={model.stem}"]
+                )
                 assert c.data.loader._target_ and c.model.net._target_
 
 
@@ -32,7 +36,13 @@ def test_train_then_evaluate_prints_the_table(tmp_path):
     train = _run(["train.py", "experiment=smoke", *common])
     assert train.returncode == 0, train.stderr[-2000:]
     (run_dir,) = runs.iterdir()
-    for name in ("checkpoint.pt", "split.json", "data_report.txt", "train_summary.json", ".hydra/config.yaml"):
+    for name in (
+        "checkpoint.pt",
+        "split.json",
+        "data_report.txt",
+        "train_summary.json",
+        ".hydra/config.yaml",
+    ):
         assert (run_dir / name).exists(), name
     split = json.loads((run_dir / "split.json").read_text())
     assert not set(split["train"]["vehicles"]) & set(split["test"]["vehicles"])
@@ -50,9 +60,19 @@ def test_train_then_evaluate_prints_the_table(tmp_path):
     assert "git revision" in md and "data fingerprint" in md and "command" in md
     assert (tables / "speed_rmse.csv").exists() and (tables / "gap_rmse_by_position.csv").exists()
 
-    platoon = _run(["evaluate.py", f"run={run_dir}", "eval.setting=platoon", "eval.horizons=[5,10,20]", *common])
+    platoon = _run(
+        [
+            "evaluate.py",
+            f"run={run_dir}",
+            "eval.setting=platoon",
+            "eval.horizons=[5,10,20]",
+            *common,
+        ]
+    )
     assert platoon.returncode == 0, platoon.stderr[-2000:]
-    pos = (run_dir / "eval" / "platoon-test" / "speed_rmse_by_position.csv").read_text().splitlines()
+    pos = (
+        (run_dir / "eval" / "platoon-test" / "speed_rmse_by_position.csv").read_text().splitlines()
+    )
     assert len(pos) == 6  # header + followers 1..5
 
 
@@ -62,7 +82,14 @@ def test_user_errors_are_one_line_with_exit_status_2(tmp_path):
     assert missing.stderr.strip().count("\n") == 0 and "no checkpoint.pt" in missing.stderr
     bad = tmp_path / "bad.csv"
     bad.write_text("platoon_id,vehicle_id,position,t,x,v\n")
-    train = _run(["train.py", "data=interchange", f"data.loader.path={bad}", f"paths.runs={tmp_path}/r",
-                  f"paths.cache={tmp_path}/c"])
+    train = _run(
+        [
+            "train.py",
+            "data=interchange",
+            f"data.loader.path={bad}",
+            f"paths.runs={tmp_path}/r",
+            f"paths.cache={tmp_path}/c",
+        ]
+    )
     assert train.returncode == 2
     assert "missing column" in train.stderr and "Traceback" not in train.stderr
