@@ -26,7 +26,7 @@ from cpidlm.evaluation.tables import (
 )
 from cpidlm.models.reference import ConstantAcceleration, ConstantSpeed
 from cpidlm.training.runs import build_model, find_run, load_run
-from cpidlm.training.trainer import TrainConfig, fit
+from cpidlm.training.trainer import TrainConfig, fit, save_checkpoint
 
 log = logging.getLogger("cpidlm")
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
@@ -72,13 +72,25 @@ def train_main(cfg: DictConfig) -> float | None:
         "data_fingerprint": data.fingerprint,
         "counts": counts,
     }
+    model.setup(data, run_dir)
     if not model.needs_training:
-        from cpidlm.training.trainer import save_checkpoint
-
-        save_checkpoint(run_dir / "checkpoint.pt", {"model_state": model.state_dict(), **extra})
-        log.info("%s needs no training; checkpoint written to %s", model_cfg["name"], run_dir)
+        tuned = model.tune(data)
+        save_checkpoint(
+            run_dir / "checkpoint.pt", {"model_state": model.state_dict(), "tuned": tuned, **extra}
+        )
+        log.info(
+            "%s needs no gradient training; checkpoint written to %s", model_cfg["name"], run_dir
+        )
         return None
     result = fit(model, data, train_cfg, run_dir, seed=int(cfg.seed), checkpoint_extra=extra)
+    # tune on validation from the best weights, and keep what it chose with them
+    ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=False)
+    model.load_state_dict(ckpt["model_state"])
+    tuned = model.tune(data)
+    if tuned:
+        ckpt.update(model_state=model.state_dict(), tuned=tuned)
+        save_checkpoint(run_dir / "checkpoint.pt", ckpt)
+        log.info("tuned on validation: %s", tuned)
     best = result["history"][result["best_epoch"]]
     log.info(
         "trained %s in %.1f s (%d epochs, %.0f windows/s); best val speed RMSE %.3f m/s, "

@@ -10,6 +10,3 @@ train:
   max_train_windows: 512
   max_val_windows: 256
   future: 20
-model:
-  net:
-    hidden: 16

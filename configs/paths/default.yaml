@@ -5,3 +5,6 @@ root: .
 data_root: ${oc.env:CPIDLM_DATA,${paths.root}/data/raw}
 cache: ${paths.root}/data/cache
 runs: ${paths.root}/outputs/runs
+# Official NGSIM files as `python -m cpidlm.data.fetch` leaves them: $CPIDLM_NGSIM if set,
+# else data/raw.
+ngsim_root: ${oc.env:CPIDLM_NGSIM,${paths.root}/data/raw}

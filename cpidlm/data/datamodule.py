@@ -115,8 +115,9 @@ def _source_fingerprint(loader_cfg: Mapping[str, Any]) -> str:
         if not Path(p).exists():
             raise DataError(
                 p,
-                "data not found: set paths.data_root=... or $CPIDLM_DATA, or fetch it "
-                "(python -m cpidlm.data.fetch)",
+                "data not found: check data.loader.path and the data roots ($CPIDLM_DATA or "
+                "paths.data_root, $CPIDLM_NGSIM or paths.ngsim_root), or fetch the official "
+                "files (python -m cpidlm.data.fetch)",
             )
     return fingerprint_files(paths) if paths else "no-files"
 

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -19,6 +21,9 @@ from torch import nn
 from cpidlm.data.platoon import FEATURES
 from cpidlm.data.windows import Normalizer, WindowBatch
 from cpidlm.physics.rollout import AccelerationFn, Trajectory, rollout
+
+if TYPE_CHECKING:  # the data module imports nothing from models; avoid a cycle at run time
+    from cpidlm.data.datamodule import PreparedData
 
 
 @dataclass
@@ -70,6 +75,20 @@ class Predictor(nn.Module, ABC):
     def normalise(self, features: torch.Tensor) -> torch.Tensor:
         """Standardise features (..., 5) with the training statistics."""
         return (features - self.feature_mean) / self.feature_std
+
+    def setup(self, data: PreparedData, run_dir: Path) -> None:
+        """Fit what comes from the training split without gradients (IDM calibration, the
+        causal matrix, ...) before gradient training; write artefacts into ``run_dir``.
+        Called once by ``train.py``; the default does nothing."""
+
+    def extra_loss(self, batch: WindowBatch, prediction: Prediction) -> torch.Tensor | None:
+        """A term added to the training loss (e.g. a physics loss); None for none."""
+        return None
+
+    def tune(self, data: PreparedData) -> dict[str, float]:
+        """Choose hyperparameters on the validation split after training (e.g. one fixed
+        gate value); returns what was chosen. The default chooses nothing."""
+        return {}
 
     @abstractmethod
     def acceleration_fn(self, batch: WindowBatch) -> tuple[AccelerationFn, dict[str, list]]:

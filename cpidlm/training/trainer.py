@@ -74,7 +74,13 @@ def loss_fn(model: Predictor, batch, gap_weight: float) -> tuple[torch.Tensor, d
     true_v, true_gap = batch.future_truth()
     mse_v = torch.mean((pred.speed - true_v) ** 2)
     mse_gap = torch.mean((pred.gap - true_gap) ** 2)
-    return mse_v + gap_weight * mse_gap, {"mse_speed": mse_v.item(), "mse_gap": mse_gap.item()}
+    loss = mse_v + gap_weight * mse_gap
+    parts = {"mse_speed": mse_v.item(), "mse_gap": mse_gap.item()}
+    extra = model.extra_loss(batch, pred)
+    if extra is not None:
+        loss = loss + extra
+        parts["extra"] = extra.item()
+    return loss, parts
 
 
 def fit(

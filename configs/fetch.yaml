@@ -1,0 +1,28 @@
+# Download official data files into data/raw/ (cpidlm.data.fetch).
+#
+#   python -m cpidlm.data.fetch                                  # NGSIM I-80 into data/raw
+#   python -m cpidlm.data.fetch dataset=ngsim_us101 dest=/big/disk/raw
+#   python -m cpidlm.data.fetch 'datasets.ngsim_i80.files.0.sha256=<hex>'   # pin a checksum
+#
+# Every dataset spec is a file in configs/fetch/ composed under `datasets.<name>`; add a
+# new one with a file there and a line in the defaults list below.
+defaults:
+  - fetch@datasets.ngsim_i80: ngsim_i80
+  - fetch@datasets.ngsim_us101: ngsim_us101
+  - override hydra/job_logging: none
+  - override hydra/hydra_logging: none
+  - _self_
+
+dataset: ngsim_i80   # key of `datasets` to fetch
+dest: data/raw       # root folder; relative paths are relative to the current directory
+force: false         # true: download again even if a verified file is present
+timeout: 60          # seconds without data before a connection counts as failed
+progress: true       # tqdm progress bar (shown on a terminal only)
+
+# A download command: no working-directory change, no outputs/ or .hydra/ folders.
+hydra:
+  job:
+    chdir: false
+  output_subdir: null
+  run:
+    dir: .

@@ -1,0 +1,12 @@
+# Ablation: module a only, CGAT-LSTM -> IDM parameters with SAM's causal matrix
+name: cpl_idm
+net:
+  _target_: cpidlm.models.hybrid.HybridPredictor
+  physics:
+    params: learned
+    future: 50
+    encoder: {kind: lstm, hidden_size: 64, layers: 1}
+    causal: sam
+    cgat: {embed_dim: 8, out_dim: 8, heads: 2, beta_init: 1.0}
+  data_branch: null
+  fusion: physics

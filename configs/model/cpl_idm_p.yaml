@@ -1,0 +1,12 @@
+# Ablation: CPL-IDM with SAM's matrix under a permutation of the variables
+name: cpl_idm_p
+net:
+  _target_: cpidlm.models.hybrid.HybridPredictor
+  physics:
+    params: learned
+    future: 50
+    encoder: {kind: lstm, hidden_size: 64, layers: 1}
+    causal: permuted
+    cgat: {embed_dim: 8, out_dim: 8, heads: 2, beta_init: 1.0}
+  data_branch: null
+  fusion: physics

@@ -1,0 +1,12 @@
+# Ablation: CGAT-Transformer -> IDM parameters
+name: cpt_idm
+net:
+  _target_: cpidlm.models.hybrid.HybridPredictor
+  physics:
+    params: learned
+    future: 50
+    encoder: {kind: transformer, hidden_size: 64, layers: 2, heads: 4}
+    causal: sam
+    cgat: {embed_dim: 8, out_dim: 8, heads: 2, beta_init: 1.0}
+  data_branch: null
+  fusion: physics

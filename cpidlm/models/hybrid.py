@@ -1,0 +1,314 @@
+"""One predictor, many models: CPIDLM, its baselines and its ablations are configurations.
+
+A :class:`HybridPredictor` has up to three parts, each optional:
+
+- a **physics branch**: IDM accelerations with parameters that are *learned* (a
+  :class:`~cpidlm.nn.parameter_network.ParameterNetwork`, optionally with a causal graph
+  attention layer fed by a SAM, random or permuted causal matrix) or *calibrated*
+  (DIRECT + SLSQP on the training split);
+- a **data branch**: a sequence model (LSTM, liquid network or Transformer) producing an
+  acceleration at each future step from the current predicted state;
+- a **fusion**: ``physics`` (k = 0), ``data`` (k = 1), ``gate`` (k from the adaptive LSTM
+  gate, eq. 13) or ``fixed`` (one k chosen on validation).
+
+Whatever the parts, the fused acceleration goes through the shared integrator
+(:func:`cpidlm.physics.rollout.rollout`), so speed, position and gap stay consistent and
+no model sees a follower's true future. ``physics_loss_weight > 0`` adds the physics loss
+of PIL-IDM / PIT-IDM: the mean squared difference between the data branch's
+acceleration and the calibrated IDM's acceleration in the same predicted state.
+
+Config map (``configs/model/*.yaml``): lstm, lnn, transformer (data only); idm
+(calibrated physics only); pl_idm, pt_idm, pn_idm (learned parameters, no graph);
+pil_idm, pit_idm (data + physics loss); cpl_idm, cpt_idm, cpl_idm_r, cpl_idm_p (learned
+parameters with CGAT); cpidlm, cpidlm_t, cpidlm_l, cpidlm_a (both branches fused).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from cpidlm.data.cache import fingerprint_config
+from cpidlm.data.datamodule import PreparedData
+from cpidlm.data.platoon import FEATURES
+from cpidlm.data.windows import Normalizer, WindowBatch
+from cpidlm.models.base import Prediction, Predictor
+from cpidlm.nn.gate import AdaptiveGate, fuse
+from cpidlm.nn.parameter_network import ParameterNetwork
+from cpidlm.nn.sequence import build_sequence_model
+from cpidlm.physics.idm import PARAM_NAMES, IDMBounds, idm_acceleration
+from cpidlm.physics.rollout import AccelerationFn, PlatoonState
+
+log = logging.getLogger(__name__)
+FUSIONS = ("physics", "data", "gate", "fixed")
+N_FEATURES = len(FEATURES)
+
+
+class DataBranch(nn.Module):
+    """Sequence model + head: acceleration (N,) at each step, ``max_accel tanh(.)``.
+
+    The head reads the sequence model's output joined to the current features, so the
+    branch reacts to the present state even when its recurrent state is slow (liquid).
+    """
+
+    def __init__(self, kind: str = "lstm", max_accel: float = 5.0, **kwargs) -> None:
+        super().__init__()
+        self.sequence = build_sequence_model(kind, N_FEATURES, **kwargs)
+        self.head = nn.Linear(self.sequence.output_size + N_FEATURES, 1)
+        self.max_accel = float(max_accel)
+
+    def encode(self, history: torch.Tensor):
+        return self.sequence.encode(history)
+
+    def step(self, x: torch.Tensor, state):
+        out, state = self.sequence.step(x, state)
+        return self.max_accel * torch.tanh(self.head(torch.cat([out, x], dim=-1)))[:, 0], state
+
+
+class HybridPredictor(Predictor):
+    """See the module docstring.
+
+    Args:
+        physics: None (no physics branch) or ``{"params": "learned"|"calibrated",
+            "future": F, "encoder": {...}, "causal": "sam"|"random"|"permuted"|None,
+            "cgat": {...}, "calibration": {...}, "sam": {...}}``.
+        data_branch: None or ``{"kind": "lstm"|"liquid"|"transformer", ...}``.
+        fusion: ``physics``, ``data``, ``gate`` or ``fixed``.
+        gate: settings of :class:`~cpidlm.nn.gate.AdaptiveGate` (``hidden_size``,
+            ``k_max``) for ``fusion="gate"``; ``k_max`` bounds the fixed k too.
+        fixed_k: initial k for ``fusion="fixed"`` (re-chosen on validation by :meth:`tune`).
+        physics_loss_weight: weight of the PIL/PIT physics loss (needs calibrated IDM
+            parameters, fitted in :meth:`setup`).
+        causal_seed: seed of the random / permuted causal matrices.
+        delta: IDM exponent.
+        dt, normalizer: see :class:`~cpidlm.models.base.Predictor`.
+    """
+
+    name = "hybrid"
+
+    def __init__(
+        self,
+        physics: dict | None = None,
+        data_branch: dict | None = None,
+        fusion: str = "physics",
+        gate: dict | None = None,
+        fixed_k: float = 0.2,
+        physics_loss_weight: float = 0.0,
+        causal_seed: int = 0,
+        delta: float = 4.0,
+        dt: float = 0.1,
+        normalizer: Normalizer | None = None,
+    ) -> None:
+        super().__init__(dt=dt, normalizer=normalizer)
+        if fusion not in FUSIONS:
+            raise ValueError(f"model.net.fusion must be one of {FUSIONS}, got {fusion!r}")
+        if fusion != "data" and physics is None:
+            raise ValueError(f"fusion={fusion!r} needs a physics branch (model.net.physics)")
+        if fusion != "physics" and data_branch is None:
+            raise ValueError(f"fusion={fusion!r} needs a data branch (model.net.data_branch)")
+        self.fusion, self.delta, self.causal_seed = fusion, float(delta), int(causal_seed)
+        self.physics_cfg = dict(physics or {})
+        self.physics_loss_weight = float(physics_loss_weight)
+        self.bounds = IDMBounds()
+        self.param_net: ParameterNetwork | None = None
+        mode = self.physics_cfg.get("params", "learned") if physics is not None else None
+        if mode not in (None, "learned", "calibrated"):
+            raise ValueError(
+                f"model.net.physics.params must be 'learned' or 'calibrated', got {mode!r}"
+            )
+        self.params_mode = mode
+        if mode == "learned":
+            cgat = self.physics_cfg.get("cgat") if self.physics_cfg.get("causal") else None
+            self.param_net = ParameterNetwork(
+                future=int(self.physics_cfg.get("future", 50)),
+                encoder=self.physics_cfg.get("encoder"),
+                cgat=cgat,
+                bounds=self.bounds,
+            )
+        # calibrated global IDM parameters: the physics of `idm` and the reference of the
+        # physics loss; the box midpoint until setup() calibrates on the training split
+        mid = 0.5 * (self.bounds.low() + self.bounds.high())
+        self.register_buffer("calibrated_params", mid.clone())
+        self.register_buffer("calibrated", torch.tensor(False))
+        self.data_branch = DataBranch(**data_branch) if data_branch is not None else None
+        gate = dict(gate or {})
+        self.k_max = float(gate.get("k_max", 0.4))
+        self.gate = AdaptiveGate(N_FEATURES, **gate) if fusion == "gate" else None
+        self.register_buffer("fixed_k", torch.tensor(float(min(fixed_k, self.k_max))))
+        self.needs_training = any(
+            p.requires_grad for p in self.parameters()
+        )  # the calibrated IDM has none
+
+    # -- setup on the training split ------------------------------------------------------
+    @property
+    def needs_calibration(self) -> bool:
+        return self.params_mode == "calibrated" or self.physics_loss_weight > 0
+
+    @property
+    def causal_kind(self) -> str | None:
+        return self.physics_cfg.get("causal") if self.param_net is not None else None
+
+    def setup(self, data: PreparedData, run_dir: Path) -> None:
+        if self.needs_calibration:
+            params = calibrated_parameters(data, self.physics_cfg.get("calibration", {}), run_dir)
+            self.calibrated_params.copy_(
+                torch.as_tensor(params, dtype=self.calibrated_params.dtype)
+            )
+            self.calibrated.fill_(True)
+        if self.causal_kind:
+            matrix = causal_matrix(
+                data, self.causal_kind, self.physics_cfg.get("sam", {}), self.causal_seed, run_dir
+            )
+            self.param_net.cgat.set_causal_matrix(torch.as_tensor(matrix, dtype=torch.float32))
+
+    # -- prediction -----------------------------------------------------------------------
+    def acceleration_fn(self, batch: WindowBatch) -> tuple[AccelerationFn, dict[str, list]]:
+        hist = self.normalise(batch.history_features())  # (B, m, P, 5)
+        b, m, p, _ = hist.shape
+        flat_hist = hist.reshape(b * m, p, N_FEATURES)
+        learned = None
+        if self.param_net is not None:
+            learned = self.param_net(flat_hist).view(b, m, -1, len(PARAM_NAMES))  # (B, m, F, 5)
+            if learned.shape[2] < batch.future:
+                raise ValueError(
+                    f"the parameter network emits {learned.shape[2]} steps; the batch asks for "
+                    f"{batch.future} (raise model.net.physics.future)"
+                )
+        data_state = self.data_branch.encode(flat_hist) if self.data_branch is not None else None
+        gate_state = self.gate.encode(flat_hist) if self.gate is not None else None
+        extras: dict[str, list] = {"k": [], "idm_params": [], "a_phys": [], "a_data": []}
+        states = {"data": data_state, "gate": gate_state}
+        need_phys = self.fusion != "data" or self.physics_loss_weight > 0
+
+        def accel(step: int, state: PlatoonState) -> torch.Tensor:
+            feats = state.features()  # (B, m, 5)
+            x_now = self.normalise(feats).reshape(b * m, N_FEATURES)
+            a_phys = a_data = None
+            if need_phys:
+                params = (
+                    learned[:, :, step]
+                    if learned is not None
+                    else self.calibrated_params.expand(b, m, -1)
+                )
+                a_phys = idm_acceleration(
+                    v=feats[..., 1],
+                    v_lead=feats[..., 0],
+                    gap=feats[..., 3],
+                    params=params,
+                    delta=self.delta,
+                )
+                extras["idm_params"].append(params)
+                extras["a_phys"].append(a_phys)
+            if self.data_branch is not None:
+                a_data, states["data"] = self.data_branch.step(x_now, states["data"])
+                a_data = a_data.view(b, m)
+                extras["a_data"].append(a_data)
+            if self.fusion == "physics":
+                return a_phys
+            if self.fusion == "data":
+                return a_data
+            if self.fusion == "gate":
+                k, states["gate"] = self.gate.step(x_now, states["gate"])
+                k = k.view(b, m)
+            else:
+                k = self.fixed_k.expand(b, m)
+            extras["k"].append(k)
+            return fuse(a_data, a_phys, k)
+
+        return accel, extras
+
+    def extra_loss(self, batch: WindowBatch, prediction: Prediction) -> torch.Tensor | None:
+        if self.physics_loss_weight <= 0:
+            return None
+        a_data, a_phys = prediction.extras["a_data"], prediction.extras["a_phys"]
+        return self.physics_loss_weight * torch.mean((a_data - a_phys.detach()) ** 2)
+
+    # -- validation tuning (cpidlm_a) -----------------------------------------------------
+    def tune(self, data: PreparedData) -> dict[str, float]:
+        if self.fusion != "fixed":
+            return {}
+        from cpidlm.evaluation.evaluate import evaluate_predictor  # evaluation imports models
+
+        future = int(self.param_net.future) if self.param_net is not None else 50
+        windows = data.windows("val", future, 5)
+        best_k, best_score = float(self.fixed_k), float("inf")
+        for k in np.linspace(0.0, self.k_max, 9):
+            self.fixed_k.fill_(float(k))
+            s = evaluate_predictor(self, windows, max_windows=4096).summary([future])
+            score = s["speed_rmse"][future] ** 2 + 0.1 * s["gap_rmse"][future] ** 2
+            if score < best_score:
+                best_k, best_score = float(k), score
+        self.fixed_k.fill_(best_k)
+        return {"fixed_k": best_k, "val_score": best_score}
+
+
+def _cache_file(run_dir: Path, name: str) -> Path:
+    run_dir.mkdir(parents=True, exist_ok=True)
+    return run_dir / name
+
+
+def calibrated_parameters(data: PreparedData, cfg: dict[str, Any], run_dir: Path) -> np.ndarray:
+    """Global IDM parameters (5,) calibrated on the training split (DIRECT + SLSQP), cached
+    in the data cache by fingerprint and written to ``run_dir/idm_calibration.json``."""
+    from cpidlm.physics.calibration import calibrate_idm, prepare_calibration_data
+
+    key = fingerprint_config(cfg)[:12]
+    cache = data.cache_dir / f"idm_calibration-{key}.json" if data.cache_dir else None
+    if cache is not None and cache.exists():
+        doc = json.loads(cache.read_text())
+    else:
+        cal_data = prepare_calibration_data(data.splits["train"], **cfg.get("data", {}))
+        result = calibrate_idm(cal_data, **cfg.get("optimiser", {}))
+        doc = result.to_dict()
+        if cache is not None:
+            cache.write_text(json.dumps(doc, indent=1))
+    _cache_file(run_dir, "idm_calibration.json").write_text(json.dumps(doc, indent=1))
+    params = np.array([doc["params"][n] for n in PARAM_NAMES], dtype=float)
+    log.info(
+        "calibrated IDM on the training split: %s",
+        dict(zip(PARAM_NAMES, params.round(3), strict=True)),
+    )
+    return params
+
+
+def causal_matrix(
+    data: PreparedData, kind: str, sam_cfg: dict[str, Any], seed: int, run_dir: Path
+) -> np.ndarray:
+    """The causal prior of the CGAT layer, (5, 5), ``A[j, i]`` = edge j -> i.
+
+    ``sam``: SAM on the training split (cached); ``permuted``: SAM's matrix with the
+    variables relabelled by a seeded permutation without fixed points (CPL-IDM-P);
+    ``random``: a seeded random matrix with SAM's number of edges and values (CPL-IDM-R).
+    """
+    from cpidlm.causal.discover import causal_matrix_for
+
+    sam = np.asarray(causal_matrix_for(data, sam_cfg, data.cache_dir).matrix, dtype=float)
+    rng = np.random.default_rng(seed)
+    n = sam.shape[0]
+    if kind == "sam":
+        out = sam
+    elif kind == "permuted":
+        while True:
+            perm = rng.permutation(n)
+            if (perm != np.arange(n)).all():
+                break
+        out = sam[np.ix_(perm, perm)]
+    elif kind == "random":
+        off = ~np.eye(n, dtype=bool)
+        values = sam[off]
+        out = np.zeros_like(sam)
+        out[off] = rng.permutation(values)
+    else:
+        raise ValueError(
+            f"model.net.physics.causal must be sam, random, permuted or null, got {kind!r}"
+        )
+    _cache_file(run_dir, f"causal_matrix_{kind}.json").write_text(
+        json.dumps({"features": list(FEATURES), "kind": kind, "matrix": out.tolist()}, indent=1)
+    )
+    return out

@@ -1,0 +1,137 @@
+"""Sequence models with one interface, so any of them can fill a slot of a predictor.
+
+Every :class:`SequenceModel` encodes a history ``(N, P, input_size)`` into a state, can
+advance that state by one future step from the current input ``(N, input_size)``, and
+summarises a state as a vector ``(N, output_size)``. The LSTM and the liquid network
+step recurrently; the Transformer encodes the history once (the paper removes its
+decoder) and each step reads that context together with the current input.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Any
+
+import torch
+from torch import nn
+
+from cpidlm.nn.liquid import LiquidStack
+
+
+class SequenceModel(nn.Module, ABC):
+    """Interface: :meth:`encode`, :meth:`step`, :meth:`summary`; attribute ``output_size``."""
+
+    output_size: int
+
+    @abstractmethod
+    def encode(self, sequence: torch.Tensor) -> Any:
+        """History (N, P, input_size) -> state."""
+
+    @abstractmethod
+    def step(self, x: torch.Tensor, state: Any) -> tuple[torch.Tensor, Any]:
+        """Current input (N, input_size) and state -> output (N, output_size), new state."""
+
+    @abstractmethod
+    def summary(self, state: Any) -> torch.Tensor:
+        """State -> (N, output_size)."""
+
+
+class LSTMSequence(SequenceModel):
+    """A (multi-layer) LSTM; the same weights encode the history and step the future."""
+
+    def __init__(self, input_size: int, hidden_size: int = 64, layers: int = 1) -> None:
+        super().__init__()
+        self.lstm = nn.LSTM(input_size, hidden_size, num_layers=layers, batch_first=True)
+        self.output_size = hidden_size
+
+    def encode(self, sequence: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        _, state = self.lstm(sequence)
+        return state
+
+    def step(self, x, state):
+        out, state = self.lstm(x[:, None], state)
+        return out[:, 0], state
+
+    def summary(self, state) -> torch.Tensor:
+        return state[0][-1]
+
+
+class LiquidSequence(SequenceModel):
+    """The liquid network of eq. 10-12 (:class:`~cpidlm.nn.liquid.LiquidStack`)."""
+
+    def __init__(
+        self, input_size: int, hidden_size: int = 64, layers: int = 2, dt: float = 0.1
+    ) -> None:
+        super().__init__()
+        self.stack = LiquidStack(input_size, hidden_size, layers, dt)
+        self.output_size = hidden_size
+
+    def encode(self, sequence: torch.Tensor) -> list[torch.Tensor]:
+        state = self.stack.initial_state(sequence.shape[0], sequence)
+        for t in range(sequence.shape[1]):
+            _, state = self.stack.step(sequence[:, t], state)
+        return state
+
+    def step(self, x, state):
+        return self.stack.step(x, state)
+
+    def summary(self, state) -> torch.Tensor:
+        return state[-1]
+
+
+class TransformerSequence(SequenceModel):
+    """Transformer encoder over the history (learned positions); the last token is the
+    context, and each future step maps [context, current input] through an MLP."""
+
+    def __init__(
+        self,
+        input_size: int,
+        hidden_size: int = 64,
+        layers: int = 2,
+        heads: int = 4,
+        max_len: int = 256,
+        dropout: float = 0.0,
+    ) -> None:
+        super().__init__()
+        self.embed = nn.Linear(input_size, hidden_size)
+        self.position = nn.Parameter(torch.zeros(max_len, hidden_size))
+        nn.init.normal_(self.position, std=0.02)
+        layer = nn.TransformerEncoderLayer(
+            hidden_size, heads, dim_feedforward=2 * hidden_size, dropout=dropout, batch_first=True
+        )
+        self.encoder = nn.TransformerEncoder(layer, layers, enable_nested_tensor=False)
+        self.step_mlp = nn.Sequential(
+            nn.Linear(hidden_size + input_size, hidden_size),
+            nn.Tanh(),
+            nn.Linear(hidden_size, hidden_size),
+        )
+        self.output_size = hidden_size
+
+    def encode(self, sequence: torch.Tensor) -> torch.Tensor:
+        p = sequence.shape[1]
+        if p > self.position.shape[0]:
+            raise ValueError(f"history of {p} steps is longer than the Transformer's max_len")
+        z = self.encoder(self.embed(sequence) + self.position[-p:])
+        return z[:, -1]
+
+    def step(self, x, context):
+        return torch.tanh(self.step_mlp(torch.cat([context, x], dim=-1))), context
+
+    def summary(self, context) -> torch.Tensor:
+        return context
+
+
+SEQUENCE_MODELS = {
+    "lstm": LSTMSequence,
+    "liquid": LiquidSequence,
+    "transformer": TransformerSequence,
+}
+
+
+def build_sequence_model(kind: str, input_size: int, **kwargs) -> SequenceModel:
+    """``kind`` in ``lstm``, ``liquid``, ``transformer``; kwargs go to its constructor."""
+    if kind not in SEQUENCE_MODELS:
+        raise ValueError(
+            f"unknown sequence model {kind!r}; choose one of {sorted(SEQUENCE_MODELS)}"
+        )
+    return SEQUENCE_MODELS[kind](input_size, **kwargs)

@@ -1,0 +1,95 @@
+"""Every model of the paper is a configuration of HybridPredictor: build each one from its
+config, run it on a tiny batch, take one optimiser step, check shapes and bounds."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from omegaconf import OmegaConf
+
+from cpidlm.data.synthetic import generate_platoons
+from cpidlm.data.windows import Normalizer, make_windows
+from cpidlm.models.hybrid import HybridPredictor
+from cpidlm.physics.idm import IDMBounds
+from cpidlm.training.runs import build_model
+from cpidlm.training.trainer import loss_fn
+
+MODEL_DIR = Path(__file__).resolve().parents[2] / "configs" / "model"
+PAPER_MODELS = [
+    "cpidlm",
+    "lstm", "lnn", "transformer", "idm", "pl_idm", "pt_idm", "pn_idm", "pil_idm", "pit_idm",
+    "cpl_idm", "cpt_idm", "cpl_idm_r", "cpl_idm_p", "cpidlm_t", "cpidlm_l", "cpidlm_a",
+]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def tiny():
+    platoons = generate_platoons(n_platoons=4, duration=12.0, seed=3).platoons
+    norm = Normalizer.fit(platoons)
+    pair = make_windows(platoons, history=50, future=20, stride=10, kind="pair")
+    platoon = make_windows(platoons, history=50, future=20, stride=10, kind="platoon")
+    return norm, pair.gather(np.arange(8)), platoon.gather(np.arange(3))
+
+
+def test_there_are_seventeen_paper_models():
+    assert len(PAPER_MODELS) == 17
+    assert {p.stem for p in MODEL_DIR.glob("*.yaml")} >= set(PAPER_MODELS)
+
+
+@pytest.mark.parametrize("name", PAPER_MODELS)
+def test_model_builds_runs_and_steps(name, tiny):
+    norm, pair_batch, platoon_batch = tiny
+    cfg = OmegaConf.to_container(OmegaConf.load(MODEL_DIR / f"{name}.yaml"))
+    torch.manual_seed(0)
+    model = build_model(cfg, dt=0.1, normalizer=norm)
+    assert isinstance(model, HybridPredictor)
+    bounds = IDMBounds()
+    for batch in (pair_batch, platoon_batch):
+        pred = model(batch)
+        b, n, f = batch.x.shape[0], batch.n_vehicles, batch.future
+        assert pred.trajectory.v.shape == (b, n, f) and pred.gap.shape == (b, n - 1, f)
+        assert torch.isfinite(pred.trajectory.x).all() and torch.isfinite(pred.trajectory.v).all()
+        assert (pred.speed >= 0).all()
+        if "idm_params" in pred.extras:
+            params = pred.extras["idm_params"]
+            assert params.shape == (b, n - 1, f, 5)
+            assert bounds.contains(params).all()
+        if model.fusion in ("gate", "fixed"):
+            k = pred.extras["k"]
+            assert k.shape == (b, n - 1, f) and (k >= 0).all() and (k <= model.k_max + 1e-7).all()
+        else:
+            assert "k" not in pred.extras
+    if not model.needs_training:
+        assert name == "idm" and not list(model.parameters())
+        return
+    optimiser = torch.optim.Adam(model.parameters(), lr=1e-2)
+    before = [p.detach().clone() for p in model.parameters()]
+    loss, parts = loss_fn(model, pair_batch, gap_weight=0.1)
+    assert torch.isfinite(loss)
+    optimiser.zero_grad()
+    loss.backward()
+    optimiser.step()
+    assert any(not torch.equal(a, p) for a, p in zip(before, model.parameters(), strict=True))
+    if model.physics_loss_weight > 0:
+        assert parts["extra"] > 0
+
+
+def test_time_varying_parameters_reach_the_physics(tiny):
+    norm, batch, _ = tiny
+    cfg = OmegaConf.to_container(OmegaConf.load(MODEL_DIR / "pl_idm.yaml"))
+    model = build_model(cfg, dt=0.1, normalizer=norm)
+    with torch.no_grad():
+        # T rises with the step
+        model.param_net.head.bias.view(-1, 5)[:, 1] = torch.linspace(-3, 3, 50)
+    params = model(batch).extras["idm_params"][..., 1]
+    assert (params[..., 1:] > params[..., :-1]).all()
+
+
+def test_inconsistent_configs_are_refused():
+    with pytest.raises(ValueError, match="needs a data branch"):
+        HybridPredictor(physics={"params": "learned"}, fusion="gate")
+    with pytest.raises(ValueError, match="needs a physics branch"):
+        HybridPredictor(data_branch={"kind": "lstm"}, fusion="physics")
+    with pytest.raises(ValueError, match="fusion"):
+        HybridPredictor(physics={"params": "learned"}, fusion="average")
