@@ -272,7 +272,7 @@ def calibrated_parameters(data: PreparedData, cfg: dict[str, Any], run_dir: Path
     params = np.array([doc["params"][n] for n in PARAM_NAMES], dtype=float)
     log.info(
         "calibrated IDM on the training split: %s",
-        dict(zip(PARAM_NAMES, params.round(3), strict=True)),
+        {n: round(float(v), 3) for n, v in zip(PARAM_NAMES, params, strict=True)},
     )
     return params
 

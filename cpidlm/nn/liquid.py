@@ -7,6 +7,7 @@ step of size ``dt`` per input; layer ``i > 1`` takes layer ``i - 1``'s new state
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 
@@ -23,8 +24,10 @@ class LiquidCell(nn.Module):
         self.hidden_size, self.dt = hidden_size, float(dt)
 
     def forward(self, x: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
-        target = torch.tanh(self.recurrent_map(h) + self.input_map(x))
-        return h + self.dt * (target - h)
+        # functional calls: this runs 100 times per prediction, module-call overhead adds up
+        drive = F.linear(x, self.input_map.weight, self.input_map.bias)
+        target = torch.tanh(torch.addmm(drive, h, self.recurrent_map.weight.T))
+        return torch.lerp(h, target, self.dt)
 
 
 class LiquidStack(nn.Module):

@@ -37,23 +37,38 @@ class SequenceModel(nn.Module, ABC):
 
 
 class LSTMSequence(SequenceModel):
-    """A (multi-layer) LSTM; the same weights encode the history and step the future."""
+    """A (multi-layer) LSTM; the same weights encode the history and step the future.
+
+    The history goes through one fused ``nn.LSTM`` call; future steps go through
+    ``nn.LSTMCell`` modules that share the LSTM's parameters (a per-step ``nn.LSTM`` call
+    costs several times more on a CPU).
+    """
 
     def __init__(self, input_size: int, hidden_size: int = 64, layers: int = 1) -> None:
         super().__init__()
         self.lstm = nn.LSTM(input_size, hidden_size, num_layers=layers, batch_first=True)
+        self.cells = nn.ModuleList()
+        for k in range(layers):
+            cell = nn.LSTMCell(input_size if k == 0 else hidden_size, hidden_size)
+            for name in ("weight_ih", "weight_hh", "bias_ih", "bias_hh"):
+                setattr(cell, name, getattr(self.lstm, f"{name}_l{k}"))  # tied, not copied
+            self.cells.append(cell)
         self.output_size = hidden_size
 
-    def encode(self, sequence: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        _, state = self.lstm(sequence)
-        return state
+    def encode(self, sequence: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        _, (h, c) = self.lstm(sequence)
+        return [(h[k], c[k]) for k in range(h.shape[0])]
 
     def step(self, x, state):
-        out, state = self.lstm(x[:, None], state)
-        return out[:, 0], state
+        new_state = []
+        for cell, hc in zip(self.cells, state, strict=True):
+            h, c = cell(x, hc)
+            new_state.append((h, c))
+            x = h
+        return x, new_state
 
     def summary(self, state) -> torch.Tensor:
-        return state[0][-1]
+        return state[-1][0]
 
 
 class LiquidSequence(SequenceModel):

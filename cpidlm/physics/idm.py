@@ -14,12 +14,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 
 PARAM_NAMES: tuple[str, ...] = ("v0", "T", "a_max", "b", "s0")
 """The five learned IDM parameters: desired speed (m/s), time headway (s), maximum
 acceleration (m/s^2), comfortable deceleration (m/s^2), jam distance (m)."""
+
+PARAM_UNITS: dict[str, str] = {"v0": "m/s", "T": "s", "a_max": "m/s^2", "b": "m/s^2", "s0": "m"}
+"""SI unit of each parameter in :data:`PARAM_NAMES`."""
 
 
 @dataclass(frozen=True)
@@ -50,7 +54,8 @@ class IDMBounds:
 
     def to_params(self, raw: torch.Tensor) -> torch.Tensor:
         """Map unconstrained values (..., 5) into the box: ``lo + (hi - lo) sigmoid(raw)``."""
-        lo, hi = self.low(dtype=raw.dtype, device=raw.device), self.high(dtype=raw.dtype, device=raw.device)
+        lo = self.low(dtype=raw.dtype, device=raw.device)
+        hi = self.high(dtype=raw.dtype, device=raw.device)
         return lo + (hi - lo) * torch.sigmoid(raw)
 
     def to_raw(self, params: torch.Tensor, eps: float = 1e-6) -> torch.Tensor:
@@ -59,6 +64,14 @@ class IDMBounds:
         hi = self.high(dtype=params.dtype, device=params.device)
         u = ((params - lo) / (hi - lo)).clamp(eps, 1 - eps)
         return torch.log(u) - torch.log1p(-u)
+
+    def low_numpy(self) -> np.ndarray:
+        """Lower bounds as a float64 NumPy array (5,)."""
+        return np.array([getattr(self, n)[0] for n in PARAM_NAMES], dtype=np.float64)
+
+    def high_numpy(self) -> np.ndarray:
+        """Upper bounds as a float64 NumPy array (5,)."""
+        return np.array([getattr(self, n)[1] for n in PARAM_NAMES], dtype=np.float64)
 
     def contains(self, params: torch.Tensor) -> torch.Tensor:
         """Boolean mask (...,) of parameter vectors (..., 5) inside the closed box."""
@@ -126,10 +139,29 @@ def idm_acceleration(
     s = smooth_floor(gap, safety.gap_floor, safety.gap_sharpness)
     dynamic = v_pos * T + v_pos * (v_pos - v_lead) / (2.0 * torch.sqrt(a_max * b))
     s_star = s0 + F.softplus(safety.smax_sharpness * dynamic) / safety.smax_sharpness
-    free_road = (v_pos / v0) ** delta
+    # the tiny floor keeps d/d(delta) of 0**delta finite (0 * log 0 would be NaN); its effect
+    # on the value is below 1e-20 m/s^2 for delta >= 4
+    free_road = (v_pos / v0).clamp(min=_RATIO_FLOOR) ** delta
     interaction = (s_star / s) ** 2
     accel = a_max * (1.0 - free_road - interaction)
     return smooth_floor(accel, safety.min_accel, safety.accel_sharpness)
+
+
+_RATIO_FLOOR = 1e-6
+
+
+def equilibrium_gap(
+    v: torch.Tensor, v_lead: torch.Tensor, params: torch.Tensor, delta: float = 4.0
+) -> torch.Tensor:
+    """Net gap (m) at which the (unsmoothed) IDM acceleration is zero for the given speeds.
+
+    Solves ``1 - (v/v0)^delta - (s*/s)^2 = 0`` for ``s``: ``s = s* / sqrt(1 - (v/v0)^delta)``,
+    with ``s* = s0 + max(0, v T + v (v - v_lead) / (2 sqrt(a_max b)))``. Defined for
+    ``0 <= v < v0``; shapes broadcast as in :func:`idm_acceleration`.
+    """
+    v0, T, a_max, b, s0 = params.unbind(dim=-1)
+    s_star = s0 + torch.clamp(v * T + v * (v - v_lead) / (2.0 * torch.sqrt(a_max * b)), min=0.0)
+    return s_star / torch.sqrt(1.0 - (v / v0) ** delta)
 
 
 def params_tensor(

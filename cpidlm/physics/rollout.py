@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 
 from cpidlm.data.features import follower_features
@@ -136,14 +137,116 @@ def idm_accel_fn(
             time-varying with one set per future step, shape (B, n - 1, F, 5).
     """
 
+    if params.shape[-1] != 5 or params.ndim > 4:
+        raise ValueError(
+            f"IDM params must have shape (5,), (B, 5), (B, n-1, 5) or (B, n-1, F, 5); got "
+            f"{tuple(params.shape)}"
+        )
+
     def accel(step: int, state: PlatoonState) -> torch.Tensor:
         p = params[:, :, step] if params.ndim == 4 else params
         if p.ndim == 2:  # (B, 5): the same parameters for every follower
             p = p[:, None]
-        feats = state.features()
+        # the three features the IDM needs, without building the full (B, n-1, 5) stack
+        gap = state.x[:, :-1] - state.x[:, 1:] - state.length[:, :-1]
         return idm_acceleration(
-            v=feats[..., 1], v_lead=feats[..., 0], gap=feats[..., 3], params=p, delta=delta,
+            v=state.v[:, 1:],
+            v_lead=state.v[:, :-1],
+            gap=gap,
+            params=p,
+            delta=delta,
             safety=safety,
         )
 
     return accel
+
+
+def simulate_platoon(
+    params: torch.Tensor,
+    leader_x: torch.Tensor,
+    leader_v: torch.Tensor,
+    leader_a: torch.Tensor,
+    follower_x0: torch.Tensor,
+    follower_v0: torch.Tensor,
+    length: torch.Tensor,
+    dt: float,
+    delta: float = 4.0,
+    safety: IDMSafety = DEFAULT_SAFETY,
+) -> Trajectory:
+    """IDM followers driven closed-loop behind a whole recorded leader trajectory.
+
+    Convenience around :func:`rollout` for synthetic data and tests: the leader's samples
+    ``0..T-1`` are the boundary, the followers start at step 0 from the given state, and the
+    returned trajectory includes step 0 (so it is aligned sample-by-sample with the leader).
+
+    Args:
+        params: IDM parameters, (5,), (B, 5), (B, n-1, 5) or time-varying (B, n-1, T-1, 5).
+        leader_x, leader_v, leader_a: leader position (m), speed (m/s), acceleration
+            (m/s^2), shape (B, T).
+        follower_x0, follower_v0: followers' initial position (m) and speed (m/s), (B, n-1),
+            front to back.
+        length: vehicle lengths, m, (B, n) (leader first).
+        dt: step, s.
+
+    Returns:
+        :class:`Trajectory` with x, v, a of shape (B, n, T); ``a[..., -1]`` repeats the last
+        applied follower acceleration (no step follows it).
+    """
+    zeros = torch.zeros_like(follower_v0)
+    initial = PlatoonState(
+        x=torch.cat([leader_x[:, :1], follower_x0], dim=1),
+        v=torch.cat([leader_v[:, :1], follower_v0], dim=1),
+        a=torch.cat([leader_a[:, :1], zeros], dim=1),
+        length=length,
+    )
+    traj = rollout(
+        idm_accel_fn(params, delta=delta, safety=safety),
+        initial,
+        leader_x[:, 1:],
+        leader_v[:, 1:],
+        leader_a[:, 1:],
+        dt,
+    )
+    # the acceleration applied over [k, k+1] belongs to sample k
+    a_followers = torch.cat([traj.a[:, 1:], traj.a[:, 1:, -1:]], dim=-1)
+    return Trajectory(
+        x=torch.cat([initial.x[..., None], traj.x], dim=-1),
+        v=torch.cat([initial.v[..., None], traj.v], dim=-1),
+        a=torch.cat([leader_a[:, None], a_followers], dim=1),
+        length=length,
+    )
+
+
+def simulate_followers(
+    params: np.ndarray,
+    leader_x: np.ndarray,
+    leader_v: np.ndarray,
+    follower_x0: np.ndarray,
+    follower_v0: np.ndarray,
+    length: np.ndarray,
+    dt: float,
+    delta: float = 4.0,
+    safety: IDMSafety = DEFAULT_SAFETY,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`simulate_platoon` for NumPy callers (calibration, synthetic followers): float64,
+    no autograd, the same integrator and IDM.
+
+    Args:
+        params: IDM parameters broadcastable to (B, n-1, 5), e.g. (5,) or (B, 1, 5).
+        leader_x, leader_v: leader position (m) and speed (m/s), shape (B, T).
+        follower_x0, follower_v0: followers' initial state, (B, n-1), front to back.
+        length: vehicle lengths, m, (B, n) or (n,).
+        dt: step, s.
+
+    Returns:
+        ``(x, v)`` of the followers, each (B, n-1, T), step 0 being the initial state.
+    """
+    as_t = lambda a: torch.tensor(np.asarray(a, dtype=np.float64))  # noqa: E731 (a copy)
+    lx, lv = as_t(leader_x), as_t(leader_v)
+    x0, v0 = as_t(follower_x0), as_t(follower_v0)
+    n_batch, n_followers = x0.shape
+    p = as_t(params).broadcast_to((n_batch, n_followers, 5))
+    lengths = as_t(length).broadcast_to((n_batch, n_followers + 1))
+    with torch.inference_mode():
+        traj = simulate_platoon(p, lx, lv, torch.zeros_like(lx), x0, v0, lengths, dt, delta, safety)
+    return traj.x[:, 1:].numpy(), traj.v[:, 1:].numpy()

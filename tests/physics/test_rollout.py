@@ -1,0 +1,134 @@
+import numpy as np
+import pytest
+import torch
+
+from cpidlm.physics.idm import IDMBounds, idm_acceleration, params_tensor
+from cpidlm.physics.rollout import (
+    PlatoonState,
+    euler_step,
+    idm_accel_fn,
+    rollout,
+    simulate_followers,
+    simulate_platoon,
+)
+
+DT = 0.1
+
+
+def _scenario(batch=2, n=4, steps=50, dtype=torch.float64):
+    t = torch.arange(1, steps + 1, dtype=dtype) * DT
+    leader_v = (8.0 + 4.0 * torch.sin(t / 2.0))[None].repeat(batch, 1)
+    leader_a = (2.0 * torch.cos(t / 2.0))[None].repeat(batch, 1)
+    leader_x = 100.0 + torch.cumsum(leader_v * DT, dim=1)
+    x0 = torch.tensor([100.0, 80.0, 62.0, 45.0][:n], dtype=dtype)[None].repeat(batch, 1)
+    initial = PlatoonState(
+        x=x0,
+        v=torch.full((batch, n), 8.0, dtype=dtype),
+        a=torch.zeros(batch, n, dtype=dtype),
+        length=torch.full((batch, n), 4.5, dtype=dtype),
+    )
+    return initial, leader_x, leader_v, leader_a
+
+
+def test_euler_step_ballistic_and_no_reversing():
+    x, v, a = euler_step(
+        torch.tensor([0.0, 0.0]), torch.tensor([10.0, 0.5]), torch.tensor([1.0, -9.0]), DT
+    )
+    assert x[0].item() == pytest.approx(1.0 + 0.5 * 0.01)
+    assert v[0].item() == pytest.approx(10.1)
+    assert v[1].item() == 0.0 and a[1].item() == pytest.approx(-5.0)
+    assert x[1].item() == pytest.approx(0.5 * 0.5 * DT)  # stops after half the distance
+
+
+def test_platoon_followers_read_predicted_state_of_vehicle_ahead():
+    initial, lx, lv, la = _scenario(batch=1, n=3, steps=30)
+    p = params_tensor(20.0, 1.2, 1.0, 2.0, 2.0, dtype=torch.float64)
+    traj = rollout(idm_accel_fn(p), initial, lx, lv, la, DT)
+    assert traj.x.shape == (1, 3, 30)
+    assert torch.equal(traj.x[:, 0], lx) and torch.equal(traj.v[:, 0], lv)
+    # manual recursion: follower 2 must use follower 1's *predicted* state
+    x, v = initial.x.clone(), initial.v.clone()
+    for k in range(30):
+        gap = x[:, :-1] - x[:, 1:] - 4.5
+        acc = idm_acceleration(v[:, 1:], v[:, :-1], gap, p)
+        xf, vf, _ = euler_step(x[:, 1:], v[:, 1:], acc, DT)
+        x = torch.cat([lx[:, k : k + 1], xf], 1)
+        v = torch.cat([lv[:, k : k + 1], vf], 1)
+        assert torch.allclose(traj.x[:, :, k], x) and torch.allclose(traj.v[:, :, k], v)
+
+
+def test_changing_a_rear_driver_does_not_affect_the_ones_ahead():
+    initial, lx, lv, la = _scenario(batch=1, n=4)
+    base = params_tensor(20.0, 1.2, 1.0, 2.0, 2.0, dtype=torch.float64).repeat(1, 3, 1)
+    changed = base.clone()
+    changed[0, 2, 1] = 2.5  # last follower: longer headway
+    t1 = rollout(idm_accel_fn(base), initial, lx, lv, la, DT)
+    t2 = rollout(idm_accel_fn(changed), initial, lx, lv, la, DT)
+    assert torch.equal(t1.x[:, :3], t2.x[:, :3])
+    assert (t1.x[:, 3] - t2.x[:, 3]).abs().max() > 0.1
+
+
+def test_time_varying_params_equal_constant_when_repeated_and_causal_otherwise():
+    initial, lx, lv, la = _scenario(batch=2, n=3, steps=20)
+    const = params_tensor(20.0, 1.2, 1.0, 2.0, 2.0, dtype=torch.float64).repeat(2, 2, 1)
+    varying = const[:, :, None].repeat(1, 1, 20, 1)
+    a = rollout(idm_accel_fn(const), initial, lx, lv, la, DT)
+    b = rollout(idm_accel_fn(varying), initial, lx, lv, la, DT)
+    assert torch.allclose(a.x, b.x)
+    varying = varying.clone()
+    varying[:, :, 10:, 2] = 3.0
+    c = rollout(idm_accel_fn(varying), initial, lx, lv, la, DT)
+    # x[..., k] is the state at t+k+1, reached with the parameters of step k
+    assert torch.allclose(c.x[..., :10], a.x[..., :10])
+    assert not torch.allclose(c.x[..., 10], a.x[..., 10])
+
+
+def test_emergency_stop_of_leader_never_gives_negative_speed_or_nan():
+    initial, lx, lv, la = _scenario(batch=1, n=4, steps=100)
+    lv = torch.zeros_like(lv)  # leader frozen in place from step 1
+    lx = torch.full_like(lx, 100.0)
+    p = params_tensor(30.0, 0.1, 5.0, 0.1, 0.1, dtype=torch.float64)
+    traj = rollout(idm_accel_fn(p), initial, lx, lv, torch.zeros_like(lx), DT)
+    assert torch.isfinite(traj.x).all() and (traj.v >= 0).all()
+
+
+def test_gradcheck_50_step_platoon_rollout():
+    initial, lx, lv, la = _scenario(batch=2, n=3, steps=50)
+    raw = torch.randn(2, 2, 5, dtype=torch.float64) * 0.3
+    bounds = IDMBounds()
+
+    def speeds(raw_params, v_init):
+        state = PlatoonState(initial.x, v_init, initial.a, initial.length)
+        out = rollout(idm_accel_fn(bounds.to_params(raw_params)), state, lx, lv, la, DT)
+        return out.v[:, 1:, -1], out.gap[..., -1]
+
+    v_init = initial.v.clone().requires_grad_()
+    assert torch.autograd.gradcheck(speeds, (raw.requires_grad_(), v_init), eps=1e-6, atol=1e-5)
+
+
+def test_numpy_front_end_matches_the_torch_rollout():
+    initial, lx, lv, la = _scenario(batch=3, n=4, steps=80)
+    params = torch.tensor(
+        [[18.0, 1.0, 1.5, 2.0, 2.5], [25.0, 1.6, 0.8, 1.5, 1.0], [30.0, 2.0, 1.0, 3.0, 3.0]],
+        dtype=torch.float64,
+    )
+    params = params[:, None].repeat(1, 3, 1)
+    traj = simulate_platoon(
+        params, lx, lv, la, initial.x[:, 1:], initial.v[:, 1:], initial.length, DT
+    )
+    x_np, v_np = simulate_followers(
+        params.numpy(),
+        lx.numpy(),
+        lv.numpy(),
+        initial.x[:, 1:].numpy(),
+        initial.v[:, 1:].numpy(),
+        initial.length.numpy(),
+        DT,
+    )
+    np.testing.assert_allclose(traj.x[:, 1:].numpy(), x_np, atol=1e-9)
+    np.testing.assert_allclose(traj.v[:, 1:].numpy(), v_np, atol=1e-9)
+
+
+def test_wrong_param_shape_is_rejected():
+    with pytest.raises(ValueError, match="IDM params must have shape"):
+        idm_accel_fn(torch.zeros(2, 4))
