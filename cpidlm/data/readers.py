@@ -220,17 +220,7 @@ def _read_pair_file(
     _require_columns(df, PAIR_COLUMNS, path)
     _check_finite(df, PAIR_COLUMNS, path)
     check_time_column(df["t"].to_numpy(np.float64), path, dt=dt)
-    for col in (
-        "x_follower",
-        "v_follower",
-        "a_follower",
-        "x_leader",
-        "v_leader",
-        "a_leader",
-        "leader_length",
-        "spacing",
-        "dv",
-    ):
+    for col in PAIR_COLUMNS[1:]:  # everything but time scales with the length unit
         df[col] = df[col].to_numpy(np.float64) * units
     median_speed = float(np.median(df["v_follower"]))
     if median_speed > 45.0:
