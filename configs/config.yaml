@@ -8,6 +8,9 @@ defaults:
   - experiment: null
 
 seed: 0
+# torch CPU threads: these small recurrent models run fastest on one (two threads
+# contend, badly so when other processes share the cores); 0 keeps torch's default
+threads: 1
 
 hydra:
   run:

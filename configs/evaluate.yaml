@@ -6,6 +6,7 @@ defaults:
   - _self_
 
 run: latest
+threads: 1   # torch CPU threads (0: torch's default)
 # evaluate on another dataset than the run was trained on: a data config name (e.g.
 # ngsim_i80_platoons, whose split is then used), or null for the run's own data and split
 data: null

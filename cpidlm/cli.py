@@ -46,6 +46,12 @@ def user_errors(func):
     return wrapper
 
 
+def _set_threads(cfg: DictConfig) -> None:
+    threads = int(cfg.get("threads", 0) or 0)
+    if threads > 0:
+        torch.set_num_threads(threads)
+
+
 def _container(cfg: Any) -> Any:
     return OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else cfg
 
@@ -53,6 +59,7 @@ def _container(cfg: Any) -> Any:
 @user_errors
 def train_main(cfg: DictConfig) -> float | None:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
+    _set_threads(cfg)
     torch.manual_seed(int(cfg.seed))
     data = prepare_data(cfg.data, cache_root=cfg.paths.cache)
     train_cfg = TrainConfig(**_container(cfg.train))
@@ -127,6 +134,7 @@ def _data_for_eval(
 
 @user_errors
 def evaluate_main(cfg: DictConfig) -> dict[str, Any]:
+    _set_threads(cfg)
     run_dir = find_run(cfg.run, cfg.paths.runs)
     model, ckpt = load_run(run_dir)
     data, data_name = _data_for_eval(cfg, ckpt, run_dir)

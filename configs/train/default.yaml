@@ -11,4 +11,3 @@ grad_clip: 1.0
 patience: 3
 max_train_windows: 12000
 max_val_windows: 4096
-threads: 0

@@ -18,7 +18,7 @@ import numpy as np
 
 from cpidlm.data.platoon import Platoon
 
-CACHE_VERSION = 1  # bump when the cached layout or the processing changes meaning
+CACHE_VERSION = 2  # bump when the cached layout or the processing changes meaning
 
 
 def _update_with_file(h: hashlib._Hash, path: Path) -> None:

@@ -86,7 +86,7 @@ def smooth_floor(x: torch.Tensor, floor: float, sharpness: float) -> torch.Tenso
     Equals ``floor + softplus(sharpness (x - floor)) / sharpness``: close to ``x`` well above
     the floor and never below ``floor``.
     """
-    return floor + F.softplus(sharpness * (x - floor)) / sharpness
+    return floor + F.softplus(x - floor, beta=sharpness)  # = softplus(k (x - floor)) / k
 
 
 @dataclass(frozen=True)
@@ -138,7 +138,7 @@ def idm_acceleration(
     v_pos = v.clamp(min=0.0)  # a measured speed of -0.01 m/s must not make (v/v0)^delta complex
     s = smooth_floor(gap, safety.gap_floor, safety.gap_sharpness)
     dynamic = v_pos * T + v_pos * (v_pos - v_lead) / (2.0 * torch.sqrt(a_max * b))
-    s_star = s0 + F.softplus(safety.smax_sharpness * dynamic) / safety.smax_sharpness
+    s_star = s0 + F.softplus(dynamic, beta=safety.smax_sharpness)
     # the tiny floor keeps d/d(delta) of 0**delta finite (0 * log 0 would be NaN); its effect
     # on the value is below 1e-20 m/s^2 for delta >= 4
     free_road = (v_pos / v0).clamp(min=_RATIO_FLOOR) ** delta

@@ -44,7 +44,6 @@ class TrainConfig:
         patience: epochs without validation improvement before stopping.
         max_train_windows: windows drawn per epoch at most (0: all).
         max_val_windows: validation windows used at most (0: all).
-        threads: torch CPU threads (0: leave torch's default).
     """
 
     epochs: int = 10
@@ -59,7 +58,6 @@ class TrainConfig:
     patience: int = 3
     max_train_windows: int = 0
     max_val_windows: int = 0
-    threads: int = 0
 
 
 def save_checkpoint(path: Path, payload: dict[str, Any]) -> None:
@@ -97,8 +95,6 @@ def fit(
         A summary: epochs run, best validation RMSEs at the training horizon, wall time,
         windows per second, checkpoint path.
     """
-    if cfg.threads:
-        torch.set_num_threads(cfg.threads)
     torch.manual_seed(seed)
     run_dir.mkdir(parents=True, exist_ok=True)
     train_windows = data.windows("train", cfg.future, cfg.train_stride)
