@@ -3,7 +3,8 @@
     python benchmarks/ekf_convergence.py [--trials 50] [--out-dir outputs/ekf]
 
 For each setting (fixed 0.5 s or random 0.1-1 s observation intervals; every recorded
-leader or only oscillating ones; the paper's EKF or this package's default), 50 synthetic
+leader or only oscillating ones; the paper's EKF, the rollout EKF from the observation
+pairs alone, or this package's default), 50 synthetic
 IDM followers with random true parameters are simulated behind leaders joined from the
 real NGSIM I-80 speed profiles, and a filter starting at a random point of the box
 estimates their parameters. Prints the fraction of trials whose T and a_max converge
@@ -25,11 +26,45 @@ from cpidlm.physics.idm import PARAM_NAMES, PARAM_UNITS
 from cpidlm.physics.synthetic import default_data_root, read_wide_platoon_speeds
 
 CONFIGS = {
+    # the paper's filter: trapezoidal observation (eq. 10) in natural coordinates, plain EKF
     "paper": EKFConfig(
-        coordinates="natural", iterations=1, observation_std=0.02, model_error_std=0.0
+        observation="trapezoid",
+        coordinates="natural",
+        iterations=1,
+        observation_std=0.02,
+        model_error_std=0.0,
+        process_std=3e-3,
+        fading_memory=None,
     ),
+    # rollout observation from the two measured end states only (leader interpolated)
+    "endpoint": EKFConfig(leader_path="interpolated", observation_std=0.01, model_error_std=0.1),
+    # rollout observation behind the recorded leader path (exact model), fading, 1 iteration
     "default": EKFConfig(),
 }
+"""Filter settings compared. The non-paper values (noise levels, random-walk std, fading
+memory) were chosen on *tuning* studies with seeds 101 and 102 (30 trials each, oscillating
+leaders), never on the evaluation seed (``--seed``, 0 by default)."""
+
+
+def config_summary(config: EKFConfig) -> dict:
+    """The settings of a filter configuration, JSON-friendly."""
+    keys = (
+        "observation",
+        "leader_path",
+        "substep",
+        "coordinates",
+        "projection",
+        "iterations",
+        "observation_std",
+        "model_error_std",
+        "process_std",
+        "initial_std",
+        "fading_memory",
+        "fading_threshold",
+        "fading_max",
+        "standstill_speed",
+    )
+    return {k: getattr(config, k) for k in keys}
 
 
 def plot_convergence(result: StudyResult, path: Path, title: str) -> None:
@@ -99,9 +134,17 @@ def main() -> None:
                 )
                 s = result.summary()
                 label = f"interval {interval} s, {leaders} leaders, {name} EKF"
+                kind = "var" if isinstance(interval, tuple) else "fix"
+                tag = f"{'osc' if min_std else 'all'}_{kind}_{name}"
+                figure = args.out_dir / f"ekf_convergence_{tag}.png"
                 rows.append(
                     {
                         "setting": label,
+                        "config_name": name,
+                        "config": config_summary(config),
+                        "seed": args.seed,
+                        "n_trials": args.trials,
+                        "figure": str(figure),
                         "in_bounds_every_step": result.in_bounds,
                         **result.leader_info,
                         **s,
@@ -116,11 +159,12 @@ def main() -> None:
                     f"{s['a_max_median_final_rel_error']:.1%}; inside bounds at every step: "
                     f"{result.in_bounds}"
                 )
-                kind = "var" if isinstance(interval, tuple) else "fix"
-                tag = f"{'osc' if min_std else 'all'}_{kind}_{name}"
-                plot_convergence(result, args.out_dir / f"ekf_convergence_{tag}.png", label)
+                plot_convergence(result, figure, label)
     summary = {
         "true_parameter_box": {"low": TRUE_BOX[0], "high": TRUE_BOX[1]},
+        "initial_guess": "uniform over the filter bounds (DESIGN.md defaults)",
+        "criterion": "relative error <= 5 % from some observation <= 500 to the end (600)",
+        "seed": args.seed,
         "leader_source": str(folder),
         "results": rows,
     }

@@ -5,12 +5,29 @@ Paper ``000`` (Monteil et al., ITSC 2015), section III, batched over many driver
 - parameter model, a random walk (eq. 7): ``theta_k = theta_{k-1} + q_k``,
   ``q_k ~ N(0, Q dt_k)`` (the drift variance grows with the time between observations,
   so fixed and variable observation intervals share one setting);
-- observation, the follower's measured speed (eq. 8, 10):
-  ``y_k = g(theta, X_{k-1}, X_k) + r_k``,
-  ``g = v_{k-1} + (f(theta, X_{k-1}) + f(theta, X_k)) / 2 * dt_k``, with ``f`` the IDM
-  acceleration and ``X = (v, gap, v_lead)`` measured; ``g`` is floored at 0 like the
-  integrator (a stopped car tells nothing about its parameters, and then ``H = 0``);
-- Jacobian ``H = dg/dtheta`` by autograd through the same IDM every model uses;
+- observation, the follower's measured speed (eq. 8): ``y_k = g(theta, X_{k-1}, ...) + r_k``
+  with ``X = (v, gap, v_lead)`` measured. Two observation functions:
+
+  * ``observation="rollout"`` (default): ``g`` is the follower's speed at the end of the
+    interval *predicted* from its measured state at the start, integrating the IDM over
+    the interval's 0.1 s sub-steps with the shared integrator
+    (:func:`cpidlm.physics.rollout.rollout`, :func:`idm_accel_fn`) behind the leader's
+    path over the interval: its recorded sub-step samples (``leader_path="recorded"``,
+    the default of :func:`run_ekf`), or a linear interpolation of its two measured end
+    speeds (``"interpolated"``, all that an observation pair alone gives). With the
+    recorded path ``g`` is *exactly* the model that generates the synthetic followers.
+  * ``observation="trapezoid"``: paper eq. 10, ``g = v_{k-1} + (f(X_{k-1}) + f(X_k)) / 2
+    dt_k`` with ``f`` the IDM acceleration at the measured states; it differs from the
+    Euler-integrated follower by O(dt_k^2), a bias of several percent on ``a_max``/``b``.
+- Jacobian ``H = dg/dtheta`` by autograd through the same IDM (and, for the rollout, through
+  every sub-step of the integrator), exact rather than a one-step approximation;
+- optional strong-tracking fading (Zhou & Frank 1996; ``EKFConfig.fading_memory``): the
+  predicted covariance is multiplied by ``lambda_k = max(1, (C_k - beta R_k) / (H P H^T))``,
+  ``C_k`` an exponentially weighted mean of the squared innovations, capped so no
+  parameter's variance exceeds its prior when inflated. A filter that collapsed its
+  covariance around a wrong estimate early on (common from a random start) sees
+  innovations far larger than it predicts and is re-opened, instead of crawling back at
+  the random-walk rate;
 - update (eq. 13-16) in Joseph form, then the unconstrained estimate ``theta~`` is
   projected onto the box ``[d-, d+]`` by the quadratic program
   ``min (theta - theta~)^T W (theta - theta~)``. ``W = P^{-1}`` (``projection="mahalanobis"``,
@@ -32,8 +49,11 @@ import numpy as np
 import torch
 
 from cpidlm.physics.idm import IDMBounds, IDMSafety, idm_acceleration
+from cpidlm.physics.rollout import PlatoonState, idm_accel_fn, rollout
 
 Projection = Literal["mahalanobis", "paper"]
+Observation = Literal["rollout", "trapezoid"]
+LeaderPath = Literal["interpolated", "recorded"]
 Coordinates = Literal["natural", "inverse_v0", "inverse_v0_log"]
 COORDINATE_SETS: dict[str, tuple[str, ...]] = {
     "natural": ("identity",) * 5,
@@ -117,12 +137,12 @@ class EKFConfig:
 
     Attributes:
         bounds: the physical box of the parameters (DESIGN.md defaults).
-        observation_std: std of the speed observation noise ``r_k``, m/s; it should also
-            cover the model error of the trapezoidal observation function at long
-            observation intervals.
+        observation_std: std of the speed observation noise ``r_k``, m/s (the synthetic
+            followers are noise-free; with the exact rollout observation this is a small
+            regularising floor).
         model_error_std: added to ``observation_std`` times ``dt_k^2`` (m/s per s^2): the
-            trapezoidal observation function's error grows with the square of the
-            observation interval.
+            error of an approximate observation function (trapezoid, interpolated leader)
+            grows with the square of the observation interval; 0 for the exact rollout.
         process_std: std of the random-walk drift of each parameter per sqrt(second), as a
             fraction of the parameter's range (scalar or 5 values); 0 for a fixed driver.
         initial_std: std of the initial estimate as a fraction of the range (scalar or 5
@@ -134,6 +154,18 @@ class EKFConfig:
             (W = P), see the module doc.
         iterations: Gauss-Newton iterations of the measurement update (1 = the EKF of the
             paper, more = iterated EKF, relinearising ``g`` at the updated estimate).
+        observation: ``rollout`` (default) or ``trapezoid`` (paper eq. 10), see the module doc.
+        leader_path: leader over the interval for the rollout observation in
+            :func:`run_ekf`: ``recorded`` sub-step samples (default) or ``interpolated``
+            from the two end speeds. :meth:`ConstrainedIDMEKF.update` uses the path it is
+            given (``lead_path``) and interpolates otherwise.
+        substep: integration step of the rollout observation, s (the simulation step).
+        fading_memory: weight ``rho`` of the past in the innovation power
+            ``C_k = (rho C_{k-1} + nu_k^2) / (1 + rho)`` of the strong-tracking fading
+            factor; ``None`` disables fading (the plain EKF of the paper).
+        fading_threshold: ``beta``, the multiple of ``R_k`` the innovation power must exceed
+            before the covariance is inflated.
+        fading_max: largest inflation of the predicted covariance in one update.
         standstill_speed: observations where the speed at either end of the interval is
             below this (m/s) are skipped (see :meth:`ConstrainedIDMEKF.update`).
         delta: IDM exponent (fixed).
@@ -145,14 +177,20 @@ class EKFConfig:
     """
 
     bounds: IDMBounds = field(default_factory=IDMBounds)
-    observation_std: float = 0.01
-    model_error_std: float = 0.04
-    process_std: float | tuple[float, ...] = 3e-3
+    observation_std: float = 0.003
+    model_error_std: float = 0.0
+    process_std: float | tuple[float, ...] = 3e-4
     initial_std: float | tuple[float, ...] = 1.0 / np.sqrt(12.0)
     projection: Projection = "mahalanobis"
     standstill_speed: float = 0.1
-    iterations: int = 3
+    iterations: int = 1
     coordinates: Coordinates = "inverse_v0"
+    observation: Observation = "rollout"
+    leader_path: LeaderPath = "recorded"
+    substep: float = 0.1
+    fading_memory: float | None = 10.0
+    fading_threshold: float = 1.0
+    fading_max: float = 10.0
     delta: float = 4.0
     safety: IDMSafety = field(default_factory=lambda: FILTER_SAFETY)
     dtype: torch.dtype = torch.float64
@@ -164,6 +202,20 @@ class EKFConfig:
             )
         if not self.observation_std > 0:
             raise ValueError(f"observation_std must be positive (m/s), got {self.observation_std}")
+        if self.observation not in ("rollout", "trapezoid"):
+            raise ValueError(
+                f"observation must be 'rollout' or 'trapezoid', got {self.observation!r}"
+            )
+        if self.leader_path not in ("recorded", "interpolated"):
+            raise ValueError(
+                f"leader_path must be 'recorded' or 'interpolated', got {self.leader_path!r}"
+            )
+        if not self.substep > 0:
+            raise ValueError(f"substep must be positive (s), got {self.substep}")
+        if self.fading_memory is not None and not (
+            self.fading_memory >= 0 and self.fading_max >= 1
+        ):
+            raise ValueError("fading_memory must be >= 0 and fading_max >= 1")
 
 
 @dataclass
@@ -235,6 +287,9 @@ class ConstrainedIDMEKF:
         jac = self._dz_dtheta(self.z)
         self.z_cov = jac[:, :, None] * torch.as_tensor(cov0, dtype=dtype) * jac[:, None, :]
         self.n_updates = 0
+        self._init_var = torch.diagonal(torch.as_tensor(cov0, dtype=dtype), dim1=-2, dim2=-1)
+        self._innov_power: torch.Tensor | None = None
+        self.last_fading = torch.ones(n, dtype=dtype)
 
     # -- coordinates ------------------------------------------------------------------
     def _to_z(self, theta: torch.Tensor) -> torch.Tensor:
@@ -299,19 +354,114 @@ class ConstrainedIDMEKF:
         gap: torch.Tensor,
         dt: torch.Tensor,
     ) -> torch.Tensor:
-        """Observation function ``g`` (paper eq. 10), m/s, (N,); inputs (N,), theta (N, 5)."""
+        """Trapezoidal observation function ``g`` (paper eq. 10), m/s, (N,); theta (N, 5)."""
         cfg = self.config
         f_prev = idm_acceleration(v_prev, v_lead_prev, gap_prev, theta, cfg.delta, cfg.safety)
         f_now = idm_acceleration(v, v_lead, gap, theta, cfg.delta, cfg.safety)
         return v_prev + 0.5 * (f_prev + f_now) * dt
 
-    def _observe(
-        self, z: torch.Tensor, inputs: list[torch.Tensor], dt: torch.Tensor
+    def leader_path(
+        self,
+        v_lead_prev: torch.Tensor,
+        v_lead: torch.Tensor,
+        n_sub: torch.Tensor,
+        n_steps: int,
     ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Leader speed and displacement at the sub-steps ``1..n_steps`` of an interval.
+
+        Built from the two measured end speeds only: speed linear in time over each filter's
+        ``n_sub`` sub-steps (held after the end), displacement its trapezoidal integral.
+
+        Returns:
+            ``(speed, displacement)``, m/s and m from the leader's position at the start of
+            the interval, each (N, n_steps).
+        """
+        j = torch.arange(1, n_steps + 1, dtype=v_lead.dtype)
+        frac = (j[None] / n_sub[:, None]).clamp(max=1.0)
+        speed = v_lead_prev[:, None] + (v_lead - v_lead_prev)[:, None] * frac
+        return speed, displacement_of(v_lead_prev, speed, self.config.substep)
+
+    def rollout_speed(
+        self,
+        theta: torch.Tensor,
+        v_prev: torch.Tensor,
+        v_lead_prev: torch.Tensor,
+        gap_prev: torch.Tensor,
+        lead_speed: torch.Tensor,
+        lead_disp: torch.Tensor,
+        n_sub: torch.Tensor,
+    ) -> torch.Tensor:
+        """Rollout observation function ``g``: the follower's speed at the end of the interval.
+
+        The follower starts from its measured speed and gap at the start of the interval and
+        is driven by :func:`cpidlm.physics.rollout.rollout` with the IDM (the integrator and
+        IDM every model uses) for ``n_sub`` sub-steps of ``config.substep`` behind the
+        leader's path over the interval (see :meth:`leader_path`).
+
+        Args:
+            theta: parameters, (N, 5).
+            v_prev, v_lead_prev, gap_prev: measured state at the start, (N,).
+            lead_speed, lead_disp: leader speed (m/s) and displacement since the start (m)
+                at sub-steps ``1..F``, (N, F), F >= max ``n_sub``.
+            n_sub: sub-steps of each filter's interval, integer (N,), 1 <= n_sub <= F.
+
+        Returns:
+            Predicted speed after ``n_sub`` sub-steps, m/s, (N,).
+        """
+        cfg = self.config
+        zeros = torch.zeros_like(v_prev)
+        # the leader's rear bumper sits at gap_prev ahead of the follower's front (length 0)
+        state = PlatoonState(
+            x=torch.stack([gap_prev, zeros], dim=1),
+            v=torch.stack([v_lead_prev, v_prev], dim=1),
+            a=torch.zeros(v_prev.shape[0], 2, dtype=v_prev.dtype),
+            length=torch.zeros(v_prev.shape[0], 2, dtype=v_prev.dtype),
+        )
+        traj = rollout(
+            idm_accel_fn(theta, cfg.delta, cfg.safety),
+            state,
+            gap_prev[:, None] + lead_disp,
+            lead_speed,
+            torch.zeros_like(lead_speed),
+            cfg.substep,
+        )
+        # later sub-steps do not influence the speed at step n_sub (causality), so filters
+        # with shorter intervals simply read their own step
+        return traj.v[:, 1].gather(1, (n_sub - 1)[:, None])[:, 0]
+
+    def _fade(
+        self,
+        cov: torch.Tensor,
+        innovation: torch.Tensor,
+        jac: torch.Tensor,
+        r_var: torch.Tensor,
+        moving: torch.Tensor,
+    ) -> torch.Tensor:
+        """Strong-tracking fading factor: inflate the predicted covariance when the recent
+        innovations are larger than the filter predicts (an overconfident filter)."""
+        cfg = self.config
+        rho = cfg.fading_memory
+        nu2 = innovation**2
+        if self._innov_power is None:
+            self._innov_power = nu2.clone()
+        else:
+            upd = (rho * self._innov_power + nu2) / (1.0 + rho)
+            self._innov_power = torch.where(moving, upd, self._innov_power)
+        hph = (jac * (cov @ jac[..., None])[..., 0]).sum(-1)
+        lam = (self._innov_power - cfg.fading_threshold * r_var) / hph.clamp(min=1e-300)
+        lam = lam.clamp(min=1.0, max=cfg.fading_max)
+        # never inflate beyond the initial (prior) variance of any parameter
+        nat_var = torch.diagonal(cov, dim1=-2, dim2=-1) / self._dz_dtheta(self.z) ** 2
+        room = (self._init_var / nat_var.clamp(min=1e-300)).min(-1).values.clamp(min=1.0)
+        lam = torch.where(moving, torch.minimum(lam, room), torch.ones_like(lam))
+        self.last_fading = lam
+        return cov * lam[:, None, None]
+
+    def _observe(self, z: torch.Tensor, g_fn) -> tuple[torch.Tensor, torch.Tensor]:
         """``g`` at filter state ``z`` and its Jacobian ``dg/dz`` by autograd, (N,), (N, 5)."""
         with torch.enable_grad():
             z = z.detach().requires_grad_(True)
-            g = self.predicted_speed(self._to_theta(z), *inputs, dt)
+            g = g_fn(self._to_theta(z))
             # each filter's g depends on its own z only, so one backward gives every row
             (jac,) = torch.autograd.grad(g.sum(), z)
         return g.detach(), jac
@@ -325,6 +475,7 @@ class ConstrainedIDMEKF:
         v_lead: torch.Tensor,
         gap: torch.Tensor,
         dt: torch.Tensor | float,
+        lead_path: tuple[torch.Tensor, torch.Tensor] | None = None,
     ) -> EKFStep:
         """Assimilate one speed observation per filter.
 
@@ -333,36 +484,60 @@ class ConstrainedIDMEKF:
                 and net gap (m) at the previous observation, (N,).
             v, v_lead, gap: the same at this observation, (N,); ``v`` is also the
                 observation ``y_k``.
-            dt: time since the previous observation, s, scalar or (N,) (0.1-1 s).
+            dt: time since the previous observation, s, scalar or (N,) (0.1-1 s); with the
+                rollout observation a whole number of ``config.substep``.
+            lead_path: for ``config.leader_path="recorded"``, the leader's recorded speed
+                (m/s) and displacement since the previous observation (m) at every sub-step
+                of the interval, each (N, F) with F >= the longest interval's sub-steps.
 
         Returns:
             :class:`EKFStep` diagnostics; the estimates are in :attr:`theta` and :attr:`cov`.
         """
-        dtype = self.config.dtype
+        cfg = self.config
+        dtype = cfg.dtype
         inputs = [torch.as_tensor(t, dtype=dtype) for t in (v_prev, v_lead_prev, gap_prev, v)]
         inputs += [torch.as_tensor(t, dtype=dtype) for t in (v_lead, gap)]
         dt_t = torch.broadcast_to(torch.as_tensor(dt, dtype=dtype), inputs[0].shape)
+        if cfg.observation == "rollout":
+            n_sub = torch.round(dt_t / cfg.substep).to(torch.long).clamp(min=1)
+            if lead_path is None:
+                lead_path = self.leader_path(inputs[1], inputs[4], n_sub, int(n_sub.max()))
+            lead_speed, lead_disp = (torch.as_tensor(t, dtype=dtype) for t in lead_path)
+
+            def g_fn(theta: torch.Tensor) -> torch.Tensor:
+                return self.rollout_speed(
+                    theta, inputs[0], inputs[1], inputs[2], lead_speed, lead_disp, n_sub
+                )
+        else:
+
+            def g_fn(theta: torch.Tensor) -> torch.Tensor:
+                return self.predicted_speed(theta, *inputs, dt_t)
+
         # prediction (eq. 11-12): random walk with its variance in natural units
         dz = self._dz_dtheta(self.z)
         cov = self.z_cov + torch.diag_embed(dz**2 * self._process_var * dt_t[:, None])
         # near standstill the integrator's no-reversing floor, not the IDM, sets the speed:
         # such observations carry no information on the parameters and are skipped
-        moving = torch.minimum(inputs[0], inputs[3]) > self.config.standstill_speed
+        moving = torch.minimum(inputs[0], inputs[3]) > cfg.standstill_speed
         # the trapezoidal g has an O(dt^2) model error, so long intervals get a larger R
-        r_std = self.config.observation_std + self.config.model_error_std * dt_t**2
+        r_std = cfg.observation_std + cfg.model_error_std * dt_t**2
         r_var = r_std**2
         z_pred = self.z
         z_lin = z_pred
-        innovation = torch.zeros_like(inputs[0])
-        for it in range(max(1, self.config.iterations)):
+        g0, jac0 = self._observe(z_pred, g_fn)
+        jac0 = jac0 * moving[:, None]
+        innovation = torch.where(moving, inputs[3] - g0, torch.zeros_like(g0))
+        if cfg.fading_memory is not None:
+            cov = self._fade(cov, innovation, jac0, r_var, moving)
+        for it in range(max(1, cfg.iterations)):
             # iterated EKF (Gauss-Newton on the update): relinearise g at the latest iterate
             # (kept inside the box so every parameter stays valid while iterating)
             if it:
                 z_lin = torch.minimum(torch.maximum(z_lin, self.z_low), self.z_high)
-            g, jac = self._observe(z_lin, inputs, dt_t)
-            if it == 0:
-                innovation = torch.where(moving, inputs[3] - g, torch.zeros_like(g))
-            jac = jac * moving[:, None]
+                g, jac = self._observe(z_lin, g_fn)
+                jac = jac * moving[:, None]
+            else:
+                g, jac = g0, jac0
             ph = (cov @ jac[..., None])[..., 0]
             s = (jac * ph).sum(-1) + r_var
             gain = ph / s[:, None]
@@ -378,12 +553,19 @@ class ConstrainedIDMEKF:
         cov = 0.5 * (cov + cov.transpose(-1, -2))
         outside = ((z_tilde < self.z_low) | (z_tilde > self.z_high)).any(-1)
         if bool(outside.any()):
-            weight = torch.linalg.inv(cov) if self.config.projection == "mahalanobis" else cov
+            weight = torch.linalg.inv(cov) if cfg.projection == "mahalanobis" else cov
             z_tilde = project_onto_box(z_tilde, weight, self.z_low, self.z_high)
         self.z = z_tilde
         self.z_cov = cov
         self.n_updates += 1
         return EKFStep(innovation=innovation, innovation_var=s, projected=outside)
+
+
+def displacement_of(speed0: torch.Tensor, speed: torch.Tensor, step: float) -> torch.Tensor:
+    """Trapezoidal displacement (m) at samples ``1..F`` of speeds ``speed`` (N, F) after
+    ``speed0`` (N,), sampled every ``step`` s, (N, F)."""
+    full = torch.cat([speed0[:, None], speed], dim=1)
+    return torch.cumsum(0.5 * (full[:, 1:] + full[:, :-1]) * step, dim=1)
 
 
 @dataclass
@@ -477,10 +659,27 @@ def run_ekf(
     times = obs_index * dt
     intervals = torch.as_tensor(np.diff(times, axis=1), dtype=dtype)
     n_obs = obs_index.shape[1]
+    recorded = ekf.config.observation == "rollout" and ekf.config.leader_path == "recorded"
+    if recorded:
+        ratio = ekf.config.substep / dt
+        if abs(ratio - round(ratio)) > 1e-9:
+            raise ValueError(f"substep {ekf.config.substep} s is not a multiple of dt {dt} s")
+        stride = int(round(ratio))
+        n_path = int(np.diff(obs_index, axis=1).max()) // stride
+        lead_all = torch.as_tensor(v_lead, dtype=dtype)
+        offsets = torch.arange(1, n_path + 1) * stride
     thetas, stds = [ekf.theta.clone()], [ekf.std.clone()]
     innovations, projected = [], []
     with torch.no_grad():
         for k in range(1, n_obs):
+            lead_path = None
+            if recorded:
+                # the leader's own samples over the interval (clipped at the record's end)
+                cols = (torch.as_tensor(obs_index[:, k - 1])[:, None] + offsets).clamp(
+                    max=lead_all.shape[1] - 1
+                )
+                speed = lead_all.gather(1, cols)
+                lead_path = (speed, displacement_of(vlo[:, k - 1], speed, ekf.config.substep))
             info = ekf.update(
                 vo[:, k - 1],
                 vlo[:, k - 1],
@@ -489,6 +688,7 @@ def run_ekf(
                 vlo[:, k],
                 go[:, k],
                 intervals[:, k - 1],
+                lead_path,
             )
             thetas.append(ekf.theta.clone())
             stds.append(ekf.std.clone())

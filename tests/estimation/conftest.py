@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 from cpidlm.physics.synthetic import default_data_root
 
@@ -29,3 +30,13 @@ def ngsim_platoons():
 def ngsim_speed_profiles(ngsim_platoons):
     """Recorded speed profiles (m/s) of every vehicle of every platoon."""
     return [np.asarray(row) for p in ngsim_platoons for row in p.v]
+
+
+@pytest.fixture(autouse=True)
+def _single_thread():
+    """The filters here are small batches: one thread is fastest and does not contend with
+    other jobs on a shared CPU (intra-op threads spin on tiny tensors)."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
