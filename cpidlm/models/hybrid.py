@@ -282,13 +282,16 @@ def causal_matrix(
 ) -> np.ndarray:
     """The causal prior of the CGAT layer, (5, 5), ``A[j, i]`` = edge j -> i.
 
-    ``sam``: SAM on the training split (cached); ``permuted``: SAM's matrix with the
-    variables relabelled by a seeded permutation without fixed points (CPL-IDM-P);
-    ``random``: a seeded random matrix with SAM's number of edges and values (CPL-IDM-R).
+    ``sam``: SAM's edges on the training split (cached; strengths below the graph's
+    threshold set to 0); ``permuted``: that matrix with the variables relabelled by a
+    seeded permutation without fixed points (CPL-IDM-P); ``random``: SAM's edge strengths
+    placed on randomly chosen off-diagonal entries (CPL-IDM-R).
     """
     from cpidlm.causal.discover import causal_matrix_for
 
-    sam = np.asarray(causal_matrix_for(data, sam_cfg, data.cache_dir).matrix, dtype=float)
+    graph = causal_matrix_for(data, sam_cfg, data.cache_dir)
+    # the CGAT neighbourhood is the graph's edges: strengths below SAM's threshold are no edge
+    sam = np.where(graph.matrix >= graph.threshold, graph.matrix, 0.0)
     rng = np.random.default_rng(seed)
     n = sam.shape[0]
     if kind == "sam":

@@ -46,7 +46,6 @@ from cpidlm.physics.idm import (
     IDMSafety,
 )
 from cpidlm.physics.rollout import simulate_followers
-from cpidlm.physics.synthetic import default_data_root
 
 Objective = Literal["speed", "gap", "mixed"]
 Mode = Literal["pairs", "platoon"]
@@ -473,36 +472,40 @@ def load_parameter_file(path: str | Path) -> dict[str, Any]:
     return payload
 
 
-def _load_ngsim_platoons(data_root: Path, split: str, seed: int) -> tuple[list[Platoon], str]:
-    from cpidlm.data.readers import read_wide_platoons  # the data pipeline's reader
+def _load_split(
+    data_name: str, split: str, overrides: Sequence[str] = ()
+) -> tuple[list[Platoon], str]:
+    """Platoons of one split of a data config (``configs/data/<data_name>.yaml``), split
+    exactly as ``train.py`` splits it (same reader settings, seed and weighting)."""
+    from hydra import compose, initialize_config_dir
 
-    folder = data_root / "ngsim-i80-platoons"
-    # with the default 4.5 m length a few platoons overlap briefly: keep each platoon's
-    # longest stretch of positive gaps (all platoons stay, so the vehicle groups of the
-    # split are unchanged)
-    loaded = read_wide_platoons(folder, negative_gaps="trim", min_steps=1)
-    platoons = list(loaded.platoons)
-    for line in loaded.report.lines():
+    from cpidlm.data.datamodule import prepare_data
+
+    config_dir = Path(__file__).resolve().parents[2] / "configs"
+    with initialize_config_dir(config_dir=str(config_dir), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[f"data={data_name}", *overrides])
+    data = prepare_data(cfg.data, cache_root=cfg.paths.cache)
+    for line in data.report:
         print(f"reader: {line}")
     if split == "all":
-        return platoons, f"{folder} (all {len(platoons)} platoons)"
-    from cpidlm.data.splits import split_platoons
-
-    parts = split_platoons(platoons, fractions=(0.6, 0.2, 0.2), seed=seed)
-    if split not in parts:
-        raise DataError(folder, f"split {split!r} not among {sorted(parts)}")
-    chosen = list(parts[split])
-    return chosen, f"{folder} ({split} split, {len(chosen)} platoons, seed {seed})"
+        chosen = [p for part in data.splits.values() for p in part]
+    else:
+        chosen = list(data.splits[split])
+    if not chosen:
+        raise DataError(data_name, f"split {split!r} has no platoons")
+    return chosen, f"{data.name} ({split} split, {len(chosen)} platoons, data {data.fingerprint})"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
-        description="Calibrate the IDM (DIRECT + SLSQP) on NGSIM I-80 platoons and save a "
-        "JSON parameter file."
+        description="Calibrate the IDM (DIRECT + SLSQP) on one split of a data config and save "
+        "a JSON parameter file."
     )
-    parser.add_argument("--data-root", type=Path, default=None, help="default $CPIDLM_DATA")
+    parser.add_argument("--data", default="ngsim_i80_platoons", help="data config name")
     parser.add_argument("--split", default="train", choices=["train", "val", "test", "all"])
-    parser.add_argument("--seed", type=int, default=0, help="split seed")
+    parser.add_argument(
+        "--override", action="append", default=[], help="Hydra override, e.g. paths.data_root=..."
+    )
     parser.add_argument("--mode", default="pairs", choices=["pairs", "platoon"])
     parser.add_argument("--objective", default="speed", choices=list(OBJECTIVES))
     parser.add_argument("--window", type=int, default=None, help="window length, steps")
@@ -513,9 +516,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--out", type=Path, default=Path("outputs/calibration/idm_ngsim_train.json")
     )
     args = parser.parse_args(argv)
-    data_root = args.data_root or default_data_root()
     try:
-        platoons, source = _load_ngsim_platoons(data_root, args.split, args.seed)
+        platoons, source = _load_split(args.data, args.split, args.override)
         data = prepare_calibration_data(
             platoons,
             mode=args.mode,

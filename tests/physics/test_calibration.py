@@ -134,3 +134,17 @@ def test_bad_parameter_file_error_says_what_is_wrong(tmp_path):
     bad.write_text('{"kind": "other"}')
     with pytest.raises(ValueError, match="not an IDM parameter file"):
         load_parameter_file(bad)
+
+
+def test_command_calibrates_the_training_split_of_a_data_config(tmp_path, capsys):
+    from cpidlm.physics.calibration import load_parameter_file, main
+
+    out = tmp_path / "idm.json"
+    code = main(
+        ["--data", "synthetic", "--split", "train", "--max-units", "20", "--direct-maxfun", "60",
+         "--override", f"paths.cache={tmp_path / 'cache'}", "--out", str(out)]
+    )  # fmt: skip
+    assert code == 0 and out.exists()
+    doc = load_parameter_file(out)
+    text = capsys.readouterr().out
+    assert "synthetic (train split" in str(doc) and "speed RMSE" in text
