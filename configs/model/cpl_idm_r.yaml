@@ -8,5 +8,7 @@ net:
     encoder: {kind: lstm, hidden_size: 64, layers: 1}
     causal: random
     cgat: {embed_dim: 8, out_dim: 8, heads: 2, beta_init: 1.0}
+    # SAM on the training split (configs/causal/sam.yaml has every setting; cached)
+    sam: {nruns: 8, n_samples: 20000, train_steps: 3000, average_steps: 1000, seed: 0}
   data_branch: null
   fusion: physics

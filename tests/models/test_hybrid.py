@@ -93,3 +93,42 @@ def test_inconsistent_configs_are_refused():
         HybridPredictor(data_branch={"kind": "lstm"}, fusion="physics")
     with pytest.raises(ValueError, match="fusion"):
         HybridPredictor(physics={"params": "learned"}, fusion="average")
+
+
+@pytest.mark.slow
+def test_setup_sets_the_causal_prior_from_the_training_split(tmp_path):
+    from cpidlm.data.datamodule import prepare_data
+
+    data = prepare_data(
+        {
+            "name": "tiny",
+            "history": 50,
+            "loader": {"_target_": "cpidlm.data.synthetic.generate_platoons", "n_platoons": 6,
+                       "duration": 20.0},
+            "split": {"method": "groups", "seed": 0},
+        },  # fmt: skip
+        cache_root=tmp_path / "cache",
+    )
+    sam = {"nruns": 2, "n_samples": 2000, "train_steps": 200, "average_steps": 50, "seed": 0}
+    priors = {}
+    for name in ("cpl_idm", "cpl_idm_r", "cpl_idm_p"):
+        cfg = OmegaConf.to_container(OmegaConf.load(MODEL_DIR / f"{name}.yaml"))
+        cfg["net"]["physics"]["sam"] = sam
+        model = build_model(cfg, dt=0.1, normalizer=data.normalizer)
+        model.setup(data, tmp_path / name)
+        kind = cfg["net"]["physics"]["causal"]
+        saved = np.array(
+            OmegaConf.to_container(OmegaConf.load(tmp_path / name / f"causal_matrix_{kind}.json"))[
+                "matrix"
+            ]
+        )
+        prior = model.param_net.cgat.causal_prior.T.numpy()  # back to A[j, i] = edge j -> i
+        np.testing.assert_allclose(prior, saved, atol=1e-6)
+        assert np.all(np.diag(saved) == 0)
+        priors[kind] = saved
+    # the ablations keep SAM's edge strengths but move them
+    for kind in ("random", "permuted"):
+        np.testing.assert_allclose(np.sort(priors[kind].ravel()), np.sort(priors["sam"].ravel()))
+    assert (priors["sam"] > 0).any()  # SAM found edges on this seed
+    assert not np.allclose(priors["permuted"], priors["sam"])
+    assert not np.allclose(priors["random"], priors["sam"])
