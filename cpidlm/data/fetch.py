@@ -213,8 +213,11 @@ def _download(
         if start and status == 206:
             match = re.match(r"bytes (\d+)-", response.headers.get("Content-Range", ""))
             if not match or int(match.group(1)) != start:
-                raise DataError(url, "server answered the resume request with a wrong range; "
-                                     f"delete {part} and rerun")
+                raise DataError(
+                    url,
+                    "server answered the resume request with a wrong range; "
+                    f"delete {part} and rerun",
+                )
             with open(part, "rb") as fh:
                 while chunk := fh.read(chunk_size):
                     digest.update(chunk)
@@ -307,8 +310,14 @@ def _progress_bar(total: int | None, initial: int, name: str, enabled: bool):
     except ImportError:  # pragma: no cover - tqdm is a dependency
         return None
     return tqdm(
-        total=total, initial=initial, unit="B", unit_scale=True, unit_divisor=1024,
-        desc=name, disable=None, leave=False,
+        total=total,
+        initial=initial,
+        unit="B",
+        unit_scale=True,
+        unit_divisor=1024,
+        desc=name,
+        disable=None,
+        leave=False,
     )
 
 
@@ -322,8 +331,11 @@ def _safe_members_zip(archive: zipfile.ZipFile, root: Path, where: Path) -> list
     for info in archive.infolist():
         dest = (root / info.filename).resolve()
         if not dest.is_relative_to(root_resolved):
-            raise DataError(where, f"archive member {info.filename!r} would be written outside "
-                                   f"{root}; refusing to unpack it")
+            raise DataError(
+                where,
+                f"archive member {info.filename!r} would be written outside "
+                f"{root}; refusing to unpack it",
+            )
         names.append(info.filename)
     return names
 
@@ -343,8 +355,11 @@ def _unpack_one(archive_path: Path, into: Path) -> list[Path]:
                 names = _safe_members_zip(zf, into, archive_path)
                 zf.extractall(into)
         except zipfile.BadZipFile as err:
-            raise DataError(archive_path, f"not a valid zip file ({err}); delete it and rerun "
-                                          "the command to download it again") from None
+            raise DataError(
+                archive_path,
+                f"not a valid zip file ({err}); delete it and rerun "
+                "the command to download it again",
+            ) from None
         return [into / n for n in names if not n.endswith("/")]
     if kind == "tar":
         try:
@@ -359,13 +374,17 @@ def _unpack_one(archive_path: Path, into: Path) -> list[Path]:
                             raise DataError(archive_path, f"unsafe archive member {m.name!r}")
                     tf.extractall(into)
         except tarfile.TarError as err:
-            raise DataError(archive_path, f"not a valid tar archive ({err}); delete it and "
-                                          "rerun the command to download it again") from None
+            raise DataError(
+                archive_path,
+                f"not a valid tar archive ({err}); delete it and "
+                "rerun the command to download it again",
+            ) from None
         return [into / m.name for m in members if m.isfile()]
-    suffix = next((s for s in _UNSUPPORTED_ARCHIVES if archive_path.name.lower().endswith(s)),
-                  archive_path.suffix or "(no extension)")
-    how = _UNSUPPORTED_ARCHIVES.get(suffix, "your archive tool").format(
-        file=archive_path, dir=into)
+    suffix = next(
+        (s for s in _UNSUPPORTED_ARCHIVES if archive_path.name.lower().endswith(s)),
+        archive_path.suffix or "(no extension)",
+    )
+    how = _UNSUPPORTED_ARCHIVES.get(suffix, "your archive tool").format(file=archive_path, dir=into)
     raise DataError(
         archive_path,
         f"cannot unpack archive type {suffix} (supported: .zip, .tar, .tar.gz/.tgz, .tar.bz2, "
@@ -443,8 +462,11 @@ def fetch_dataset(
     name = spec.get("name", "dataset")
     files = spec.get("files") or []
     if not files:
-        raise DataError(f"fetch config {name}", "no `files:` to download; list them in the "
-                                                "dataset's config (configs/fetch/<name>.yaml)")
+        raise DataError(
+            f"fetch config {name}",
+            "no `files:` to download; list them in the "
+            "dataset's config (configs/fetch/<name>.yaml)",
+        )
     dest = Path(dest).expanduser().absolute()
     ready: list[Path] = []
     archive_files: list[Path] = []
@@ -452,9 +474,11 @@ def fetch_dataset(
         entry = dict(entry)
         url = entry.get("url")
         if not url:
-            raise DataError(f"fetch config {name}, file {i}",
-                            f"no `url:`; download the file by hand from {_landing(spec)} "
-                            f"or set the URL in the config")
+            raise DataError(
+                f"fetch config {name}, file {i}",
+                f"no `url:`; download the file by hand from {_landing(spec)} "
+                f"or set the URL in the config",
+            )
         filename = entry.get("filename") or filename_from_url(url)
         folder = dest / (entry.get("subdir") or spec.get("subdir") or name)
         target = folder / filename
@@ -467,9 +491,15 @@ def fetch_dataset(
         if target.exists() and not force:
             problem = _check_expected(target, entry, None)
             if problem is None:
-                verified = "verified" if entry.get("sha256") else (
-                    "size verified, no sha256 in config" if entry.get("size") is not None
-                    else "not verified: no size or sha256 in config")
+                verified = (
+                    "verified"
+                    if entry.get("sha256")
+                    else (
+                        "size verified, no sha256 in config"
+                        if entry.get("size") is not None
+                        else "not verified: no size or sha256 in config"
+                    )
+                )
                 log(f"{target}: already present ({verified}); skipping download")
             else:
                 log(f"{target}: present but {problem}; downloading it again")
@@ -481,8 +511,14 @@ def fetch_dataset(
             expected = entry.get("size")
             log(f"downloading {url}\n  -> {target} ({_size_text(expected)})")
             got_sha = _download(
-                url, target, entry, spec, timeout=timeout, chunk_size=chunk_size,
-                progress=progress, log=log,
+                url,
+                target,
+                entry,
+                spec,
+                timeout=timeout,
+                chunk_size=chunk_size,
+                progress=progress,
+                log=log,
             )
             if entry.get("sha256"):
                 log(f"{target.name}: {target.stat().st_size} bytes, sha256 verified")
@@ -503,12 +539,17 @@ def fetch_dataset(
                 archive_files.extend(previous)
                 continue
             unpacked = _unpack(target, bool(entry.get("unpack_nested", False)), log)
-            _marker(target).write_text(json.dumps({
-                "archive": target.name,
-                "size": target.stat().st_size,
-                "sha256": got_sha or entry.get("sha256"),
-                "files": [str(f.relative_to(target.parent)) for f in unpacked],
-            }, indent=1))
+            _marker(target).write_text(
+                json.dumps(
+                    {
+                        "archive": target.name,
+                        "size": target.stat().st_size,
+                        "sha256": got_sha or entry.get("sha256"),
+                        "files": [str(f.relative_to(target.parent)) for f in unpacked],
+                    },
+                    indent=1,
+                )
+            )
             ready.extend(unpacked)
             archive_files.extend(unpacked)
         else:
@@ -524,8 +565,10 @@ def _warn_missing(spec: dict, unpacked: list[Path], log: Log) -> None:
     names = {p.name for p in unpacked}
     missing = [e for e in expect if Path(e).name not in names]
     if unpacked and missing:
-        log(f"warning: the unpacked archives lack {', '.join(missing)}; the readers "
-            f"look for these names, so check the layout (or place the files by hand)")
+        log(
+            f"warning: the unpacked archives lack {', '.join(missing)}; the readers "
+            f"look for these names, so check the layout (or place the files by hand)"
+        )
 
 
 def run(cfg: Any) -> list[Path]:
@@ -533,14 +576,20 @@ def run(cfg: Any) -> list[Path]:
     datasets = cfg.get("datasets") or {}
     name = cfg.get("dataset")
     if name not in datasets:
-        raise DataError("fetch config", f"unknown dataset {name!r}; choose one of "
-                                        f"{', '.join(sorted(datasets))} (dataset=<name>)")
+        raise DataError(
+            "fetch config",
+            f"unknown dataset {name!r}; choose one of "
+            f"{', '.join(sorted(datasets))} (dataset=<name>)",
+        )
     dest = Path(str(cfg.get("dest", "data/raw"))).expanduser()
     spec = _to_dict(datasets[name])
     spec.setdefault("name", name)
     files = fetch_dataset(
-        spec, dest, force=bool(cfg.get("force", False)),
-        timeout=float(cfg.get("timeout", 60.0)), progress=bool(cfg.get("progress", True)),
+        spec,
+        dest,
+        force=bool(cfg.get("force", False)),
+        timeout=float(cfg.get("timeout", 60.0)),
+        progress=bool(cfg.get("progress", True)),
     )
     print(f"{name}: {len(files)} files ready under {dest.resolve()}", flush=True)
     return files

@@ -65,7 +65,8 @@ class _Server:
         self.httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
         self.port = self.httpd.server_address[1]
         self.thread = threading.Thread(
-            target=self.httpd.serve_forever, kwargs={"poll_interval": 0.01}, daemon=True)
+            target=self.httpd.serve_forever, kwargs={"poll_interval": 0.01}, daemon=True
+        )
 
     def url(self, name: str) -> str:
         return f"http://127.0.0.1:{self.port}/{name}"
@@ -111,8 +112,13 @@ def served(tmp_path: Path) -> Iterator[tuple[_Server, dict[str, tuple[int, str]]
 
 def _spec(server: _Server, info: dict, *names: str, **extra: object) -> dict:
     files = [{"url": server.url(n), "size": info[n][0], "sha256": info[n][1]} for n in names]
-    return {"name": "test_ds", "landing_page": LANDING, "subdir": "test_ds", "files": files,
-            **extra}
+    return {
+        "name": "test_ds",
+        "landing_page": LANDING,
+        "subdir": "test_ds",
+        "files": files,
+        **extra,
+    }
 
 
 def _closed_port() -> int:
@@ -125,12 +131,15 @@ def test_zip_and_tar_downloaded_verified_and_unpacked(served, tmp_path: Path) ->
     server, info = served
     dest = tmp_path / "raw"
     lines: list[str] = []
-    files = fetch_dataset(_spec(server, info, "sample.zip", "sample.tar.gz"), dest,
-                          progress=False, log=lines.append)
+    files = fetch_dataset(
+        _spec(server, info, "sample.zip", "sample.tar.gz"), dest, progress=False, log=lines.append
+    )
     folder = dest / "test_ds"
     assert (folder / "sample.zip").stat().st_size == info["sample.zip"][0]
-    assert hashlib.sha256((folder / "sample.tar.gz").read_bytes()).hexdigest() == \
-        info["sample.tar.gz"][1]
+    assert (
+        hashlib.sha256((folder / "sample.tar.gz").read_bytes()).hexdigest()
+        == info["sample.tar.gz"][1]
+    )
     csv_zip = folder / "vehicle-trajectory-data/0400pm-0415pm/trajectories-0400-0415.csv"
     csv_tar = folder / "traj/trajectories-0500-0515.csv"
     assert csv_zip.read_text() == CSV_TEXT
@@ -191,8 +200,11 @@ def test_size_mismatch_raises_and_leaves_no_file(served, tmp_path: Path) -> None
 
 def test_http_404_names_status_landing_page_and_folder(served, tmp_path: Path) -> None:
     server, info = served
-    spec = {"name": "test_ds", "landing_page": LANDING,
-            "files": [{"url": server.url("missing.zip")}]}
+    spec = {
+        "name": "test_ds",
+        "landing_page": LANDING,
+        "files": [{"url": server.url("missing.zip")}],
+    }
     with pytest.raises(DataError) as err:
         fetch_dataset(spec, tmp_path / "raw", progress=False, log=lambda _: None)
     msg = str(err.value)
@@ -238,8 +250,7 @@ def test_partial_download_is_resumed_with_range(tmp_path: Path) -> None:
         part.parent.mkdir(parents=True)
         part.write_bytes(data[:40000])
         spec = _spec(server, info, "big.bin")
-        fetch_dataset(spec, tmp_path / "raw", progress=False, log=lambda _: None,
-                      chunk_size=4096)
+        fetch_dataset(spec, tmp_path / "raw", progress=False, log=lambda _: None, chunk_size=4096)
         assert (tmp_path / "raw/test_ds/big.bin").read_bytes() == data
         assert server.requests == [("/big.bin", "bytes=40000-")]
         assert not part.exists()
@@ -254,8 +265,9 @@ def test_partial_file_restarts_when_server_ignores_range(served, tmp_path: Path)
     part = tmp_path / "raw/test_ds/big.bin.part"
     part.parent.mkdir(parents=True)
     part.write_bytes(b"garbage" * 100)
-    fetch_dataset(_spec(server, info, "big.bin"), tmp_path / "raw", progress=False,
-                  log=lambda _: None)
+    fetch_dataset(
+        _spec(server, info, "big.bin"), tmp_path / "raw", progress=False, log=lambda _: None
+    )
     assert (tmp_path / "raw/test_ds/big.bin").read_bytes() == data
     assert server.requests == [("/big.bin", "bytes=700-")]
 
@@ -265,8 +277,9 @@ def test_complete_partial_file_is_checked_without_network(served, tmp_path: Path
     part = tmp_path / "raw/test_ds/plain.csv.part"
     part.parent.mkdir(parents=True)
     part.write_text(CSV_TEXT)
-    files = fetch_dataset(_spec(server, info, "plain.csv"), tmp_path / "raw", progress=False,
-                          log=lambda _: None)
+    files = fetch_dataset(
+        _spec(server, info, "plain.csv"), tmp_path / "raw", progress=False, log=lambda _: None
+    )
     assert files == [tmp_path / "raw/test_ds/plain.csv"]
     assert files[0].read_text() == CSV_TEXT and not part.exists()
     assert server.requests == []
@@ -274,8 +287,11 @@ def test_complete_partial_file_is_checked_without_network(served, tmp_path: Path
 
 def test_truncated_download_keeps_partial_file_for_resume(served, tmp_path: Path) -> None:
     server, _ = served
-    spec = {"name": "test_ds", "landing_page": LANDING,
-            "files": [{"url": server.url("truncated.bin")}]}
+    spec = {
+        "name": "test_ds",
+        "landing_page": LANDING,
+        "files": [{"url": server.url("truncated.bin")}],
+    }
     with pytest.raises(DataError, match="rerun the command to resume"):
         fetch_dataset(spec, tmp_path / "raw", progress=False, log=lambda _: None, timeout=5)
     assert (tmp_path / "raw/test_ds/truncated.bin.part").read_bytes() == b"0123456789"
@@ -284,13 +300,18 @@ def test_truncated_download_keeps_partial_file_for_resume(served, tmp_path: Path
 
 def test_nested_archive_and_expected_names(served, tmp_path: Path) -> None:
     server, info = served
-    spec = _spec(server, info, "outer.zip",
-                 expect_in_archives=["trajectories-0515-0530.csv", "trajectories-0400-0415.csv"])
+    spec = _spec(
+        server,
+        info,
+        "outer.zip",
+        expect_in_archives=["trajectories-0515-0530.csv", "trajectories-0400-0415.csv"],
+    )
     spec["files"][0]["unpack_nested"] = True
     lines: list[str] = []
     files = fetch_dataset(spec, tmp_path / "raw", progress=False, log=lines.append)
-    inner_csv = tmp_path / "raw/test_ds/vehicle-trajectory-data/0515pm-0530pm/" \
-        "trajectories-0515-0530.csv"
+    inner_csv = (
+        tmp_path / "raw/test_ds/vehicle-trajectory-data/0515pm-0530pm/trajectories-0515-0530.csv"
+    )
     assert inner_csv.read_text() == CSV_TEXT
     assert inner_csv in files
     warnings = [line for line in lines if line.startswith("warning:")]
@@ -305,15 +326,21 @@ def test_unsupported_archive_type_says_what_to_do(served, tmp_path: Path) -> Non
         fetch_dataset(spec, tmp_path / "raw", progress=False, log=lambda _: None)
     spec["files"][0]["unpack"] = False
     assert fetch_dataset(spec, tmp_path / "raw", progress=False, log=lambda _: None) == [
-        tmp_path / "raw/test_ds/sample.7z"]
+        tmp_path / "raw/test_ds/sample.7z"
+    ]
 
 
 def test_filename_from_url() -> None:
-    assert filename_from_url(
-        "https://x.org/api/views/8ect-6jqj/files/abc?download=true&filename=I-80-Emeryville-CA.zip"
-    ) == "I-80-Emeryville-CA.zip"
-    assert filename_from_url("http://127.0.0.1:8000/a/b/trajectories%200400.csv") == \
-        "trajectories 0400.csv"
+    assert (
+        filename_from_url(
+            "https://x.org/api/views/8ect-6jqj/files/abc?download=true&filename=I-80-Emeryville-CA.zip"
+        )
+        == "I-80-Emeryville-CA.zip"
+    )
+    assert (
+        filename_from_url("http://127.0.0.1:8000/a/b/trajectories%200400.csv")
+        == "trajectories 0400.csv"
+    )
 
 
 def test_hydra_config_composes_with_dataset_and_dest(served, tmp_path: Path) -> None:
@@ -327,12 +354,14 @@ def test_hydra_config_composes_with_dataset_and_dest(served, tmp_path: Path) -> 
         assert spec.location == location
         assert spec.landing_page == LANDING
         assert spec.files[0].url == (
-            "https://data.transportation.gov/api/views/8ect-6jqj/rows.csv?accessType=DOWNLOAD")
+            "https://data.transportation.gov/api/views/8ect-6jqj/rows.csv?accessType=DOWNLOAD"
+        )
         assert spec.files[0].sha256 is None and spec.files[0].size is None
     assert cfg.dataset == "ngsim_us101" and cfg.dest == str(tmp_path / "raw")
     # run() on the composed config with the URL list pointed at the local server
-    cfg.datasets.ngsim_us101.files = [{"url": server.url("sample.tar.gz"),
-                                       "sha256": info["sample.tar.gz"][1]}]
+    cfg.datasets.ngsim_us101.files = [
+        {"url": server.url("sample.tar.gz"), "sha256": info["sample.tar.gz"][1]}
+    ]
     files = run(cfg)
     assert files == [tmp_path / "raw/ngsim_us101/traj/trajectories-0500-0515.csv"]
     cfg.dataset = "nope"
@@ -347,9 +376,19 @@ def test_command_line_entry_point(served, tmp_path: Path) -> None:
     env = {**os.environ, "PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")}
     url = server.url("sample.zip")
     ok = subprocess.run(
-        [sys.executable, "-m", "cpidlm.data.fetch", "dataset=ngsim_i80", "dest=raw",
-         f'datasets.ngsim_i80.files=[{{url:"{url}",sha256:"{info["sample.zip"][1]}"}}]'],
-        cwd=work, env=env, capture_output=True, text=True, timeout=60,
+        [
+            sys.executable,
+            "-m",
+            "cpidlm.data.fetch",
+            "dataset=ngsim_i80",
+            "dest=raw",
+            f'datasets.ngsim_i80.files=[{{url:"{url}",sha256:"{info["sample.zip"][1]}"}}]',
+        ],
+        cwd=work,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
     )
     assert ok.returncode == 0, ok.stderr
     assert (work / "raw/ngsim_i80/README.txt").read_text() == "sample archive\n"
@@ -358,9 +397,18 @@ def test_command_line_entry_point(served, tmp_path: Path) -> None:
     assert sorted(p.name for p in work.iterdir()) == ["raw"]
     bad = server.url("missing.zip")
     err = subprocess.run(
-        [sys.executable, "-m", "cpidlm.data.fetch", "dest=raw",
-         f'datasets.ngsim_i80.files=[{{url:"{bad}"}}]'],
-        cwd=work, env=env, capture_output=True, text=True, timeout=60,
+        [
+            sys.executable,
+            "-m",
+            "cpidlm.data.fetch",
+            "dest=raw",
+            f'datasets.ngsim_i80.files=[{{url:"{bad}"}}]',
+        ],
+        cwd=work,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
     )
     assert err.returncode == 2
     assert err.stderr.startswith(f"error: {bad}: HTTP 404")

@@ -103,8 +103,11 @@ def test_setup_sets_the_causal_prior_from_the_training_split(tmp_path):
         {
             "name": "tiny",
             "history": 50,
-            "loader": {"_target_": "cpidlm.data.synthetic.generate_platoons", "n_platoons": 6,
-                       "duration": 20.0},
+            "loader": {
+                "_target_": "cpidlm.data.synthetic.generate_platoons",
+                "n_platoons": 6,
+                "duration": 20.0,
+            },
             "split": {"method": "groups", "seed": 0},
         },  # fmt: skip
         cache_root=tmp_path / "cache",
