@@ -1,0 +1,78 @@
+"""How well SAM recovers known non-linear DAGs: SHD, precision, recall, FDR and F1.
+
+    python benchmarks/sam_recovery.py                    # dev and test graphs, config defaults
+    python benchmarks/sam_recovery.py --graphs test --nruns 8
+    python benchmarks/sam_recovery.py --set lambda_sparsity=0.05 --set train_steps=4000
+
+Graphs: random DAGs of 5-8 variables with tanh / sin / square / cube mechanisms of the
+parents plus Gaussian noise, 2,000 samples each (``cpidlm/causal/synthetic_dags.py``).
+``dev`` graphs were used to choose the defaults of ``configs/causal/sam.yaml``; ``test``
+graphs were not. Edges are matrix entries >= the config's fixed ``threshold``.
+Prints Markdown tables; ``--out`` also writes them (and the matrices as JSON).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+import yaml
+
+from cpidlm.causal.recovery import GRAPH_SETS, default_sam_config, format_table, run_recovery
+
+
+def _parse_overrides(items: list[str]) -> dict:
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise SystemExit(f"--set needs key=value, got {item!r}")
+        out[key] = yaml.safe_load(value)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--graphs", choices=["dev", "test", "all"], default="all")
+    parser.add_argument("--nruns", type=int, default=None, help="default: the config's")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a SAM setting of configs/causal/sam.yaml")
+    parser.add_argument("--out", type=Path, default=None, help="folder for tables and JSON")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log every SAM run")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING)
+
+    overrides = {"n_samples": None, **_parse_overrides(args.set)}
+    if args.nruns is not None:
+        overrides["nruns"] = args.nruns
+    cfg = default_sam_config(overrides)
+    names = ["dev", "test"] if args.graphs == "all" else [args.graphs]
+    settings = ", ".join(f"{k}={v}" for k, v in cfg.to_dict().items())
+    blocks = [f"SAM settings: {settings}", ""]
+    print(blocks[0] + "\n", flush=True)
+    results = {}
+    for name in names:
+        rows = run_recovery(GRAPH_SETS[name], cfg)
+        label = "tuning graphs (dev)" if name == "dev" else "held-out graphs (test)"
+        table = format_table(rows, f"{label}, nruns = {cfg.nruns}, threshold = {cfg.threshold}")
+        print(table + "\n", flush=True)
+        blocks += [table, ""]
+        results[name] = [
+            {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in r.items()} for r in rows
+        ]
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "sam_recovery.md").write_text("\n".join(blocks))
+        (args.out / "sam_recovery.json").write_text(
+            json.dumps({"config": cfg.to_dict(), "results": results}, indent=1)
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

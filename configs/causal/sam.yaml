@@ -1,0 +1,34 @@
+# Structural Agnostic Modeling (cpidlm/causal/sam.py; Kalainathan et al., JMLR 2022).
+# A[i, j] = strength of edge i -> j = mean gate probability over the last average_steps,
+# averaged over nruns runs seeded seed, seed + 1, ...
+# Defaults chosen on the "dev" graphs of benchmarks/sam_recovery.py (never per dataset).
+name: sam
+nruns: 8
+seed: 0
+n_samples: 20000          # seeded random subset of the training follower steps; null = all
+batch_size: 256
+train_steps: 3000         # per run, including average_steps
+average_steps: 1000
+lr_generator: 0.01
+lr_discriminator: 0.001
+lr_gates: 0.01
+gate_warmup: 0.1          # fraction of train_steps with the gates held at gate_init
+generator_hidden: 20
+generator_layers: 2
+generator_activation: tanh  # tanh | leaky_relu | elu
+noise_dim: 1
+discriminator: per_variable # per_variable (one head per generated variable) | joint
+discriminator_hidden: 64
+discriminator_layers: 2
+lambda_sparsity: 0.03     # weight of the expected number of edges
+dag_penalty: expm         # expm: tr(exp(P)) - d | poly: sum_k tr(P^k)/k! | none
+dag_start: 0.3            # fraction of train_steps before the acyclicity weight grows
+dag_increase: 0.01        # acyclicity weight added per step after dag_start
+gate_estimator: score     # score | straight_through | relaxed (see cpidlm/causal/sam.py)
+score_loss_clip: 5.0      # nats (null: none); bounds a gate's benefit under the score estimator
+instance_noise: 0.05      # std of noise on the discriminator's inputs (standardised units)
+gate_temperature: 1.0     # Gumbel-sigmoid temperature (straight_through, relaxed)
+gate_init: 0.0            # initial gate logit: probability 0.5
+threshold: 0.5            # fixed: edges are strengths >= threshold
+standardise: true
+num_threads: 1            # torch threads while training; null keeps the current setting

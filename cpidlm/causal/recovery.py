@@ -1,0 +1,111 @@
+"""How well SAM recovers known non-linear DAGs (``benchmarks/sam_recovery.py``).
+
+Two fixed sets of random graphs (:mod:`cpidlm.causal.synthetic_dags`, 2,000 samples
+each): ``dev`` was used while choosing SAM's default hyperparameters, ``test`` was not
+(so its scores are the honest ones). The threshold is the fixed ``threshold`` of the
+config, the same for every graph.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cpidlm.causal.metrics import score_graph
+from cpidlm.causal.sam import SAMConfig, fit_sam
+from cpidlm.causal.synthetic_dags import sample_nonlinear_dag
+
+GRAPH_SETS: dict[str, tuple[tuple[int, int], ...]] = {
+    # (number of variables, seed); every graph has at least d - 1 edges
+    "dev": ((5, 1), (6, 2), (7, 3), (8, 4), (5, 5), (6, 6)),
+    "test": ((5, 101), (6, 102), (7, 103), (8, 104), (7, 105), (8, 106)),
+}
+N_SAMPLES = 2000
+TARGET_RECALL = 0.8
+TARGET_FDR = 0.2
+SAM_CONFIG_FILE = Path(__file__).resolve().parents[2] / "configs" / "causal" / "sam.yaml"
+
+
+def default_sam_config(overrides: Mapping[str, Any] | None = None) -> SAMConfig:
+    """The SAM settings of ``configs/causal/sam.yaml``, with ``overrides`` applied."""
+    from omegaconf import OmegaConf
+
+    values = OmegaConf.to_container(OmegaConf.load(SAM_CONFIG_FILE), resolve=True)
+    return SAMConfig.from_mapping({**values, **(overrides or {})})
+
+
+def run_recovery(
+    graphs: Iterable[tuple[int, int]], cfg: SAMConfig, n_samples: int = N_SAMPLES
+) -> list[dict[str, Any]]:
+    """Fit SAM on each graph's samples and score the thresholded matrix.
+
+    Args:
+        graphs: ``(n_variables, seed)`` pairs.
+        cfg: SAM settings (``cfg.threshold`` thresholds every graph).
+        n_samples: samples per graph.
+
+    Returns:
+        One row per graph: the :class:`~cpidlm.causal.metrics.EdgeScores` fields plus
+        ``graph``, ``d``, ``seconds`` and the matrix.
+    """
+    rows = []
+    for d, seed in graphs:
+        dag = sample_nonlinear_dag(d, n_samples, seed, min_edges=d - 1)
+        started = time.perf_counter()
+        result = fit_sam(dag.samples, dag.names, cfg, where=f"graph d={d} seed={seed}")
+        scores = score_graph(dag.adjacency, result.matrix >= cfg.threshold)
+        rows.append(
+            {
+                "graph": f"d{d}-s{seed}",
+                "d": d,
+                **scores.to_dict(),
+                "seconds": time.perf_counter() - started,
+                "matrix": result.matrix,
+                "true_adjacency": dag.adjacency,
+            }
+        )
+    return rows
+
+
+def summary(rows: list[dict[str, Any]]) -> dict[str, float]:
+    """Means over graphs of the rates and counts (NaN precision counts as 1 - FDR)."""
+    keys = ("shd", "precision", "recall", "fdr", "f1", "skeleton_f1", "reversed_edges")
+    return {k: float(np.nanmean([r[k] for r in rows])) for k in keys} | {
+        "seconds": float(sum(r["seconds"] for r in rows))
+    }
+
+
+def format_table(rows: list[dict[str, Any]], title: str) -> str:
+    """Markdown table, one line per graph and a mean line, then the target verdict."""
+    lines = [
+        f"### {title}",
+        "",
+        "| graph | d | true edges | found | SHD | precision | recall | FDR | F1 | reversed "
+        "| skeleton F1 | s |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['graph']} | {r['d']} | {r['true_edges']} | {r['predicted_edges']} "
+            f"| {r['shd']} | {r['precision']:.2f} | {r['recall']:.2f} | {r['fdr']:.2f} "
+            f"| {r['f1']:.2f} | {r['reversed_edges']} | {r['skeleton_f1']:.2f} "
+            f"| {r['seconds']:.0f} |"
+        )
+    m = summary(rows)
+    lines.append(
+        f"| **mean** | | | | {m['shd']:.2f} | {m['precision']:.2f} | {m['recall']:.2f} "
+        f"| {m['fdr']:.2f} | {m['f1']:.2f} | {m['reversed_edges']:.2f} "
+        f"| {m['skeleton_f1']:.2f} | {m['seconds']:.0f} |"
+    )
+    met = m["recall"] >= TARGET_RECALL and m["fdr"] <= TARGET_FDR
+    lines += [
+        "",
+        f"Target (mean recall >= {TARGET_RECALL:.0%}, mean FDR <= {TARGET_FDR:.0%}): "
+        + ("met" if met else "NOT met")
+        + f" (recall {m['recall']:.1%}, FDR {m['fdr']:.1%}).",
+    ]
+    return "\n".join(lines)

@@ -1,0 +1,748 @@
+"""Structural Agnostic Modeling (SAM): adversarial learning of a causal graph.
+
+Own PyTorch implementation of Kalainathan, Goudet, Guyon, Lopez-Paz and Sebag,
+"Structural Agnostic Modeling: Adversarial Learning of Causal Graphs" (JMLR 2022), as used
+by the CPIDLM paper (section 3.4.1, eq. 4-6).
+
+Model, for ``d`` standardised variables ``X_1 .. X_d``:
+
+- One generator per variable, ``X^_j = f_j(g_{.j} * X, E_j)`` (eq. 4): an MLP whose inputs
+  are all variables multiplied by *structural gates* ``g_{ij}`` in {0, 1}, plus its own
+  noise ``E_j ~ N(0, I)``. The gate of a variable on its own generator is always 0 (no
+  self-loop). Gates are random, ``g_{ij} ~ Bernoulli(sigmoid(theta_{ij}))``, drawn anew
+  for every sample; ``theta`` is learned.
+- All ``d`` generators run as one batched module: every layer is a batched matrix product
+  with weights of shape ``(d, in, out)``.
+- Adversarial fit (the dependence term of eq. 5): *mixed* samples ``(X_{-j}, X^_j)``, in
+  which variable ``j`` is replaced by its generated value, are told apart from observed
+  samples ``X`` by a discriminator on the joint ``d`` variables. By default there is one
+  discriminator head per replaced variable (``discriminator: per_variable``, again one
+  batched module), so head ``j`` measures how well generator ``j`` reproduces
+  ``p(X_j | X_{-j})``; ``joint`` uses a single head for all mixed samples.
+- Generator loss = sum over ``j`` of the non-saturating GAN loss of generator ``j``
+  + ``lambda_sparsity * sum_ij sigmoid(theta_ij)`` (the expected number of edges)
+  + ``mu_t * h(P)``, ``P = sigmoid(theta)`` with a zero diagonal and ``h`` the acyclicity
+  penalty of the later SAM: ``tr(exp(P)) - d`` (``expm``) or its polynomial truncation
+  ``sum_{k=1..d} tr(P^k) / k!`` (``poly``). ``h(P) = 0`` exactly when the support of
+  ``P`` has no directed cycle. ``mu_t`` is 0 for the first ``dag_start`` fraction of the
+  steps, then grows by ``dag_increase`` per step: the gates first find each variable's
+  Markov blanket, then are forced into a DAG.
+- Gradient of the loss with respect to the gates (``gate_estimator``):
+  ``score`` (default) uses that the derivative of the expected loss of generator ``j``
+  with respect to ``P[i, j]`` is ``E[loss | g_ij = 1] - E[loss | g_ij = 0]``, estimated
+  in every batch from the samples in which the gate was drawn open and closed;
+  ``straight_through`` (hard 0/1 Gumbel-sigmoid samples with relaxed gradients; the SAM
+  paper trains its gates through a Gumbel-softmax relaxation) and ``relaxed`` (soft
+  Gumbel-sigmoid values) differentiate through the network instead. On the dev graphs
+  of ``benchmarks/sam_recovery.py`` straight-through recovered about 35 % of the edges
+  against about 80 % for ``score``; one reason: its gradient is taken at the drawn
+  value, and at a closed gate (input 0) it cannot see the benefit of a parent whose
+  effect is even (``x^2``), which orients such edges the wrong way.
+- Exact relations (``dv = v_lead - v`` among the car-following variables) would let the
+  discriminator become arbitrarily confident, so one gate's benefit could outweigh the
+  acyclicity penalty for ever and a cycle survive. Two bounds prevent it: Gaussian
+  *instance noise* (``instance_noise``) on every discriminator input, and the clip
+  ``score_loss_clip`` on the per-sample losses that the ``score`` estimator compares.
+- Adjacency of one run: ``P`` averaged over the last ``average_steps`` steps (the mean
+  absolute gate value there). The final estimate averages ``nruns`` runs (eq. 6); run
+  ``k`` is seeded with ``seed + k``.
+
+Orientation everywhere in this package: ``A[i, j]`` is the strength of the edge
+``i -> j`` (variable ``i`` is an input of the generator of variable ``j``).
+
+The CPIDLM paper writes SAM's objective as a squared reconstruction error plus a
+dependence term (its eq. 5). SAM itself, which the paper cites and which is implemented
+here, fits the generators adversarially: the noise input makes each ``f_j`` a conditional
+generative model, not a conditional mean.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from cpidlm.data.errors import DataError
+
+log = logging.getLogger(__name__)
+
+CHOICES: dict[str, tuple[str, ...]] = {
+    "dag_penalty": ("expm", "poly", "none"),
+    "gate_estimator": ("score", "straight_through", "relaxed"),
+    "discriminator": ("per_variable", "joint"),
+    "generator_activation": ("tanh", "leaky_relu", "elu"),
+}
+
+
+@dataclass(frozen=True)
+class SAMConfig:
+    """Hyperparameters of SAM (``configs/causal/sam.yaml``).
+
+    Attributes:
+        nruns: independent runs averaged (eq. 6); run ``k`` uses seed ``seed + k``.
+        seed: base seed (also seeds the subsampling of ``n_samples``).
+        n_samples: at most this many samples are used (a seeded random subset without
+            replacement); None uses all.
+        batch_size: samples per training step; the data must have at least this many.
+        train_steps: optimisation steps per run, including the ``average_steps``.
+        average_steps: the gate probabilities of the last this many steps are averaged
+            into the run's adjacency.
+        lr_generator: Adam learning rate of the generator networks.
+        lr_discriminator: Adam learning rate of the discriminator.
+        lr_gates: Adam learning rate of the gate logits ``theta``.
+        gate_warmup: fraction of ``train_steps`` during which the gates keep their initial
+            probabilities, so the generators learn to use every input before gates close.
+        generator_hidden: hidden units per layer of each generator.
+        generator_layers: hidden layers of each generator.
+        generator_activation: ``tanh``, ``leaky_relu`` or ``elu``.
+        noise_dim: noise inputs per generator.
+        discriminator: ``per_variable`` (one head per replaced variable) or ``joint``.
+        discriminator_hidden: hidden units per layer of the discriminator (per head).
+        discriminator_layers: hidden layers of the discriminator.
+        lambda_sparsity: weight of the expected number of edges, ``sum sigmoid(theta)``.
+        dag_penalty: ``expm`` (trace of the matrix exponential), ``poly`` (its truncation
+            at power d) or ``none``.
+        dag_start: fraction of ``train_steps`` after which the acyclicity weight grows.
+        dag_increase: growth of the acyclicity weight per step after ``dag_start``.
+        gate_estimator: ``score``, ``straight_through`` or ``relaxed`` (module docstring).
+        score_loss_clip: per-sample generator losses are clipped at this value (nats)
+            where the ``score`` estimator compares open and closed gates, so a (nearly)
+            deterministic relation, against which the discriminator becomes arbitrarily
+            confident, cannot outweigh the acyclicity penalty for ever.
+        instance_noise: standard deviation of Gaussian noise added to every sample the
+            discriminator sees (observed and mixed alike; standardised units). It bounds
+            the discriminator's confidence on exact relations such as ``dv = v_lead - v``.
+        gate_temperature: temperature of the Gumbel-sigmoid (``straight_through``,
+            ``relaxed``).
+        gate_init: initial gate logit (0 = probability 0.5 for every edge).
+        threshold: edges with averaged strength ``>= threshold`` form the thresholded
+            graph (a fixed value, never tuned per dataset).
+        standardise: scale every variable to zero mean and unit variance first.
+        num_threads: torch CPU threads during training (restored afterwards); None keeps
+            the current setting. One thread is nearly as fast for these small layers and
+            does not stall when other jobs share the cores.
+    """
+
+    nruns: int = 8
+    seed: int = 0
+    n_samples: int | None = 20000
+    batch_size: int = 256
+    train_steps: int = 3000
+    average_steps: int = 1000
+    lr_generator: float = 0.01
+    lr_discriminator: float = 0.001
+    lr_gates: float = 0.01
+    gate_warmup: float = 0.1
+    generator_hidden: int = 20
+    generator_layers: int = 2
+    generator_activation: str = "tanh"
+    noise_dim: int = 1
+    discriminator: str = "per_variable"
+    discriminator_hidden: int = 64
+    discriminator_layers: int = 2
+    lambda_sparsity: float = 0.03
+    dag_penalty: str = "expm"
+    dag_start: float = 0.3
+    dag_increase: float = 0.01
+    gate_estimator: str = "score"
+    score_loss_clip: float | None = 5.0
+    instance_noise: float = 0.05
+    gate_temperature: float = 1.0
+    gate_init: float = 0.0
+    threshold: float = 0.5
+    standardise: bool = True
+    num_threads: int | None = 1
+
+    def __post_init__(self) -> None:
+        where = "causal config"
+        positive = (
+            "nruns",
+            "batch_size",
+            "train_steps",
+            "average_steps",
+            "generator_hidden",
+            "noise_dim",
+            "discriminator_hidden",
+        )
+        for name in positive:
+            if int(getattr(self, name)) < 1:
+                raise DataError(where, f"causal.{name} must be >= 1, got {getattr(self, name)}")
+        for name in ("generator_layers", "discriminator_layers"):
+            if int(getattr(self, name)) < 0:
+                raise DataError(where, f"causal.{name} must be >= 0, got {getattr(self, name)}")
+        if self.average_steps > self.train_steps:
+            raise DataError(
+                where,
+                f"causal.average_steps ({self.average_steps}) must not exceed "
+                f"causal.train_steps ({self.train_steps})",
+            )
+        if self.n_samples is not None and self.n_samples < 1:
+            raise DataError(where, f"causal.n_samples must be >= 1 or null, got {self.n_samples}")
+        for name, allowed in CHOICES.items():
+            if getattr(self, name) not in allowed:
+                raise DataError(
+                    where,
+                    f"causal.{name} must be one of {list(allowed)}, got {getattr(self, name)!r}",
+                )
+        if self.score_loss_clip is not None and not self.score_loss_clip > 0:
+            raise DataError(
+                where, f"causal.score_loss_clip must be > 0 or null, got {self.score_loss_clip}"
+            )
+        for name in ("dag_start", "gate_warmup"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                value = getattr(self, name)
+                raise DataError(where, f"causal.{name} must be in [0, 1], got {value}")
+        for name in (
+            "lr_generator",
+            "lr_discriminator",
+            "lr_gates",
+            "gate_temperature",
+        ):
+            if not getattr(self, name) > 0:
+                raise DataError(where, f"causal.{name} must be > 0, got {getattr(self, name)}")
+        for name in ("lambda_sparsity", "dag_increase", "instance_noise"):
+            if getattr(self, name) < 0:
+                raise DataError(where, f"causal.{name} must be >= 0, got {getattr(self, name)}")
+
+    @classmethod
+    def from_mapping(cls, cfg: Mapping[str, Any]) -> SAMConfig:
+        """Build from a plain mapping (e.g. the Hydra ``causal`` node); ``name`` is ignored.
+
+        Raises:
+            DataError: for a key that is not a SAM hyperparameter.
+        """
+        known = {f.name for f in dataclasses.fields(cls)}
+        values = {k: v for k, v in cfg.items() if k != "name"}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise DataError(
+                "causal config",
+                f"unknown SAM setting(s) {unknown}; valid ones are {sorted(known)}",
+            )
+        return cls(**values)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+# -- inputs -----------------------------------------------------------------------------
+
+
+def check_samples(samples: np.ndarray, names: Sequence[str], where: str = "SAM input") -> None:
+    """Raise :class:`DataError` unless ``samples`` (n, d) is finite with no constant column.
+
+    Args:
+        samples: observations, shape (n, d), one column per variable of ``names``.
+        names: variable names, length d (used in the messages).
+        where: what the samples are (dataset and split), for the messages.
+    """
+    if samples.ndim != 2:
+        raise DataError(where, f"samples must have shape (n, d), got {samples.shape}")
+    n, d = samples.shape
+    if len(names) != d:
+        raise DataError(where, f"{d} columns but {len(names)} variable names: {list(names)}")
+    if len(set(names)) != d:
+        raise DataError(where, f"variable names repeat: {list(names)}")
+    if d < 2:
+        raise DataError(where, f"causal discovery needs at least 2 variables, got {d}")
+    if n < 2:
+        raise DataError(where, f"causal discovery needs at least 2 samples, got {n}")
+    finite = np.isfinite(samples)
+    if not finite.all():
+        bad = ~finite
+        counts = {names[j]: int(bad[:, j].sum()) for j in range(d) if bad[:, j].any()}
+        first = int(np.argwhere(bad)[0][0])
+        raise DataError(
+            where,
+            f"NaN or inf values per variable {counts} (first in sample {first}); drop or "
+            "fill them before causal discovery",
+        )
+    std = samples.std(axis=0)
+    scale = np.maximum(np.abs(samples).max(axis=0), 1.0)
+    constant = [names[j] for j in range(d) if std[j] <= 1e-9 * scale[j]]
+    if constant:
+        raise DataError(
+            where,
+            f"variable(s) {constant} are constant over all {n} samples: a constant has no "
+            "causal parents or children; drop it or use data in which it varies",
+        )
+
+
+def standardise(samples: np.ndarray) -> np.ndarray:
+    """Zero mean, unit variance per column; shape (n, d) -> (n, d)."""
+    return (samples - samples.mean(axis=0)) / samples.std(axis=0)
+
+
+def exact_dependencies(
+    samples: np.ndarray, names: Sequence[str], r2_limit: float = 0.9999
+) -> list[str]:
+    """A note when some variables are (almost) exact linear functions of the others.
+
+    SAM assumes every variable has its own noise; a deterministic relation (such as
+    ``dv = v_lead - v``) lets several graphs fit equally well.
+
+    Args:
+        samples: shape (n, d).
+        names: length d.
+        r2_limit: coefficient of determination from which a variable counts as exact.
+
+    Returns:
+        One line naming the variables, or an empty list.
+    """
+    z = standardise(samples)
+    exact = []
+    for j in range(z.shape[1]):
+        design = np.column_stack([np.delete(z, j, axis=1), np.ones(len(z))])
+        coef, *_ = np.linalg.lstsq(design, z[:, j], rcond=None)
+        if 1.0 - float(np.mean((z[:, j] - design @ coef) ** 2)) >= r2_limit:
+            exact.append(names[j])
+    if not exact:
+        return []
+    return [
+        f"{exact} are exact linear functions of the other variables (R^2 >= {r2_limit}): "
+        "SAM assumes each variable has its own noise, so the edges among them are not "
+        "identifiable from the data alone"
+    ]
+
+
+# -- model ------------------------------------------------------------------------------
+
+ACTIVATIONS = {
+    "tanh": torch.tanh,
+    "leaky_relu": lambda h: F.leaky_relu(h, 0.2),
+    "elu": F.elu,
+}
+
+
+class BatchedLinear(nn.Module):
+    """``c`` independent linear layers applied at once.
+
+    Input (c, B, in) -> output (c, B, out); weight (c, in, out), bias (c, 1, out).
+    """
+
+    def __init__(self, n_channels: int, in_features: int, out_features: int) -> None:
+        super().__init__()
+        bound = 1.0 / math.sqrt(in_features)
+        self.weight = nn.Parameter(torch.empty(n_channels, in_features, out_features))
+        self.bias = nn.Parameter(torch.empty(n_channels, 1, out_features))
+        nn.init.uniform_(self.weight, -bound, bound)
+        nn.init.uniform_(self.bias, -bound, bound)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.baddbmm(self.bias, x, self.weight)
+
+
+class BatchedMLP(nn.Module):
+    """``c`` independent MLPs ``in -> hidden x layers -> out`` as one module.
+
+    Input (c, B, in) -> output (c, B, out).
+    """
+
+    def __init__(
+        self,
+        n_channels: int,
+        in_features: int,
+        hidden: int,
+        layers: int,
+        out_features: int,
+        activation: str = "leaky_relu",
+    ) -> None:
+        super().__init__()
+        sizes = [in_features] + [hidden] * layers + [out_features]
+        self.layers = nn.ModuleList(
+            BatchedLinear(n_channels, a, b) for a, b in zip(sizes[:-1], sizes[1:], strict=True)
+        )
+        self.activation = ACTIVATIONS[activation]
+
+    def forward(self, h: torch.Tensor) -> torch.Tensor:
+        for k, layer in enumerate(self.layers):
+            h = layer(h)
+            if k < len(self.layers) - 1:
+                h = self.activation(h)
+        return h
+
+
+class GatedGenerators(nn.Module):
+    """The ``d`` generators of SAM with their structural gates, as one batched module.
+
+    ``theta[i, j]`` is the logit of the gate of variable ``i`` on the generator of variable
+    ``j`` (edge ``i -> j``); the diagonal is masked out.
+    """
+
+    def __init__(
+        self,
+        n_vars: int,
+        hidden: int,
+        layers: int,
+        noise_dim: int,
+        gate_init: float = 0.0,
+        activation: str = "tanh",
+    ) -> None:
+        super().__init__()
+        self.n_vars = n_vars
+        self.noise_dim = noise_dim
+        self.theta = nn.Parameter(torch.full((n_vars, n_vars), float(gate_init)))
+        self.register_buffer("offdiag", 1.0 - torch.eye(n_vars))
+        self.net = BatchedMLP(n_vars, n_vars + noise_dim, hidden, layers, 1, activation)
+
+    def gate_probabilities(self) -> torch.Tensor:
+        """``P[i, j] = sigmoid(theta[i, j])`` with a zero diagonal, shape (d, d)."""
+        return torch.sigmoid(self.theta) * self.offdiag
+
+    def sample_gates(
+        self, batch: int, estimator: str = "score", temperature: float = 1.0
+    ) -> torch.Tensor:
+        """Gate values for a batch, shape (d_gen, B, d_in): ``gates[j, b, i]`` gates
+        variable ``i`` into generator ``j`` for sample ``b``; the diagonal is 0.
+
+        ``score``: exact Bernoulli(P) draws, no gradient. ``straight_through``: 0/1
+        Gumbel-sigmoid draws with the relaxed gradient. ``relaxed``: Gumbel-sigmoid values
+        in (0, 1).
+        """
+        mask = self.offdiag.T.unsqueeze(1)  # (d, 1, d)
+        logits = self.theta.T.unsqueeze(1).expand(self.n_vars, batch, self.n_vars)
+        u = torch.rand(logits.shape)
+        if estimator == "score":
+            return (u < torch.sigmoid(logits.detach())).to(u.dtype) * mask
+        u = u.clamp(1e-6, 1 - 1e-6)
+        soft = torch.sigmoid((logits + torch.log(u) - torch.log1p(-u)) / temperature)
+        if estimator == "straight_through":
+            soft = (soft > 0.5).to(soft.dtype) + (soft - soft.detach())  # exact 0/1 values
+        return soft * mask
+
+    def forward(self, x: torch.Tensor, gates: torch.Tensor) -> torch.Tensor:
+        """Generated value of every variable, from gated inputs and fresh noise.
+
+        Args:
+            x: standardised samples, shape (B, d).
+            gates: from :meth:`sample_gates`, shape (d, B, d).
+
+        Returns:
+            ``X^``, shape (B, d): column ``j`` is generator ``j``'s output.
+        """
+        noise = torch.randn(self.n_vars, x.shape[0], self.noise_dim, dtype=x.dtype)
+        h = torch.cat([x.unsqueeze(0) * gates, noise], dim=-1)  # (d, B, d + noise_dim)
+        return self.net(h).squeeze(-1).T
+
+
+class Discriminator(nn.Module):
+    """Tells observed samples from mixed ones; one head per variable or one joint head.
+
+    ``per_variable``: head ``j`` (an MLP on all ``d`` variables) scores observed samples
+    against the mixed samples in which variable ``j`` was generated.
+    ``joint``: one MLP scores all of them.
+    """
+
+    def __init__(self, n_vars: int, hidden: int, layers: int, kind: str = "per_variable"):
+        super().__init__()
+        self.n_vars = n_vars
+        self.kind = kind
+        self.n_heads = n_vars if kind == "per_variable" else 1
+        self.net = BatchedMLP(self.n_heads, n_vars, hidden, layers, 1, "leaky_relu")
+
+    def forward(self, x: torch.Tensor, mixed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Logits (high = observed) of the observed and the mixed samples.
+
+        Args:
+            x: observed batch, shape (B, d).
+            mixed: from :func:`mixed_samples`, shape (d, B, d).
+
+        Returns:
+            ``(real, fake)``: shapes (heads, B) and (d, B), ``fake[j, b]`` scoring
+            ``mixed[j, b]``; ``heads`` is d or 1.
+        """
+        d, batch = self.n_vars, x.shape[0]
+        if self.kind == "per_variable":
+            real = self.net(x.unsqueeze(0).expand(d, batch, d)).squeeze(-1)
+            fake = self.net(mixed).squeeze(-1)
+        else:
+            real = self.net(x.unsqueeze(0)).squeeze(-1)
+            fake = self.net(mixed.reshape(1, d * batch, d)).reshape(d, batch)
+        return real, fake
+
+
+def with_instance_noise(x: torch.Tensor, std: float) -> torch.Tensor:
+    """``x`` plus Gaussian noise of standard deviation ``std`` (``x`` itself when 0)."""
+    return x + std * torch.randn_like(x) if std > 0 else x
+
+
+def mixed_samples(x: torch.Tensor, generated: torch.Tensor) -> torch.Tensor:
+    """The ``d`` mixed versions of a batch: variable ``j`` replaced by its generated value.
+
+    Args:
+        x: observed batch, shape (B, d).
+        generated: generator outputs, shape (B, d).
+
+    Returns:
+        Shape (d, B, d): ``out[j] = x`` with column ``j`` taken from ``generated``.
+    """
+    eye = torch.eye(x.shape[1], dtype=x.dtype).unsqueeze(1)  # (d, 1, d)
+    return x.unsqueeze(0) * (1.0 - eye) + generated.T.unsqueeze(-1) * eye
+
+
+def acyclicity(p: torch.Tensor, kind: str = "expm") -> torch.Tensor:
+    """Acyclicity penalty of a non-negative (d, d) matrix: 0 iff its support is a DAG.
+
+    ``expm``: ``tr(exp(P)) - d``; ``poly``: ``sum_{k=1..d} tr(P^k) / k!``; ``none``: 0.
+    """
+    d = p.shape[0]
+    if kind == "none":
+        return p.new_zeros(())
+    if kind == "expm":
+        return torch.linalg.matrix_exp(p).diagonal().sum() - d
+    total = p.new_zeros(())
+    power = torch.eye(d, dtype=p.dtype)
+    for k in range(1, d + 1):
+        power = power @ p
+        total = total + power.diagonal().sum() / math.factorial(k)
+    return total
+
+
+def gate_loss_differences(per_sample_loss: torch.Tensor, gates: torch.Tensor) -> torch.Tensor:
+    """``E[loss_j | g_ij = 1] - E[loss_j | g_ij = 0]`` estimated on one batch.
+
+    This is the derivative of generator ``j``'s expected loss with respect to the gate
+    probability ``P[i, j]`` (gates are independent Bernoulli draws per sample).
+
+    Args:
+        per_sample_loss: loss of generator ``j`` on sample ``b``, shape (d, B).
+        gates: the 0/1 gates used, shape (d_gen, B, d_in).
+
+    Returns:
+        Shape (d_in, d_gen), i.e. indexed ``[i, j]`` like ``P``; 0 where the batch has no
+        open or no closed draw of the gate.
+    """
+    loss = per_sample_loss.unsqueeze(-1)  # (d, B, 1)
+    n_open = gates.sum(dim=1)
+    n_closed = gates.shape[1] - n_open
+    mean_open = (gates * loss).sum(dim=1) / n_open.clamp(min=1)
+    mean_closed = ((1 - gates) * loss).sum(dim=1) / n_closed.clamp(min=1)
+    both = (n_open > 0) & (n_closed > 0)
+    return torch.where(both, mean_open - mean_closed, torch.zeros_like(mean_open)).T
+
+
+# -- training ---------------------------------------------------------------------------
+
+
+@dataclass
+class SAMRunTrace:
+    """What one run did: final losses, the acyclicity of the averaged gates and, when
+    asked for, snapshots of the gate probabilities ``{step: (d, d) array}``."""
+
+    seed: int
+    seconds: float
+    discriminator_loss: float
+    adversarial_loss: float
+    acyclicity: float
+    snapshots: dict[int, np.ndarray] = field(default_factory=dict)
+
+
+def train_sam_run(
+    samples: torch.Tensor, cfg: SAMConfig, seed: int, snapshot_every: int = 0
+) -> tuple[np.ndarray, SAMRunTrace]:
+    """One SAM run on standardised samples.
+
+    Args:
+        samples: shape (n, d), float32, n >= ``cfg.batch_size``.
+        cfg: hyperparameters.
+        seed: seeds parameter initialisation, batches, gates and noise.
+        snapshot_every: keep the gate probabilities every this many steps (0: never).
+
+    Returns:
+        The run's adjacency, shape (d, d), ``A[i, j]`` = mean probability of the gate
+        ``i -> j`` over the last ``cfg.average_steps`` steps; and a trace.
+    """
+    start_time = time.perf_counter()
+    n, d = samples.shape
+    batch_size = cfg.batch_size
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        generators = GatedGenerators(
+            d,
+            cfg.generator_hidden,
+            cfg.generator_layers,
+            cfg.noise_dim,
+            cfg.gate_init,
+            cfg.generator_activation,
+        )
+        discriminator = Discriminator(
+            d, cfg.discriminator_hidden, cfg.discriminator_layers, cfg.discriminator
+        )
+        betas = (0.5, 0.9)
+        opt_g = torch.optim.Adam(generators.net.parameters(), lr=cfg.lr_generator, betas=betas)
+        opt_gates = torch.optim.Adam([generators.theta], lr=cfg.lr_gates, betas=betas)
+        opt_d = torch.optim.Adam(discriminator.parameters(), lr=cfg.lr_discriminator, betas=betas)
+        gates_from = int(cfg.gate_warmup * cfg.train_steps)
+        dag_from = int(cfg.dag_start * cfg.train_steps)
+        average_from = cfg.train_steps - cfg.average_steps
+        total = torch.zeros(d, d)
+        snapshots: dict[int, np.ndarray] = {}
+        loss_d = adv = torch.zeros(())
+        for step in range(cfg.train_steps):
+            batch = samples[torch.randint(n, (batch_size,))]
+            gates = generators.sample_gates(batch_size, cfg.gate_estimator, cfg.gate_temperature)
+            generated = generators(batch, gates)
+            mixed = mixed_samples(batch, generated)  # (d, B, d)
+
+            # discriminator: observed -> 1, mixed -> 0 (each head, or the joint one)
+            opt_d.zero_grad(set_to_none=True)
+            real, fake = discriminator(
+                with_instance_noise(batch, cfg.instance_noise),
+                with_instance_noise(mixed.detach(), cfg.instance_noise),
+            )
+            loss_d = (F.softplus(-real).mean(1) + F.softplus(fake).mean(1)).sum()
+            loss_d.backward()
+            opt_d.step()
+
+            # generators and gates: fool the discriminator with few edges and no cycle
+            opt_g.zero_grad(set_to_none=True)
+            opt_gates.zero_grad(set_to_none=True)
+            discriminator.requires_grad_(False)  # its gradients here would be discarded
+            _, fooled = discriminator(batch, with_instance_noise(mixed, cfg.instance_noise))
+            discriminator.requires_grad_(True)
+            per_sample = F.softplus(-fooled)  # (d, B): non-saturating loss of generator j
+            adv = per_sample.mean(dim=1).sum()
+            p = generators.gate_probabilities()
+            loss_g = adv + cfg.lambda_sparsity * p.sum()
+            if cfg.gate_estimator == "score":
+                bounded = per_sample.detach()
+                if cfg.score_loss_clip is not None:
+                    bounded = bounded.clamp(max=cfg.score_loss_clip)
+                diff = gate_loss_differences(bounded, gates)
+                loss_g = loss_g + (p * diff).sum()
+            if step >= dag_from and cfg.dag_penalty != "none":
+                mu = cfg.dag_increase * (step - dag_from + 1)
+                loss_g = loss_g + mu * acyclicity(p, cfg.dag_penalty)
+            loss_g.backward()
+            opt_g.step()
+            if step >= gates_from:
+                opt_gates.step()
+
+            if step >= average_from:
+                total += generators.gate_probabilities().detach()
+            if snapshot_every and (step + 1) % snapshot_every == 0:
+                snapshots[step + 1] = generators.gate_probabilities().detach().numpy().copy()
+        adjacency = (total / cfg.average_steps).numpy().astype(np.float64)
+    trace = SAMRunTrace(
+        seed=seed,
+        seconds=time.perf_counter() - start_time,
+        discriminator_loss=float(loss_d.detach()) / discriminator.n_heads,
+        adversarial_loss=float(adv.detach()) / d,
+        acyclicity=float(acyclicity(torch.as_tensor(adjacency), "expm")),
+        snapshots=snapshots,
+    )
+    return adjacency, trace
+
+
+@dataclass
+class SAMResult:
+    """Averaged adjacency of several SAM runs.
+
+    Attributes:
+        names: variable names, length d.
+        matrix: ``A[i, j]`` = strength of edge ``names[i] -> names[j]`` in [0, 1], mean over
+            runs (eq. 6), shape (d, d), zero diagonal.
+        runs: per-run adjacencies, shape (nruns, d, d).
+        traces: one per run.
+        n_samples: samples used (after subsampling).
+        seconds: wall time of all runs.
+        notes: warnings about the data (e.g. exact linear dependencies).
+    """
+
+    names: tuple[str, ...]
+    matrix: np.ndarray
+    runs: np.ndarray
+    traces: list[SAMRunTrace]
+    n_samples: int
+    seconds: float
+    notes: list[str] = field(default_factory=list)
+
+
+def subsample(samples: np.ndarray, n_samples: int | None, seed: int) -> np.ndarray:
+    """A seeded random subset of at most ``n_samples`` rows, in their original order."""
+    if n_samples is None or len(samples) <= n_samples:
+        return samples
+    rng = np.random.default_rng(seed)
+    return samples[np.sort(rng.choice(len(samples), size=n_samples, replace=False))]
+
+
+def fit_sam(
+    samples: np.ndarray,
+    names: Sequence[str],
+    cfg: SAMConfig | None = None,
+    where: str = "SAM input",
+) -> SAMResult:
+    """Run SAM ``cfg.nruns`` times and average the adjacencies (eq. 6).
+
+    Args:
+        samples: observations, shape (n, d), columns in the order of ``names``.
+        names: variable names, length d.
+        cfg: hyperparameters (defaults of :class:`SAMConfig` when None).
+        where: what the samples are, for error messages.
+
+    Returns:
+        :class:`SAMResult`; the same inputs and ``cfg`` (seed included) give the same
+        matrix.
+
+    Raises:
+        DataError: NaN/inf, a constant column, or fewer samples than ``cfg.batch_size``.
+    """
+    cfg = cfg or SAMConfig()
+    samples = np.asarray(samples, dtype=np.float64)
+    names = tuple(str(n) for n in names)
+    check_samples(samples, names, where)
+    samples = subsample(samples, cfg.n_samples, cfg.seed)
+    if len(samples) < cfg.batch_size:
+        raise DataError(
+            where,
+            f"{len(samples)} samples, fewer than the batch size {cfg.batch_size}: lower "
+            "causal.batch_size or use more data",
+        )
+    check_samples(samples, names, where + " (subsample)")
+    notes = exact_dependencies(samples, names)
+    for note in notes:
+        log.warning("%s: %s", where, note)
+    x = torch.as_tensor(standardise(samples) if cfg.standardise else samples, dtype=torch.float32)
+    start = time.perf_counter()
+    runs, traces = [], []
+    previous = torch.are_deterministic_algorithms_enabled()
+    previous_threads = torch.get_num_threads()
+    torch.use_deterministic_algorithms(True)
+    if cfg.num_threads is not None:
+        torch.set_num_threads(cfg.num_threads)
+    try:
+        for k in range(cfg.nruns):
+            adjacency, trace = train_sam_run(x, cfg, cfg.seed + k)
+            log.info(
+                "SAM run %d/%d (seed %d): %.1f s, adversarial loss %.3f, acyclicity %.3g",
+                k + 1,
+                cfg.nruns,
+                trace.seed,
+                trace.seconds,
+                trace.adversarial_loss,
+                trace.acyclicity,
+            )
+            runs.append(adjacency)
+            traces.append(trace)
+    finally:
+        torch.use_deterministic_algorithms(previous)
+        torch.set_num_threads(previous_threads)
+    stacked = np.stack(runs)
+    return SAMResult(
+        names=names,
+        matrix=stacked.mean(axis=0),
+        runs=stacked,
+        traces=traces,
+        n_samples=len(samples),
+        seconds=time.perf_counter() - start,
+        notes=notes,
+    )

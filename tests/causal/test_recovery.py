@@ -1,0 +1,43 @@
+"""SAM recovers known non-linear DAGs (a smaller version of benchmarks/sam_recovery.py)."""
+
+import numpy as np
+import pytest
+
+from cpidlm.causal.recovery import (
+    GRAPH_SETS,
+    default_sam_config,
+    format_table,
+    run_recovery,
+    summary,
+)
+
+
+@pytest.mark.slow
+def test_sam_recovers_most_edges_of_three_nonlinear_dags_with_few_false_ones():
+    # three of the dev graphs (5-7 variables, 6-8 edges), one run each with the defaults
+    graphs = [GRAPH_SETS["dev"][k] for k in (2, 4, 5)]
+    rows = run_recovery(graphs, default_sam_config({"nruns": 1, "n_samples": None}))
+    means = summary(rows)
+    table = format_table(rows, "slow test")
+    # the benchmark target is 0.8 / 0.2; one run per graph is noisier, hence the margin.
+    # A SAM with broken gates or a broken adversarial fit scores recall ~0.35 here.
+    assert means["recall"] >= 0.7, table
+    assert means["fdr"] <= 0.3, table
+    assert all(r["shd"] <= 3 for r in rows), table
+
+
+def test_graph_sets_are_fixed_and_disjoint():
+    dev, test = set(GRAPH_SETS["dev"]), set(GRAPH_SETS["test"])
+    assert len(dev) == len(test) == 6 and not dev & test
+    assert {d for d, _ in dev | test} == {5, 6, 7, 8}
+
+
+def test_table_reports_the_target_verdict():
+    row = {
+        "graph": "g", "d": 3, "true_edges": 2, "predicted_edges": 2, "shd": 0,
+        "precision": 1.0, "recall": 1.0, "fdr": 0.0, "f1": 1.0, "reversed_edges": 0,
+        "skeleton_f1": 1.0, "seconds": 1.0, "matrix": np.zeros((3, 3)),
+    }
+    assert "): met (recall 100.0%, FDR 0.0%)" in format_table([row], "t")
+    bad = {**row, "recall": 0.5, "fdr": 0.5, "precision": 0.5}
+    assert "NOT met" in format_table([row, bad], "t")

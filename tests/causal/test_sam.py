@@ -1,0 +1,273 @@
+"""SAM building blocks, determinism, and the errors a user sees for bad input."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from cpidlm.causal.sam import (
+    BatchedLinear,
+    Discriminator,
+    GatedGenerators,
+    SAMConfig,
+    acyclicity,
+    exact_dependencies,
+    fit_sam,
+    gate_loss_differences,
+    mixed_samples,
+    subsample,
+)
+from cpidlm.data.errors import DataError
+
+TINY = {
+    "nruns": 2,
+    "train_steps": 60,
+    "average_steps": 20,
+    "batch_size": 64,
+    "discriminator_hidden": 16,
+    "generator_hidden": 8,
+    "n_samples": None,
+}
+
+
+def _data(n=400, seed=0):
+    rng = np.random.default_rng(seed)
+    x0 = rng.standard_normal(n)
+    x1 = np.tanh(2 * x0) + 0.3 * rng.standard_normal(n)
+    x2 = rng.standard_normal(n)
+    return np.column_stack([x0, x1, x2])
+
+
+def test_batched_linear_equals_one_linear_layer_per_channel():
+    torch.manual_seed(0)
+    layer = BatchedLinear(3, 4, 2)
+    x = torch.randn(3, 5, 4)
+    out = layer(x)
+    for c in range(3):
+        expected = x[c] @ layer.weight[c] + layer.bias[c]
+        assert torch.allclose(out[c], expected, atol=1e-6)
+    assert out.shape == (3, 5, 2)
+
+
+def test_generator_output_ignores_inputs_whose_gate_is_closed():
+    torch.manual_seed(0)
+    gen = GatedGenerators(n_vars=3, hidden=8, layers=2, noise_dim=1)
+    x = torch.randn(10, 3)
+    gates = torch.ones(3, 10, 3)
+    gates[1, :, 0] = 0.0  # variable 0 is not an input of generator 1
+    gates = gates * gen.offdiag.T.unsqueeze(1)
+    x_changed = x.clone()
+    x_changed[:, 0] += 5.0
+    torch.manual_seed(1)
+    out = gen(x, gates)
+    torch.manual_seed(1)  # same noise
+    out_changed = gen(x_changed, gates)
+    assert torch.equal(out[:, 1], out_changed[:, 1])  # generator 1 cannot see x0
+    assert not torch.allclose(out[:, 2], out_changed[:, 2])  # generator 2 can
+    # no generator sees its own variable (no self-loop)
+    x_own = x.clone()
+    x_own[:, 2] += 5.0
+    torch.manual_seed(1)
+    assert torch.equal(gen(x_own, gates)[:, 2], out[:, 2])
+
+
+@pytest.mark.parametrize("estimator", ["score", "straight_through", "relaxed"])
+def test_sampled_gates_never_open_a_self_loop_and_follow_their_probability(estimator):
+    torch.manual_seed(0)
+    gen = GatedGenerators(n_vars=3, hidden=4, layers=1, noise_dim=1)
+    with torch.no_grad():
+        gen.theta.copy_(torch.tensor([[9.0, 2.0, -2.0], [0.0, 9.0, 0.0], [0.0, 0.0, 9.0]]))
+    gates = gen.sample_gates(20_000, estimator, temperature=1.0)
+    assert gates.shape == (3, 20_000, 3)
+    assert torch.all(gates[[0, 1, 2], :, [0, 1, 2]] == 0)
+    # gate i -> j is open (> 0.5) with probability sigmoid(theta[i, j])
+    open_fraction = (gates > 0.5).float().mean(dim=1).T  # [i, j]
+    p = gen.gate_probabilities().detach()
+    assert torch.allclose(open_fraction, p, atol=0.01), (open_fraction, p)
+    if estimator == "relaxed":
+        assert ((gates > 0.05) & (gates < 0.95)).any()
+    else:
+        assert set(torch.unique(gates).tolist()) <= {0.0, 1.0}
+    # only the Gumbel estimators carry a gradient to theta
+    assert gates.requires_grad == (estimator != "score")
+
+
+def test_gate_loss_differences_are_conditional_mean_differences():
+    # 2 generators, 4 samples; gate of variable 1 into generator 0 open in samples 0 and 1
+    loss = torch.tensor([[1.0, 3.0, 5.0, 7.0], [2.0, 2.0, 2.0, 2.0]])
+    gates = torch.zeros(2, 4, 2)
+    gates[0, :2, 1] = 1.0
+    gates[1, :, 0] = 1.0  # always open: no closed draw, no estimate
+    diff = gate_loss_differences(loss, gates)  # [i, j]
+    assert diff[1, 0] == pytest.approx(2.0 - 6.0)
+    assert diff[0, 1] == 0.0 and diff[0, 0] == 0.0
+
+
+def test_score_gradient_matches_the_derivative_of_the_expected_loss():
+    # loss of generator 1 is 1 when x0 is gated in, 3 when not: dE[loss]/dP[0, 1] = -2
+    torch.manual_seed(0)
+    gen = GatedGenerators(n_vars=2, hidden=4, layers=1, noise_dim=1)
+    gates = gen.sample_gates(4000, "score")
+    loss = torch.stack([torch.zeros(4000), 3.0 - 2.0 * gates[1, :, 0]])
+    diff = gate_loss_differences(loss, gates)
+    assert diff[0, 1] == pytest.approx(-2.0)
+    p = gen.gate_probabilities()
+    (p * diff).sum().backward()
+    # d/dtheta of P * diff = P (1 - P) * diff = 0.25 * -2 at theta = 0
+    assert gen.theta.grad[0, 1] == pytest.approx(-0.5)
+
+
+@pytest.mark.parametrize("kind", ["per_variable", "joint"])
+def test_discriminator_scores_every_mixed_sample(kind):
+    torch.manual_seed(0)
+    disc = Discriminator(n_vars=3, hidden=8, layers=2, kind=kind)
+    x = torch.randn(5, 3)
+    mixed = mixed_samples(x, torch.randn(5, 3))
+    real, fake = disc(x, mixed)
+    assert real.shape == ((3, 5) if kind == "per_variable" else (1, 5))
+    assert fake.shape == (3, 5)
+    if kind == "per_variable":
+        # head j alone scores mixed[j]: changing mixed[0] leaves heads 1 and 2 unchanged
+        changed = mixed.clone()
+        changed[0] += 1.0
+        _, fake2 = disc(x, changed)
+        assert torch.equal(fake2[1:], fake[1:]) and not torch.equal(fake2[0], fake[0])
+
+
+def test_mixed_samples_replace_exactly_one_column_each():
+    x = torch.arange(6.0).reshape(2, 3)
+    gen = -torch.arange(1.0, 7.0).reshape(2, 3)
+    mixed = mixed_samples(x, gen)
+    assert mixed.shape == (3, 2, 3)
+    for j in range(3):
+        expected = x.clone()
+        expected[:, j] = gen[:, j]
+        assert torch.equal(mixed[j], expected)
+
+
+@pytest.mark.parametrize("kind", ["expm", "poly"])
+def test_acyclicity_is_zero_for_a_dag_and_positive_for_a_cycle(kind):
+    dag = torch.tensor([[0.0, 0.9, 0.5], [0.0, 0.0, 0.7], [0.0, 0.0, 0.0]])
+    assert float(acyclicity(dag, kind)) == pytest.approx(0.0, abs=1e-6)
+    a = 0.6
+    two_cycle = torch.tensor([[0.0, a, 0.0], [a, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    # tr(exp(P)) - 3 = 2 cosh(a) - 2; the polynomial up to P^3 keeps a^2 only (odd traces 0)
+    expected = 2 * math.cosh(a) - 2 if kind == "expm" else a**2
+    assert float(acyclicity(two_cycle, kind)) == pytest.approx(expected, rel=1e-5)
+    assert float(acyclicity(two_cycle, "none")) == 0.0
+
+
+def test_same_seed_gives_the_same_matrix_and_another_seed_a_different_one():
+    data = _data()
+    first = fit_sam(data, ("x0", "x1", "x2"), SAMConfig(**TINY, seed=3))
+    again = fit_sam(data, ("x0", "x1", "x2"), SAMConfig(**TINY, seed=3))
+    other = fit_sam(data, ("x0", "x1", "x2"), SAMConfig(**TINY, seed=4))
+    assert np.array_equal(first.matrix, again.matrix)
+    assert np.array_equal(first.runs, again.runs)
+    assert not np.array_equal(first.matrix, other.matrix)
+    # eq. 6: the matrix is the mean of the runs, each in [0, 1] with a zero diagonal
+    assert first.runs.shape == (2, 3, 3)
+    assert np.allclose(first.matrix, first.runs.mean(axis=0))
+    assert np.all(np.diag(first.matrix) == 0)
+    assert first.matrix.min() >= 0 and first.matrix.max() <= 1
+    # the caller's random state is left alone
+    torch.manual_seed(11)
+    expected = torch.rand(1)
+    torch.manual_seed(11)
+    fit_sam(data, ("x0", "x1", "x2"), SAMConfig(**TINY))
+    assert torch.equal(torch.rand(1), expected)
+
+
+def test_dependent_pair_is_linked_and_independent_variable_is_not():
+    # x0 -> x1 strongly; x2 independent of both. Direction aside, SAM must link x0 and x1.
+    cfg = SAMConfig(
+        **{**TINY, "nruns": 1, "train_steps": 1500, "average_steps": 300, "batch_size": 128}
+    )
+    result = fit_sam(_data(n=1500), ("x0", "x1", "x2"), cfg)
+    m = result.matrix
+    assert max(m[0, 1], m[1, 0]) > 0.6, m
+    assert max(m[0, 2], m[2, 0], m[1, 2], m[2, 1]) < 0.3, m
+
+
+def test_constant_column_is_a_data_error():
+    data = _data()
+    data[:, 2] = 4.0
+    with pytest.raises(DataError, match=r"\['x2'\] are constant"):
+        fit_sam(data, ("x0", "x1", "x2"), SAMConfig(**TINY))
+
+
+def test_nan_is_a_data_error_naming_the_variable():
+    data = _data()
+    data[7, 1] = np.nan
+    data[9, 1] = np.inf
+    with pytest.raises(DataError, match=r"NaN or inf values per variable \{'x1': 2\}.*sample 7"):
+        fit_sam(data, ("x0", "x1", "x2"), SAMConfig(**TINY))
+
+
+def test_fewer_samples_than_the_batch_is_a_data_error():
+    with pytest.raises(DataError, match="50 samples, fewer than the batch size 64"):
+        fit_sam(_data(n=50), ("x0", "x1", "x2"), SAMConfig(**TINY))
+    # subsampling below the batch size is caught too
+    with pytest.raises(DataError, match="fewer than the batch size"):
+        fit_sam(_data(n=400), ("x0", "x1", "x2"), SAMConfig(**{**TINY, "n_samples": 32}))
+
+
+def test_shape_and_name_mismatches_are_data_errors():
+    with pytest.raises(DataError, match="3 columns but 2 variable names"):
+        fit_sam(_data(), ("x0", "x1"), SAMConfig(**TINY))
+    with pytest.raises(DataError, match="shape"):
+        fit_sam(np.zeros(10), ("x0",), SAMConfig(**TINY))
+
+
+def test_config_rejects_unknown_keys_and_bad_values():
+    with pytest.raises(DataError, match="unknown SAM setting.*'nrun'"):
+        SAMConfig.from_mapping({"name": "sam", "nrun": 3})
+    assert SAMConfig.from_mapping({"name": "sam", "nruns": 3}).nruns == 3
+    with pytest.raises(DataError, match="average_steps"):
+        SAMConfig(train_steps=10, average_steps=20)
+    with pytest.raises(DataError, match=r"dag_penalty must be one of \['expm', 'poly', 'none'\]"):
+        SAMConfig(dag_penalty="trace")
+    with pytest.raises(DataError, match="gate_estimator"):
+        SAMConfig(gate_estimator="reinforce")
+
+
+def test_subsample_is_seeded_and_keeps_order():
+    data = np.arange(100.0)[:, None]
+    a, b = subsample(data, 10, seed=1), subsample(data, 10, seed=1)
+    assert np.array_equal(a, b) and len(a) == 10 and np.all(np.diff(a[:, 0]) > 0)
+    assert subsample(data, None, 0) is data and subsample(data, 500, 0) is data
+
+
+def test_exact_linear_dependency_is_reported():
+    rng = np.random.default_rng(0)
+    v_lead, v = rng.normal(10, 2, 500), rng.normal(10, 2, 500)
+    data = np.column_stack([v_lead, v, v_lead - v])
+    notes = exact_dependencies(data, ("v_lead", "v", "dv"))
+    assert len(notes) == 1
+    assert notes[0].startswith("['v_lead', 'v', 'dv'] are exact linear functions")
+    assert exact_dependencies(_data(), ("x0", "x1", "x2")) == []
+
+
+def test_config_file_defaults_equal_the_dataclass_defaults():
+    from cpidlm.causal.recovery import default_sam_config
+
+    assert default_sam_config() == SAMConfig()
+
+
+@pytest.mark.slow
+def test_exact_linear_relation_still_gives_an_acyclic_graph():
+    # x2 = x0 - x1 exactly (like dv = v_lead - v): the discriminator could become
+    # arbitrarily confident; instance noise and the loss clip keep the DAG penalty effective
+    rng = np.random.default_rng(0)
+    x0 = rng.standard_normal(2000)
+    x1 = np.tanh(2 * x0) + 0.4 * rng.standard_normal(2000)
+    data = np.column_stack([x0, x1, x0 - x1])
+    cfg = SAMConfig(nruns=1, train_steps=2000, average_steps=500, n_samples=None)
+    result = fit_sam(data, ("x0", "x1", "x2"), cfg)
+    edges = result.matrix >= cfg.threshold
+    assert float(acyclicity(torch.as_tensor(edges, dtype=torch.float64))) == 0.0, result.matrix
+    # the three variables stay connected: at least two of the three pairs are linked
+    linked = [edges[i, j] or edges[j, i] for i, j in ((0, 1), (0, 2), (1, 2))]
+    assert sum(linked) >= 2, result.matrix
+    assert len(result.notes) == 1
