@@ -3,14 +3,14 @@
 - :mod:`cpidlm.causal.sam`: Structural Agnostic Modeling (``fit_sam``, ``SAMConfig``).
 - :mod:`cpidlm.causal.graph`: :class:`CausalGraph` (CSV/JSON) and the Fig. 7 style drawing.
 - :mod:`cpidlm.causal.discover`: the matrix of a dataset's training split, cached
-  (``causal_matrix_for``), and the command ``python -m cpidlm.causal.discover``.
+  (``causal_matrix_for``), and the command ``python -m cpidlm.causal.discover`` (not
+  imported here, so running it as a module does not import it twice).
 - :mod:`cpidlm.causal.synthetic_dags`, :mod:`cpidlm.causal.metrics`,
   :mod:`cpidlm.causal.recovery`: known non-linear DAGs and scores, for checking SAM.
 
 Orientation everywhere: ``A[i, j]`` is the strength of the edge ``names[i] -> names[j]``.
 """
 
-from cpidlm.causal.discover import causal_matrix_for, training_samples
 from cpidlm.causal.graph import CausalGraph, draw_causal_graph
 from cpidlm.causal.metrics import EdgeScores, score_graph
 from cpidlm.causal.sam import SAMConfig, SAMResult, fit_sam
@@ -22,10 +22,8 @@ __all__ = [
     "SAMConfig",
     "SAMResult",
     "SyntheticDAG",
-    "causal_matrix_for",
     "draw_causal_graph",
     "fit_sam",
     "sample_nonlinear_dag",
     "score_graph",
-    "training_samples",
 ]
