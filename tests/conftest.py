@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 from cpidlm.data.platoon import Platoon
 
@@ -56,3 +57,31 @@ def make_platoon(
         length=np.full(n_vehicles, 4.5),
         dt=0.1,
     )
+
+
+@pytest.fixture(scope="session")
+def ngsim_platoons():
+    """Every wide NGSIM platoon of ``ngsim-i80-platoons`` (whole files, negative gaps kept),
+    or skip when the data is absent."""
+    folder = shared_data_root() / "ngsim-i80-platoons"
+    if not folder.is_dir():
+        pytest.skip(f"real data not found at {folder}: set $CPIDLM_DATA to the shared data root")
+    from cpidlm.data.readers import read_wide_platoon_file
+
+    return [read_wide_platoon_file(f) for f in sorted(folder.glob("*.csv"))]
+
+
+@pytest.fixture(scope="session")
+def ngsim_speed_profiles(ngsim_platoons):
+    """Recorded speed profiles (m/s) of every vehicle of every platoon."""
+    return [np.asarray(row) for p in ngsim_platoons for row in p.v]
+
+
+@pytest.fixture(autouse=True)
+def _single_thread():
+    """One torch thread, the project default: the models and filters here are small, and
+    intra-op threads spin on tiny tensors and contend with other jobs on a shared CPU."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
