@@ -6,8 +6,8 @@ per stage, rows per second end to end and peak resident memory
 (``resource.getrusage(RUSAGE_SELF).ru_maxrss``, which includes the interpreter, NumPy,
 pandas and torch). Targets: 1.2 M rows in under 60 s, peak memory under 4 GB.
 
-    python benchmarks/make_ngsim_like_csv.py --out /tmp/ngsim_like.csv
-    python benchmarks/bench_preprocess.py /tmp/ngsim_like.csv
+    python benchmarks/make_ngsim_like_csv.py --out outputs/ngsim_like.csv
+    python benchmarks/bench_preprocess.py outputs/ngsim_like.csv
 
 Stages:
 

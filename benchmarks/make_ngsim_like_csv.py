@@ -12,7 +12,7 @@ of entry, and the file is in feet (:func:`cpidlm.data.ngsim.write_ngsim_csv`).
 Measurement noise (white; 5 cm on position, 0.1 m/s on speed, 0.3 m/s^2 on acceleration)
 is added. No lane changes are simulated.
 
-    python benchmarks/make_ngsim_like_csv.py --out /tmp/ngsim_like.csv   # 1.2 M rows
+    python benchmarks/make_ngsim_like_csv.py --out outputs/ngsim_like.csv   # 1.2 M rows
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
     python -m cpidlm.causal.discover                               # synthetic data
     python -m cpidlm.causal.discover data=ngsim_i80_platoons causal.nruns=8
-    python -m cpidlm.causal.discover data=ngsim_i80_platoons out_dir=/tmp/graph force=true
+    python -m cpidlm.causal.discover data=ngsim_i80_platoons out_dir=outputs/graph force=true
 
 Samples are the follower time steps of the training platoons (``v_lead, v, a, gap, dv``
 per step, see :data:`cpidlm.data.platoon.FEATURES`), subsampled to ``causal.n_samples``.
