@@ -749,6 +749,7 @@ def write_ngsim_csv(raw: pd.DataFrame, path: str | Path, float_format: str = "%.
         ``path``.
     """
     path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     vid, prec, foll = _integer_ids(raw)
     frame = raw["frame"].to_numpy(dtype=np.int64)
     y_ft = raw["y"].to_numpy(dtype=np.float64) / FOOT
