@@ -29,7 +29,7 @@ from cpidlm.data.errors import DataError
 from cpidlm.data.interchange import read_interchange, write_interchange
 from cpidlm.data.platoon import Platoon
 from cpidlm.data.report import LoadResult
-from cpidlm.data.splits import SPLITS, check_disjoint, save_split, split_platoons
+from cpidlm.data.splits import SPLITS, check_disjoint, save_split, split_by_time, split_platoons
 from cpidlm.data.windows import Normalizer, WindowSet, make_windows
 
 log = logging.getLogger(__name__)
@@ -148,6 +148,8 @@ def _split(platoons: list[Platoon], split_cfg: Mapping[str, Any]) -> dict[str, l
         )
     if method == "all_test":
         return {"train": [], "val": [], "test": list(platoons)}
+    if method == "time":
+        return split_by_time(platoons, tuple(split_cfg.get("fractions", (0.6, 0.2, 0.2))))
     if method == "meta":
         # e.g. {key: period, assign: {"0400-0415": train, ...}}: split by a metadata field
         key, assign = split_cfg["key"], dict(split_cfg["assign"])
@@ -161,7 +163,9 @@ def _split(platoons: list[Platoon], split_cfg: Mapping[str, Any]) -> dict[str, l
             out[assign[value]].append(p)
         check_disjoint(out)
         return out
-    raise ValueError(f"data.split.method must be 'groups', 'meta' or 'all_test', got {method!r}")
+    raise ValueError(
+        f"data.split.method must be 'groups', 'time', 'meta' or 'all_test', got {method!r}"
+    )
 
 
 def prepare_data(

@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import hashlib
 import re
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -273,6 +275,7 @@ def read_pair_manifest(
     negative_gaps: GapPolicy = "error",
     min_steps: int = 1,
     spacing: str = "auto",
+    select: Mapping[str, Any] | None = None,
 ) -> LoadResult:
     """Read leader-follower pair CSVs listed in ``<path>/manifest.csv``.
 
@@ -299,6 +302,9 @@ def read_pair_manifest(
             bumper-to-bumper gap, ``"front"`` as front-to-front distance. The net gap is
             what the platoon keeps: follower positions are re-referenced to
             ``x_leader - length_leader - net_gap``.
+        select: keep only manifest rows whose columns equal these values, e.g.
+            ``{"acc_engaged": False}`` for OpenACC's human-driven runs (compared as text,
+            case-insensitively, so ``False`` matches ``false`` and ``FALSE``).
     """
     folder = Path(path)
     manifest_path = folder / "manifest.csv"
@@ -325,6 +331,24 @@ def read_pair_manifest(
     for f in listed:
         if not f.exists():
             raise DataError(manifest_path, f"lists {f.name}, which is not in {folder}")
+    all_listed = set(listed)
+    if select:
+        keep = np.ones(len(manifest), dtype=bool)
+        for column, value in select.items():
+            if column not in manifest.columns:
+                raise DataError(
+                    manifest_path,
+                    f"data.loader.select names column {column!r}, which the manifest lacks; "
+                    f"it has {list(manifest.columns)}",
+                )
+            keep &= manifest[column].astype(str).str.lower().eq(str(value).lower()).to_numpy()
+        if not keep.any():
+            raise DataError(
+                manifest_path, f"no manifest row matches data.loader.select={dict(select)}"
+            )
+        report.drop("pair files", int((~keep).sum()), f"not selected by {dict(select)}")
+        manifest = manifest[keep].reset_index(drop=True)
+        listed = [f for f, k in zip(listed, keep, strict=True) if k]
 
     pairs = []  # (run, follower_key, leader_key, frame, row)
     for row, file in zip(manifest.itertuples(index=False), listed, strict=True):
@@ -346,7 +370,7 @@ def read_pair_manifest(
         )
         pairs.append((run, f_key, l_key, df, row_s, file))
 
-    unlisted = sorted(set(folder.rglob("*.csv")) - set(listed) - {manifest_path})
+    unlisted = sorted(set(folder.rglob("*.csv")) - all_listed - {manifest_path})
     if unlisted and not include_unlisted:
         report.drop(
             "pair files",

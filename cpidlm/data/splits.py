@@ -7,6 +7,7 @@ a saved split checks again that no vehicle id sits in two splits.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Sequence
 from pathlib import Path
@@ -137,4 +138,45 @@ def load_split(path: str | Path, platoons: Sequence[Platoon]) -> dict[str, list[
                 "was the run made on other data or other reader settings?",
             )
         out[name] = [by_id[pid] for pid in entry["platoons"]]
+    return out
+
+
+def split_by_time(
+    platoons: Sequence[Platoon], fractions: Sequence[float] = (0.6, 0.2, 0.2)
+) -> dict[str, list[Platoon]]:
+    """Split every platoon into consecutive time blocks: train first, then val, then test.
+
+    PROTOCOL.md's split by time period, for data with too few independent groups to split
+    by unit (OpenACC's two human-driven runs). The same drivers appear in every split, so
+    this measures generalization to a later period, not to new drivers; no sample is
+    shared, since windows are cut inside a block. A block's platoon and vehicle ids get the
+    suffix ``@<split>`` so saved splits stay checkable (no id in two splits).
+
+    Returns:
+        ``{"train": [...], "val": [...], "test": [...]}``; a platoon too short to give
+        every split at least one step raises :class:`DataError`.
+    """
+    fractions = np.asarray(fractions, dtype=float)
+    if fractions.shape != (3,) or (fractions < 0).any() or not np.isclose(fractions.sum(), 1.0):
+        raise ValueError(
+            "split fractions must be three non-negative numbers summing to 1, "
+            f"got {list(fractions)}"
+        )
+    out: dict[str, list[Platoon]] = {name: [] for name in SPLITS}
+    for p in platoons:
+        bounds = np.round(np.cumsum(np.concatenate([[0.0], fractions])) * p.n_steps).astype(int)
+        for name, start, stop in zip(SPLITS, bounds[:-1], bounds[1:], strict=True):
+            if stop <= start:
+                if fractions[SPLITS.index(name)] > 0:
+                    raise DataError(p.where, f"{p.n_steps} steps are too few to split by time")
+                continue
+            block = p.slice_time(int(start), int(stop))
+            block = dataclasses.replace(
+                block,
+                platoon_id=f"{p.platoon_id}@{name}",
+                vehicle_ids=tuple(f"{v}@{name}" for v in p.vehicle_ids),
+                meta={**block.meta, "time_block": name},
+            )
+            out[name].append(block)
+    check_disjoint(out)
     return out

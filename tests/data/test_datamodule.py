@@ -79,3 +79,22 @@ def test_cache_keeps_scalar_metadata(tmp_path, data_root):
     assert p1.platoon_id == p2.platoon_id
     assert p2.meta["split"] == p1.meta["split"] and p2.meta["lane"] == p1.meta["lane"]
     np.testing.assert_allclose(p1.v, p2.v)
+
+
+@pytest.mark.realdata
+def test_openacc_human_runs_split_by_time(data_root):
+    from omegaconf import OmegaConf
+
+    from tests.conftest import require_folder
+
+    require_folder(data_root, "openacc-astazero")
+    cfg = OmegaConf.load("configs/data/openacc_human.yaml")
+    cfg.loader.path = str(data_root / "openacc-astazero")
+    data = prepare_data(cfg)
+    runs = {s: sorted(p.platoon_id.split("@")[0] for p in ps) for s, ps in data.splits.items()}
+    # the two human-driven runs, each cut into a train, a val and a test period
+    assert runs["train"] == runs["val"] == runs["test"] and len(runs["test"]) == 2
+    assert all("platoon3" in r or "platoon10" in r for r in runs["test"])
+    for train, test in zip(data.splits["train"], data.splits["test"], strict=True):
+        assert train.n_vehicles == test.n_vehicles == 5
+        assert test.t0 > train.t0 + train.duration - 1e-6  # test comes after train

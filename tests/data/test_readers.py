@@ -166,3 +166,25 @@ def test_openacc_folder_pairs_and_platoons(data_root):
         if q.meta["run"] == first.meta["run"] and q.meta["follower_position"] == 2
     )
     np.testing.assert_allclose(first.gap[0], pair.gap[0], atol=1e-9)
+
+
+def test_pair_manifest_select_keeps_matching_rows_and_reports_the_rest(tmp_path):
+    folder = _pair_folder(tmp_path)
+    m = pd.read_csv(folder / "manifest.csv")
+    pd.concat([m.assign(acc_engaged=False), m.assign(acc_engaged=True, follower=3)]).to_csv(
+        folder / "manifest.csv", index=False
+    )
+    both = read_pair_manifest(folder)
+    assert len(both.platoons) == 2
+    human = read_pair_manifest(folder, select={"acc_engaged": "false"})
+    (p,) = human.platoons
+    assert p.vehicle_ids[1].endswith(":2")
+    assert {
+        "what": "pair files",
+        "count": 1,
+        "reason": "not selected by {'acc_engaged': 'false'}",
+    } in human.report.dropped
+    with pytest.raises(DataError, match="lacks"):
+        read_pair_manifest(folder, select={"driver": "human"})
+    with pytest.raises(DataError, match="no manifest row matches"):
+        read_pair_manifest(folder, select={"acc_engaged": "maybe"})

@@ -1,3 +1,4 @@
+import numpy as np
 import pytest
 
 from cpidlm.data.errors import DataError
@@ -76,3 +77,27 @@ def test_no_vehicle_in_two_splits_for_ngsim_i80_platoons(data_root, seed, weight
     if weight == "steps":
         share = len(split["train"]) / 75
         assert 0.45 < share < 0.75
+
+
+def test_time_split_cuts_consecutive_blocks_with_distinct_ids(tmp_path):
+    from cpidlm.data.splits import split_by_time
+
+    p = make_platoon(3, steps=1000, pid="run1")
+    split = split_by_time([p], (0.6, 0.2, 0.2))
+    (train,), (val,), (test,) = split["train"], split["val"], split["test"]
+    assert (train.n_steps, val.n_steps, test.n_steps) == (600, 200, 200)
+    # consecutive, non-overlapping, in time order
+    assert train.t0 == p.t0 and val.t0 == pytest.approx(p.t0 + 60.0)
+    assert test.t0 == pytest.approx(p.t0 + 80.0)
+    np.testing.assert_array_equal(val.v, p.v[:, 600:800])
+    assert train.platoon_id == "run1@train" and test.vehicle_ids[0].endswith("@test")
+    check_disjoint(split)
+    reloaded = load_split(save_split(split, tmp_path / "split.json"), [train, val, test])
+    assert [q.platoon_id for q in reloaded["val"]] == ["run1@val"]
+
+
+def test_time_split_refuses_a_platoon_too_short_to_split():
+    from cpidlm.data.splits import split_by_time
+
+    with pytest.raises(DataError, match="too few to split by time"):
+        split_by_time([make_platoon(2, steps=2)], (0.6, 0.2, 0.2))
