@@ -9,6 +9,9 @@ defaults:
   - paper
 
 hydra:
+  sweep:
+    dir: ${paths.root}/multirun/table2   # stable: other experiments start from these runs
+    subdir: ${model.name}_seed${seed}
   sweeper:
     params:
       model: cpidlm,lstm,lnn,transformer,idm,pl_idm,pt_idm,pn_idm,pil_idm,pit_idm,cpl_idm,cpt_idm,cpl_idm_r,cpl_idm_p,cpidlm_t,cpidlm_l,cpidlm_a
