@@ -1,0 +1,60 @@
+# What scripts/make_results.py puts into RESULTS.md. Each section names the evaluation
+# folder(s) written by evaluate.py; the script reads their CSV tables, provenance.json and
+# runs.csv, and each run's train_summary.json. Nothing here is a number: every figure in
+# RESULTS.md comes from those files.
+title: "cpidlm results on the shared real data"
+intro: >-
+  Every table below was produced under PROTOCOL.md (leakage-free group split of
+  NGSIM I-80 platoons 60/20/20 by shared vehicles, seed 0; P = 50, dt = 0.1 s; test
+  windows every 5 steps; RMSE pooled over steps 1..h and all predicted followers) on
+  this 2-core CPU with one torch thread. Each model was trained with the budget of
+  `configs/experiment/paper.yaml` (8 epochs of 18.2k windows, batch 256, Adam 2e-3,
+  early stopping on validation with patience 3); the training time of every run is
+  listed with the tables. Mean +- sample standard deviation over training seeds where a
+  model has several runs; one seed otherwise. The two reference rows need no training.
+train_commands:
+  - python train.py -m experiment=table2                         # 17 models, seed 0
+  - python train.py -m experiment=table2 model=<4 models> seed=1,2
+sections:
+  - id: table1
+    title: "Table 1 analogue: `pair` setting, h = 1 (one step ahead)"
+    evaluate: python evaluate.py runs_dir=multirun/table2 eval.setting=pair
+    eval_dir: multirun/table2/eval/pair-test
+    tables: [speed_rmse, gap_rmse, speed_mape, gap_mape]
+    columns: [h=1]
+    digits: 4
+    training_times: true
+  - id: table2
+    title: "Table 2 analogue: `platoon` setting, h = 5 ... 50"
+    evaluate: python evaluate.py runs_dir=multirun/table2 eval.setting=platoon
+    eval_dir: multirun/table2/eval/platoon-test
+    tables: [speed_rmse, gap_rmse]
+    columns: [h=5, h=10, h=15, h=20, h=25, h=30, h=50]
+    figures: [rmse_vs_horizon.png]
+  - id: table2_predicted_leader
+    title: "`platoon-predicted-leader` setting (leader extrapolated from its history)"
+    evaluate: python evaluate.py runs_dir=multirun/table2 eval.setting=platoon-predicted-leader
+    eval_dir: multirun/table2/eval/platoon-predicted-leader-constant_acceleration-test
+    tables: [speed_rmse, gap_rmse]
+    columns: [h=5, h=10, h=20, h=30, h=50]
+  - id: table3
+    title: "Table 3 analogue: `platoon` setting on the oscillation windows of the test split"
+    evaluate: python evaluate.py runs_dir=multirun/table2 eval.setting=platoon eval.regime=oscillation
+    eval_dir: multirun/table2/eval/platoon-test-oscillation
+    tables: [speed_rmse, gap_rmse]
+    columns: [h=5, h=10, h=15, h=20, h=25, h=30, h=50]
+  - id: generalization
+    title: "Generalization: NGSIM-trained models on OpenACC's human-driven runs, fine-tuned with 0 %, 50 % and 100 % of their training period (`platoon` setting, test period)"
+    combine:
+      "0 %":
+        evaluate: python evaluate.py runs_dir=multirun/table2 data=openacc_human eval.setting=platoon eval.figures.enabled=false eval.out_dir=multirun/generalization/eval/f0.0
+        eval_dir: multirun/generalization/eval/f0.0
+      "50 %":
+        evaluate: python evaluate.py "runs=[multirun/generalization/*_f0.5_seed*]" eval.setting=platoon eval.figures.enabled=false eval.out_dir=multirun/generalization/eval/f0.5
+        eval_dir: multirun/generalization/eval/f0.5
+      "100 %":
+        evaluate: python evaluate.py "runs=[multirun/generalization/*_f1.0_seed*]" eval.setting=platoon eval.figures.enabled=false eval.out_dir=multirun/generalization/eval/f1.0
+        eval_dir: multirun/generalization/eval/f1.0
+    train: python train.py -m experiment=generalization
+    tables: [speed_rmse, gap_rmse]
+    columns: [h=20, h=50]

@@ -1,0 +1,245 @@
+"""Write RESULTS.md from the evaluation folders that ``evaluate.py`` left on disk.
+
+    python scripts/make_results.py [--config configs/results.yaml] [--out RESULTS.md]
+
+Which tables go in, and from which folders, is ``configs/results.yaml``. Every number
+comes from the CSV tables of those folders; their ``provenance.json`` gives the command,
+git revision, data fingerprint and config, ``runs.csv`` the runs, and each run's
+``train_summary.json`` its training time. A section whose folder is missing is listed as
+not yet run, with the command that makes it, rather than left out silently.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+FIGURES = ROOT / "results"  # figure copies that RESULTS.md links to
+
+
+def read_table(eval_dir: Path, name: str) -> tuple[pd.DataFrame, pd.DataFrame | None]:
+    """Mean and (where present) std columns of one CSV table written by evaluate.py."""
+    df = pd.read_csv(eval_dir / f"{name}.csv", index_col=0)
+    std_cols = [c for c in df.columns if c.endswith(" std")]
+    mean = df[[c for c in df.columns if c not in std_cols]]
+    if not std_cols:
+        return mean, None
+    std = df[std_cols].copy()
+    std.columns = [c[: -len(" std")] for c in std_cols]
+    return mean, std
+
+
+def cell(mean: float, std: float | None, digits: int = 3) -> str:
+    if mean is None or (isinstance(mean, float) and math.isnan(mean)):
+        return "-"
+    if std is None or (isinstance(std, float) and math.isnan(std)):
+        return f"{mean:.{digits}f}"
+    return f"{mean:.{digits}f} ± {std:.{digits}f}"
+
+
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def run_counts(eval_dir: Path) -> dict[str, int]:
+    path = eval_dir / "runs.csv"
+    if not path.exists():
+        return {}
+    runs = pd.read_csv(path)
+    return runs.groupby("model").size().to_dict()
+
+
+def metric_table(eval_dir: Path, metric: str, columns: Sequence[str], digits: int = 3) -> str:
+    mean, std = read_table(eval_dir, metric)
+    counts = run_counts(eval_dir)
+    missing = [c for c in columns if c not in mean.columns]
+    if missing:
+        raise SystemExit(f"{eval_dir / (metric + '.csv')}: no columns {missing}")
+    header = ["model", "seeds", *columns]
+    rows = []
+    for model in mean.index:
+        s = std.loc[model] if std is not None else None
+        cells = [
+            cell(mean.loc[model, c], None if s is None else s.get(c, float("nan")), digits)
+            for c in columns
+        ]
+        rows.append([model, str(counts.get(model, "ref")), *cells])
+    return markdown_table(header, rows)
+
+
+def training_times(eval_dir: Path) -> str:
+    """Per model: runs, wall time, epochs, throughput (mean ± std over runs)."""
+    runs = pd.read_csv(eval_dir / "runs.csv")
+    records = []
+    for row in runs.itertuples(index=False):
+        summary_path = ROOT / row.run / "train_summary.json"
+        if not summary_path.exists():  # a model fitted without gradient training (idm)
+            records.append({"model": row.model, "wall_time_s": float("nan")})
+            continue
+        s = json.loads(summary_path.read_text())
+        records.append(
+            {
+                "model": row.model,
+                "wall_time_s": s["wall_time_s"],
+                "epochs": s["epochs_run"],
+                "best_epoch": s["best_epoch"],
+                "windows_per_s": s["train_windows_per_s"],
+            }
+        )
+    df = pd.DataFrame(records)
+    rows = []
+    for model, g in df.groupby("model", sort=False):
+        if g["wall_time_s"].isna().all():
+            rows.append([model, str(len(g)), "no gradient training (fitted in setup)", "", ""])
+            continue
+        std = g.std(numeric_only=True) if len(g) > 1 else {}
+        mean = g.mean(numeric_only=True)
+        rows.append(
+            [
+                model,
+                str(len(g)),
+                cell(mean["wall_time_s"], std.get("wall_time_s"), 0),
+                ", ".join(str(int(e)) for e in g["epochs"]),
+                cell(mean["windows_per_s"], std.get("windows_per_s"), 0),
+            ]
+        )
+    return markdown_table(
+        ["model", "runs", "training wall time, s", "epochs run", "training windows/s"], rows
+    )
+
+
+def provenance_block(eval_dir: Path) -> str:
+    prov = json.loads((eval_dir / "provenance.json").read_text())
+    keep = ("command", "git_revision", "data_fingerprint", "windows", "windows per regime")
+    lines = []
+    for key in keep:
+        if key in prov:
+            value = prov[key]
+            lines.append(f"- {key.replace('_', ' ')}: `{value}`")
+    for key in ("leader model (eq. 1)", "regime selection", "regime rule"):
+        if key in prov:
+            lines.append(f"- {key}: {prov[key]}")
+    lines += [
+        "",
+        "<details><summary>evaluation config</summary>",
+        "",
+        "```yaml",
+        str(prov.get("config", "")).strip(),
+        "```",
+        "",
+        "</details>",
+    ]
+    return "\n".join(lines)
+
+
+def section(sec: Mapping[str, Any]) -> str:
+    parts = [f"## {sec['title']}", ""]
+    if "combine" in sec:
+        return combined_section(sec, parts)
+    eval_dir = ROOT / sec["eval_dir"]
+    if not (eval_dir / "provenance.json").exists():
+        parts += ["Not run yet. Command:", "", f"    {sec['evaluate']}", ""]
+        return "\n".join(parts)
+    parts += [f"Command: `{sec['evaluate']}`", ""]
+    for metric in sec["tables"]:
+        unit = "m/s" if metric.startswith("speed") else "m"
+        kind = "MAPE, %" if metric.endswith("mape") else f"RMSE, {unit}"
+        parts += [
+            f"**{metric.split('_')[0]} {kind}**",
+            "",
+            metric_table(eval_dir, metric, sec["columns"], sec.get("digits", 3)),
+            "",
+        ]
+    for fig in sec.get("figures", []):
+        if (eval_dir / fig).exists():
+            # a copy in the repo, so RESULTS.md shows it; the original stays in the run folder
+            FIGURES.mkdir(exist_ok=True)
+            copy = FIGURES / f"{sec['id']}_{fig}"
+            shutil.copyfile(eval_dir / fig, copy)
+            parts += [f"![{sec['id']} {fig}]({copy.relative_to(ROOT)})", ""]
+    if sec.get("training_times"):
+        parts += [
+            "**Training time per model** (this machine, 1 torch thread)",
+            "",
+            training_times(eval_dir),
+            "",
+        ]
+    parts += ["Provenance:", "", provenance_block(eval_dir), ""]
+    return "\n".join(parts)
+
+
+def combined_section(sec: Mapping[str, Any], parts: list[str]) -> str:
+    if sec.get("train"):
+        parts += [f"Fine-tuning: `{sec['train']}`", ""]
+    present = {}
+    for label, src in sec["combine"].items():
+        eval_dir = ROOT / src["eval_dir"]
+        if (eval_dir / "provenance.json").exists():
+            present[label] = eval_dir
+            parts.append(f"- {label}: `{src['evaluate']}`")
+        else:
+            parts.append(f"- {label}: not run yet (`{src['evaluate']}`)")
+    parts.append("")
+    if not present:
+        return "\n".join(parts)
+    for metric in sec["tables"]:
+        unit = "m/s" if metric.startswith("speed") else "m"
+        frames = {label: read_table(d, metric) for label, d in present.items()}
+        models = list(dict.fromkeys(m for mean, _ in frames.values() for m in mean.index))
+        header = ["model"] + [f"{label} {c}" for label in frames for c in sec["columns"]]
+        rows = []
+        for model in models:
+            cells = []
+            for mean, std in frames.values():
+                for c in sec["columns"]:
+                    if model not in mean.index:
+                        cells.append("-")
+                        continue
+                    s = None if std is None else std.loc[model].get(c, float("nan"))
+                    cells.append(cell(mean.loc[model, c], s))
+            rows.append([model, *cells])
+        parts += [f"**{metric.split('_')[0]} RMSE, {unit}**", "", markdown_table(header, rows), ""]
+    for label, eval_dir in present.items():
+        parts += [f"Provenance ({label}):", "", provenance_block(eval_dir), ""]
+    return "\n".join(parts)
+
+
+def main(argv: Sequence[str] | None = None) -> Path:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", default=str(ROOT / "configs" / "results.yaml"))
+    parser.add_argument("--out", default=str(ROOT / "RESULTS.md"))
+    args = parser.parse_args(argv)
+    cfg = yaml.safe_load(Path(args.config).read_text())
+    parts = [
+        f"# {cfg['title']}",
+        "",
+        "Generated by `python scripts/make_results.py` from the evaluation folders named in "
+        "`configs/results.yaml`; do not edit by hand.",
+        "",
+        cfg["intro"],
+        "",
+        "Training commands:",
+        "",
+        *[f"    {c}" for c in cfg.get("train_commands", [])],
+        "",
+    ]
+    parts += [section(sec) for sec in cfg["sections"]]
+    out = Path(args.out)
+    out.write_text("\n".join(parts).rstrip() + "\n")
+    print(f"wrote {out}")
+    return out
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,77 @@
+"""scripts/make_results.py: RESULTS.md holds exactly the numbers of the evaluation folders."""
+
+import json
+
+import pandas as pd
+import yaml
+
+from scripts.make_results import main
+
+
+def _eval_dir(root, name, speed):
+    d = root / name
+    d.mkdir(parents=True)
+    (root / "run_a").mkdir(exist_ok=True)
+    (root / "run_a" / "train_summary.json").write_text(
+        json.dumps(
+            {"wall_time_s": 301.0, "epochs_run": 8, "best_epoch": 6, "train_windows_per_s": 512.0}
+        )
+    )
+    pd.DataFrame(
+        {
+            "h=1": [speed, 0.5],
+            "h=50": [1.25, 2.0],
+            "h=1 std": [0.01, None],
+            "h=50 std": [0.2, None],
+        },
+        index=pd.Index(["cpidlm", "constant_speed"], name="model"),
+    ).to_csv(d / "speed_rmse.csv")
+    pd.DataFrame({"run": [str(root / "run_a")], "model": ["cpidlm"], "seed": [0]}).to_csv(
+        d / "runs.csv", index=False
+    )
+    (d / "provenance.json").write_text(
+        json.dumps(
+            {"command": "evaluate.py x", "git_revision": "abc123", "data_fingerprint": "f00"}
+        )
+    )
+    return d
+
+
+def test_results_carry_the_table_values_and_provenance(tmp_path):
+    _eval_dir(tmp_path, "pair", 0.1234)
+    cfg = {
+        "title": "T",
+        "intro": "I",
+        "sections": [
+            {
+                "id": "t1",
+                "title": "Table one",
+                "evaluate": "python evaluate.py",
+                "eval_dir": str(tmp_path / "pair"),
+                "tables": ["speed_rmse"],
+                "columns": ["h=1", "h=50"],
+                "digits": 4,
+                "training_times": True,
+            },
+            {
+                "id": "t2",
+                "title": "Table two",
+                "evaluate": "python evaluate.py eval.setting=platoon",
+                "eval_dir": str(tmp_path / "missing"),
+                "tables": ["speed_rmse"],
+                "columns": ["h=1"],
+            },
+        ],
+    }
+    (tmp_path / "results.yaml").write_text(yaml.safe_dump(cfg))
+    out = main(["--config", str(tmp_path / "results.yaml"), "--out", str(tmp_path / "R.md")])
+    text = out.read_text()
+    assert "| cpidlm | 1 | 0.1234 ± 0.0100 | 1.2500 ± 0.2000 |" in text
+    assert "| constant_speed | ref | 0.5000 | 2.0000 |" in text
+    assert "git revision: `abc123`" in text and "data fingerprint: `f00`" in text
+    assert "| cpidlm | 1 | 301 | 8 | 512 |" in text  # training time from train_summary.json
+    # a section whose folder does not exist says so and gives its command
+    assert (
+        "## Table two\n\nNot run yet. Command:\n\n    python evaluate.py eval.setting=platoon"
+        in text
+    )
