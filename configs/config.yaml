@@ -8,13 +8,23 @@ defaults:
   - experiment: null
 
 seed: 0
+# continue an interrupted run exactly where it stopped, in its own folder and with its
+# own saved config: `python train.py resume=outputs/runs/<run folder>` (no other overrides)
+resume: null
 # torch CPU threads: these small recurrent models run fastest on one (two threads
 # contend, badly so when other processes share the cores); 0 keeps torch's default
 threads: 1
 
+data:
+  # keep this seeded fraction of the training split's platoons, in whole groups of shared
+  # vehicles (0 < f <= 1; the generalization experiment's 50 %); validation and test whole
+  train_fraction: 1.0
+
 hydra:
   run:
-    dir: ${paths.runs}/${now:%Y-%m-%d_%H-%M-%S}_${data.name}_${model.name}
+    # the resumed run's folder with resume=..., a new timestamped one otherwise
+    dir: ${cpidlm_run_dir:${resume},'${paths.runs}/${now:%Y-%m-%d_%H-%M-%S}_${data.name}_${model.name}'}
+  output_subdir: ${cpidlm_output_subdir:${resume},${now:%Y-%m-%d_%H-%M-%S}}
   sweep:
     dir: ${paths.root}/multirun/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}_${data.name}_${model.name}

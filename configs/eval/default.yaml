@@ -1,7 +1,37 @@
-setting: pair        # pair | platoon (PROTOCOL.md prediction settings)
+# python evaluate.py eval.<key>=...  (PROTOCOL.md; cpidlm/evaluation/command.py)
+setting: pair        # pair | platoon | platoon-predicted-leader (PROTOCOL.md prediction settings)
 split: test
+# all | steady | oscillation: evaluate only the windows of one regime (rule below).
+# Table 3 analogue: eval.setting=platoon eval.regime=oscillation (on a held-out split/dataset)
+regime: all
 horizons: [1, 5, 10, 15, 20, 25, 30, 50]
 stride: 5            # evaluation windows start every 5 steps
 batch_size: 1024
 reference_rows: true # constant speed and constant acceleration rows in every table
-out_dir: null        # default: <run>/eval/<setting>-<split>
+out_dir: null        # default: <run, runs_dir or the runs' parent>/eval/<setting>-<split>[-<regime>]
+# platoon-predicted-leader only: f_1 of paper eq. 1, the leader's future from its own
+# history. constant_speed | constant_acceleration, or {_target_: ...} building a
+# cpidlm.models.reference.LeaderModel. The paper does not say what f_1 is. Of the two
+# extrapolations from the leader's own history, holding its last acceleration predicts the
+# leader better on the validation splits (speed RMSE at h = 50: 1.081 versus 1.289 m/s
+# with constant speed on NGSIM I-80 platoons; 0.988 versus 2.579 m/s on the synthetic
+# set), so it is the default; the test split played no part in the choice.
+leader_model: constant_acceleration
+# regime rule (cpidlm/evaluation/regimes.py): a window is an oscillation window if its
+# front vehicle's speed range over history + future >= speed_range, or its minimum
+# acceleration <= min_accel; steady otherwise
+regimes:
+  speed_range: 4.0   # m/s
+  min_accel: -2.0    # m/s^2
+# errors by each follower's recorded speed at the prediction time (paper Figs. 12-13):
+# lower bin edges in m/s, the last bin open above; the figure shows RMSE over steps 1..horizon
+speed_bins:
+  edges: [0, 5, 10, 15, 20]
+  horizon: 30
+figures:
+  enabled: true
+  window: null          # index among the evaluated windows for the trajectory figures;
+                        # null: the largest front-vehicle speed range among the fullest windows
+  parameters: true      # Figs. 8-9 for models that emit learned IDM parameters
+  parameter_stride: 5   # steps between windows for the learned-parameter sequences
+  driver: null          # driver of Fig. 9; null: the one with the most parameter rows

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
@@ -29,7 +30,14 @@ from cpidlm.data.errors import DataError
 from cpidlm.data.interchange import read_interchange, write_interchange
 from cpidlm.data.platoon import Platoon
 from cpidlm.data.report import LoadResult
-from cpidlm.data.splits import SPLITS, check_disjoint, save_split, split_by_time, split_platoons
+from cpidlm.data.splits import (
+    SPLITS,
+    check_disjoint,
+    save_split,
+    split_by_time,
+    split_platoons,
+    vehicle_groups,
+)
 from cpidlm.data.windows import Normalizer, WindowSet, make_windows
 
 log = logging.getLogger(__name__)
@@ -168,6 +176,27 @@ def _split(platoons: list[Platoon], split_cfg: Mapping[str, Any]) -> dict[str, l
     )
 
 
+def keep_fraction(platoons: list[Platoon], fraction: float, seed: int) -> list[Platoon]:
+    """A seeded ``fraction`` of ``platoons`` (``data.train_fraction``), in whole groups of
+    shared vehicles, in their original order.
+
+    Groups are taken in a seeded order until the kept platoons reach ``fraction`` of
+    them (at least one group), so a smaller fraction keeps a subset of a larger one.
+    """
+    if not 0 < fraction <= 1:
+        raise DataError("data.train_fraction", f"must be in (0, 1], got {fraction}")
+    if fraction == 1 or not platoons:
+        return platoons
+    groups = vehicle_groups(platoons)
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 1]))  # not the split's stream
+    kept: list[int] = []
+    for gi in rng.permutation(len(groups)):
+        if len(kept) >= fraction * len(platoons):
+            break
+        kept.extend(groups[gi])
+    return [platoons[k] for k in sorted(kept)]
+
+
 def prepare_data(
     data_cfg: Mapping[str, Any] | DictConfig, cache_root: str | Path | None = None
 ) -> PreparedData:
@@ -181,10 +210,11 @@ def prepare_data(
     name = cfg.get("name", "data")
     loader_cfg, split_cfg = cfg["loader"], cfg.get("split", {})
     history = int(cfg.get("history", 50))
-    fp = combine(
-        _source_fingerprint(loader_cfg),
-        fingerprint_config({"loader": loader_cfg, "split": split_cfg}),
-    )
+    fraction = float(cfg.get("train_fraction", 1.0))
+    shaping = {"loader": loader_cfg, "split": split_cfg}
+    if fraction != 1.0:  # the key of full-data entries stays as it was
+        shaping["train_fraction"] = fraction
+    fp = combine(_source_fingerprint(loader_cfg), fingerprint_config(shaping))
     entry = Path(cache_root) / f"{name}-{fp}" if cache_root else None
     if entry is not None and (entry / "meta.json").exists():
         meta = json.loads((entry / "meta.json").read_text())
@@ -215,6 +245,14 @@ def prepare_data(
             "the loader returned no platoons; see the report: " + "; ".join(result.report.lines()),
         )
     splits = _split(result.platoons, split_cfg)
+    report = result.report.lines()
+    if fraction != 1.0:
+        n_train = len(splits["train"])
+        splits["train"] = keep_fraction(splits["train"], fraction, int(split_cfg.get("seed", 0)))
+        report.append(
+            f"train_fraction {fraction}: kept {len(splits['train'])} of {n_train} training "
+            "platoons (whole vehicle groups)"
+        )
     # statistics from the training split only; a test-only dataset has none (the model
     # evaluated on it carries the statistics of its own training data)
     normalizer = Normalizer.fit(splits["train"]) if splits["train"] else None
@@ -224,7 +262,7 @@ def prepare_data(
         splits=splits,
         normalizer=normalizer,
         fingerprint=data_fp[:16],
-        report=result.report.lines(),
+        report=report,
         history=history,
         cache_dir=entry,
     )

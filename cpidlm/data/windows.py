@@ -9,6 +9,14 @@ operation. That keeps a million overlapping windows in a few tens of MB.
   ``(leader, follower)``. Pair samples train the models.
 - ``kind="platoon"``: one window per platoon and start step, all its vehicles. Platoon
   samples evaluate recursive platoon prediction.
+- ``kind="platoon-predicted-leader"``: the same windows as ``"platoon"``, but their batches
+  say that the front vehicle's future is not a given boundary: it must be predicted from
+  its own history (paper eq. 1) before a model sees the batch
+  (:meth:`WindowBatch.with_boundary`, as ``cpidlm.evaluation.evaluate`` does).
+
+What a model sees is :meth:`WindowBatch.model_input`: the history of every vehicle and the
+front vehicle's boundary; every other future step is NaN, so no model can read the true
+future of a vehicle it predicts.
 """
 
 from __future__ import annotations
@@ -26,7 +34,10 @@ from cpidlm.data.features import follower_features
 from cpidlm.data.platoon import FEATURES, Platoon
 from cpidlm.physics.rollout import PlatoonState
 
-WindowKind = Literal["pair", "platoon"]
+WindowKind = Literal["pair", "platoon", "platoon-predicted-leader"]
+WINDOW_KINDS: tuple[str, ...] = ("pair", "platoon", "platoon-predicted-leader")
+# kinds whose front-vehicle future must be predicted, not taken from the data
+PREDICTED_BOUNDARY_KINDS: frozenset[str] = frozenset({"platoon-predicted-leader"})
 
 
 @dataclass
@@ -41,6 +52,10 @@ class WindowBatch:
         length: vehicle lengths, m, (B, n).
         history: P, the number of history steps; step P - 1 is the prediction time t.
         index: the windows' indices in their :class:`WindowSet`, (B,).
+        boundary_given: True when the front vehicle's future in ``x, v, a`` is the
+            boundary to predict against (the recorded one for ``pair`` and ``platoon``, or
+            one set by :meth:`with_boundary`); False when it must be predicted from its
+            history first (``platoon-predicted-leader``).
     """
 
     x: torch.Tensor
@@ -49,6 +64,7 @@ class WindowBatch:
     length: torch.Tensor
     history: int
     index: torch.Tensor
+    boundary_given: bool = True
 
     @property
     def future(self) -> int:
@@ -74,7 +90,18 @@ class WindowBatch:
         )
 
     def leader_future(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """The front vehicle's true x, v, a over the future steps, each (B, F)."""
+        """The front vehicle's boundary x, v, a over the future steps, each (B, F): its
+        recorded future, or the one set by :meth:`with_boundary`.
+
+        Raises:
+            ValueError: when the boundary is not given (``platoon-predicted-leader`` batches
+                before :meth:`with_boundary`), so a model cannot silently read it.
+        """
+        if not self.boundary_given:
+            raise ValueError(
+                "this batch's front-vehicle future must be predicted from its history "
+                "(platoon-predicted-leader): call with_boundary() with a leader model's output"
+            )
         p = self.history
         return self.x[:, 0, p:], self.v[:, 0, p:], self.a[:, 0, p:]
 
@@ -83,6 +110,35 @@ class WindowBatch:
         feats = self.features()[:, :, self.history :]
         return feats[..., FEATURES.index("v")], feats[..., FEATURES.index("gap")]
 
+    def history_only(self) -> WindowBatch:
+        """A copy with every vehicle's future steps set to NaN (what a leader model reads)."""
+        p = self.history
+        masked = []
+        for arr in (self.x, self.v, self.a):
+            arr = arr.clone()
+            arr[..., p:] = float("nan")
+            masked.append(arr)
+        return WindowBatch(*masked, self.length, p, self.index, self.boundary_given)
+
+    def with_boundary(self, x: torch.Tensor, v: torch.Tensor, a: torch.Tensor) -> WindowBatch:
+        """Model input: the history of every vehicle, the front vehicle's future replaced by
+        the boundary ``x, v, a`` (each (B, F), m, m/s, m/s^2, in this batch's position
+        frame), every follower's future NaN."""
+        out = self.history_only()
+        p = self.history
+        for arr, bound in ((out.x, x), (out.v, v), (out.a, a)):
+            arr[:, 0, p:] = bound.to(arr.dtype)
+        out.boundary_given = True
+        return out
+
+    def model_input(self) -> WindowBatch:
+        """What a model may see: :meth:`with_boundary` with the recorded front-vehicle future.
+
+        Raises:
+            ValueError: when the front-vehicle future is not given (see :meth:`leader_future`).
+        """
+        return self.with_boundary(*self.leader_future())
+
 
 @dataclass
 class WindowSet:
@@ -90,7 +146,7 @@ class WindowSet:
 
     Attributes:
         history, future: P and F, steps.
-        kind: ``"pair"`` or ``"platoon"``.
+        kind: one of :data:`WINDOW_KINDS`.
         dt: step, s.
         x, v, a: every vehicle's series concatenated, (N_total,), float64.
         series_start: start of vehicle j of platoon k in the flat arrays, (n_platoons,
@@ -149,6 +205,7 @@ class WindowSet:
             length=as_t(self.lengths[plat, vehicles]),
             history=self.history,
             index=torch.from_numpy(indices),
+            boundary_given=self.kind not in PREDICTED_BOUNDARY_KINDS,
         )
 
     def batches(
@@ -210,7 +267,8 @@ def make_windows(
         history: P, steps of history.
         future: F, steps to predict.
         stride: steps between window starts.
-        kind: ``"pair"`` (one window per follower) or ``"platoon"`` (all vehicles).
+        kind: ``"pair"`` (one window per follower), ``"platoon"`` (all vehicles) or
+            ``"platoon-predicted-leader"`` (the platoon windows, leader future to predict).
         short: platoons shorter than P + F steps are counted in ``n_short_platoons`` and
             give no window (``"skip"``), or raise :class:`DataError` (``"error"``).
 
@@ -220,8 +278,8 @@ def make_windows(
     """
     if short not in ("skip", "error"):
         raise ValueError(f"short must be 'skip' or 'error', got {short!r}")
-    if kind not in ("pair", "platoon"):
-        raise ValueError(f"window kind must be 'pair' or 'platoon', got {kind!r}")
+    if kind not in WINDOW_KINDS:
+        raise ValueError(f"window kind must be one of {WINDOW_KINDS}, got {kind!r}")
     if history < 1 or future < 1 or stride < 1:
         raise ValueError(
             f"history ({history}), future ({future}) and stride ({stride}) must be >= 1"

@@ -38,6 +38,7 @@ def test_train_then_evaluate_prints_the_table(tmp_path):
     (run_dir,) = runs.iterdir()
     for name in (
         "checkpoint.pt",
+        "last.pt",
         "split.json",
         "data_report.txt",
         "train_summary.json",

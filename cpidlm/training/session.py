@@ -1,0 +1,210 @@
+"""One ``train.py`` run: data, model, training, the run folder (``cpidlm.cli.train_main``).
+
+- A new run writes its folder (Hydra's output folder): ``split.json``,
+  ``data_report.txt``, ``checkpoint.pt``, ``last.pt``, ``train_summary.json``,
+  ``tensorboard/``.
+- ``resume=<run folder>`` continues that run exactly where ``last.pt`` left it, with the
+  run's own saved config.
+- ``train.init_from=<run folder>`` fine-tunes: the model starts from that run's best
+  weights and keeps its whole state, normalisation statistics included (the weights were
+  trained on inputs standardised with them; re-standardising with the new data's
+  statistics would feed the network shifted inputs, and a 0 %/50 %/100 % comparison
+  needs the same input scaling throughout). Its causal matrix and calibrated IDM
+  parameters (buffers) come along too, so ``setup`` is not run again.
+- Under ``torchrun`` every process runs this; see :mod:`cpidlm.training.distributed`.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import shutil
+from pathlib import Path
+from typing import Any
+
+import torch
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from cpidlm.data.datamodule import PreparedData, prepare_data
+from cpidlm.data.errors import DataError
+from cpidlm.data.splits import save_split
+from cpidlm.data.windows import Normalizer
+from cpidlm.evaluation.tables import git_revision
+from cpidlm.models.base import Predictor
+from cpidlm.training.distributed import DistContext, init_distributed, shutdown_distributed
+from cpidlm.training.runs import build_model, find_run, hydra_run_dir, resumed_config
+from cpidlm.training.trainer import BEST, TrainConfig, fit, save_checkpoint
+
+log = logging.getLogger("cpidlm")
+
+
+def _container(cfg: Any) -> Any:
+    return OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else cfg
+
+
+def initial_model(
+    model_cfg: dict[str, Any],
+    dt: float,
+    data: PreparedData,
+    init_from: str | None,
+    work_dir: Path,
+    runs_root: str | Path = ".",
+) -> tuple[Predictor, Normalizer | None, dict[str, Any] | None]:
+    """The model to train: new and set up on the training split, or (``init_from``) the
+    best weights of another run with that run's normalisation statistics. A model without
+    gradient training (the calibrated IDM) is set up on this data even with ``init_from``:
+    calibrating on the current training split is its training.
+
+    Returns:
+        (model, the normaliser it uses, what it was initialised from or None).
+    """
+    model = build_model(model_cfg, dt, data.normalizer)
+    if init_from and not model.needs_training:
+        log.warning(
+            "init_from: %s has no trained weights to fine-tune; it is set up (calibrated) on "
+            "this data's training split instead",
+            model_cfg["name"],
+        )
+    if not init_from or not model.needs_training:
+        model.setup(data, work_dir)
+        return model, data.normalizer, None
+    source = find_run(init_from, runs_root)  # a run folder, or `latest`
+    ckpt = torch.load(source / BEST, map_location="cpu", weights_only=False)
+    if abs(float(ckpt["dt"]) - dt) > 1e-9:
+        raise DataError(source, f"trained at dt = {ckpt['dt']} s; this data has dt = {dt} s")
+    normalizer = Normalizer.from_dict(ckpt["normalizer"]) if ckpt.get("normalizer") else None
+    model = build_model(model_cfg, dt, normalizer)
+    try:
+        model.load_state_dict(ckpt["model_state"])
+    except RuntimeError as err:
+        raise DataError(
+            source,
+            f"its weights ({ckpt['model_cfg']['name']}) do not fit model={model_cfg['name']}: "
+            "fine-tune with the model config it was trained with",
+        ) from err
+    if ckpt["model_cfg"] != model_cfg:
+        log.warning("init_from %s: its model config differs from this run's", source)
+    info = {
+        "run": str(source),
+        "model": ckpt["model_cfg"]["name"],
+        "epoch": ckpt.get("epoch"),
+        "data_fingerprint": ckpt.get("data_fingerprint"),
+    }
+    log.info("initialised from %s (best epoch %s, its normalisation kept)", source, info["epoch"])
+    return model, normalizer, info
+
+
+def train_session(cfg: DictConfig) -> float | None:
+    """Everything ``python train.py`` (or each ``torchrun`` process) does; returns the best
+    validation speed RMSE at ``train.future`` (m/s), None for models without training."""
+    hydra_cfg = HydraConfig.get()
+    hydra_dir = Path(hydra_cfg.runtime.output_dir)
+    ctx = init_distributed()
+    try:
+        return _train(cfg, hydra_dir, list(hydra_cfg.overrides.task), ctx)
+    finally:
+        shutdown_distributed()
+        # the throwaway Hydra folder of rank > 0 (not one named by hydra.run.dir=...)
+        if not ctx.is_main and hydra_dir == Path(hydra_run_dir(None, "")):
+            shutil.rmtree(hydra_dir, ignore_errors=True)
+
+
+def _train(
+    cfg: DictConfig, hydra_dir: Path, overrides: list[str], ctx: DistContext
+) -> float | None:
+    resume = cfg.get("resume")
+    if resume:
+        cfg = resumed_config(resume, overrides)
+    # rank 0's folder everywhere (the others' Hydra folders are throwaway)
+    run_dir = Path(ctx.broadcast(str(Path(resume) if resume else hydra_dir)))
+    work_dir = run_dir if ctx.is_main else hydra_dir
+    if not ctx.is_main:
+        logging.getLogger().setLevel(logging.WARNING)
+    threads = int(cfg.get("threads", 0) or 0)
+    if threads > 0:
+        torch.set_num_threads(threads)
+    train_cfg = TrainConfig(**_container(cfg.train))
+    if train_cfg.deterministic:
+        torch.use_deterministic_algorithms(True, warn_only=True)
+    seed = int(cfg.seed)
+    torch.manual_seed(seed)
+    model_cfg = _container(cfg.model)
+    with ctx.main_first():  # rank 0 fills the data, window and setup caches
+        data = prepare_data(cfg.data, cache_root=cfg.paths.cache)
+        if not data.splits["train"]:
+            raise DataError("data.split", "the training split is empty: nothing to train on")
+        counts = data.counts(train_cfg.future, train_cfg.train_stride, train_cfg.eval_stride)
+        dt = data.splits["train"][0].dt
+        model, normalizer, init_info = initial_model(
+            model_cfg, dt, data, train_cfg.init_from, work_dir, cfg.paths.runs
+        )
+    log.info("data %s (fingerprint %s): %s", data.name, data.fingerprint, json.dumps(counts))
+    train_fraction = float(cfg.data.get("train_fraction", 1.0))
+    if ctx.is_main and not resume:
+        save_split(data.splits, run_dir / "split.json")
+        (run_dir / "data_report.txt").write_text("\n".join(data.report) + "\n")
+    extra = {
+        "model_cfg": model_cfg,
+        "dt": dt,
+        "history": data.history,
+        "normalizer": normalizer.to_dict() if normalizer else None,
+        "data_cfg": _container(cfg.data),
+        "data_fingerprint": data.fingerprint,
+        "counts": counts,
+        "train_fraction": train_fraction,
+        "init_from": init_info,
+        "git_revision": git_revision(),  # the code that trained the run
+    }
+    if not model.needs_training:
+        if ctx.is_main:
+            tuned = model.tune(data)
+            save_checkpoint(
+                run_dir / BEST, {"model_state": model.state_dict(), "tuned": tuned, **extra}
+            )
+            log.info(
+                "%s needs no gradient training; checkpoint written to %s",
+                model_cfg["name"],
+                run_dir,
+            )
+        return None
+    result = fit(
+        model,
+        data,
+        train_cfg,
+        run_dir,
+        seed=seed,
+        checkpoint_extra=extra,
+        resume=bool(resume),
+        ctx=ctx,
+        summary_extra={
+            "train_fraction": train_fraction,
+            "init_from": init_info,
+            "git_revision": extra["git_revision"],
+        },
+    )
+    best = result["history"][result["best_epoch"]]
+    if ctx.is_main:
+        # tune on validation from the best weights, and keep what it chose with them
+        ckpt = torch.load(run_dir / BEST, weights_only=False)
+        model.load_state_dict(ckpt["model_state"])
+        tuned = model.tune(data)
+        if tuned:
+            ckpt.update(model_state=model.state_dict(), tuned=tuned)
+            save_checkpoint(run_dir / BEST, ckpt)
+            log.info("tuned on validation: %s", tuned)
+        log.info(
+            "trained %s in %.1f s (%d epochs, %s, %.0f windows/s, %d process(es)); best val "
+            "speed RMSE %.3f m/s, gap RMSE %.3f m at h=%d; run folder %s",
+            model_cfg["name"],
+            result["wall_time_s"],
+            result["epochs_run"],
+            result["stopped_by"],
+            result["train_windows_per_s"],
+            ctx.world_size,
+            best["val_speed_rmse"],
+            best["val_gap_rmse"],
+            train_cfg.future,
+            run_dir,
+        )
+    return best["val_speed_rmse"]
