@@ -11,9 +11,9 @@ defaults:
 
 train:
   init_from: ${paths.root}/multirun/table2/${model.name}_seed${seed}
-  epochs: 4
+  epochs: 3
   lr: 1.0e-3          # fine-tuning: half the learning rate of training from scratch
-  train_stride: 5     # 13.4k of the 66.9k stride-1 windows of the 100 % training period
+  train_stride: 10    # 6.7k of the 66.9k stride-1 windows of the 100 % training period
   patience: 2
 
 hydra:
