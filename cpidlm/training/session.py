@@ -194,8 +194,8 @@ def _train(
             save_checkpoint(run_dir / BEST, ckpt)
             log.info("tuned on validation: %s", tuned)
         log.info(
-            "trained %s in %.1f s (%d epochs, stopped by %s, %.0f windows/s, %d process(es)); best val "
-            "speed RMSE %.3f m/s, gap RMSE %.3f m at h=%d; run folder %s",
+            "trained %s in %.1f s (%d epochs, stopped by %s, %.0f windows/s, %d process(es)); "
+            "best val speed RMSE %.3f m/s, gap RMSE %.3f m at h=%d; run folder %s",
             model_cfg["name"],
             result["wall_time_s"],
             result["epochs_run"],
