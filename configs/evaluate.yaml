@@ -1,6 +1,6 @@
 # python evaluate.py [run=<run folder>|latest] [runs=[<run>,<glob>,...]] [runs_dir=<folder>]
 #                    [eval.setting=pair|platoon|platoon-predicted-leader] [eval.regime=...]
-#                    [data=<data config>]
+#                    [dataset=<data config>]
 defaults:
   - paths: default
   - eval: default
@@ -16,7 +16,7 @@ runs_dir: null
 threads: 1   # torch CPU threads (0: torch's default)
 # evaluate on another dataset than the run was trained on: a data config name (e.g.
 # ngsim_i80_platoons, whose split is then used), or null for the run's own data and split
-data: null
+dataset: null
 
 hydra:
   run:

@@ -47,7 +47,7 @@ sections:
     title: "Generalization: NGSIM-trained models on OpenACC's human-driven runs, fine-tuned with 0 %, 50 % and 100 % of their training period (`platoon` setting, test period)"
     combine:
       "0 %":
-        evaluate: python evaluate.py runs_dir=multirun/table2 data=openacc_human eval.setting=platoon eval.figures.enabled=false eval.out_dir=multirun/generalization/eval/f0.0
+        evaluate: python evaluate.py runs_dir=multirun/table2 dataset=openacc_human eval.setting=platoon eval.figures.enabled=false eval.out_dir=multirun/generalization/eval/f0.0
         eval_dir: multirun/generalization/eval/f0.0
       "50 %":
         evaluate: python evaluate.py "runs=[multirun/generalization/*_f0.5_seed*]" eval.setting=platoon eval.figures.enabled=false eval.out_dir=multirun/generalization/eval/f0.5

@@ -191,7 +191,7 @@ def check_compatible(runs: Sequence[LoadedRun], own_data: bool) -> None:
         "data fingerprint",
         {r.path: r.ckpt.get("data_fingerprint") for r in runs},
         "the runs were trained on different data: evaluate them separately, or all on one "
-        "dataset with data=<data config>",
+        "dataset with dataset=<data config>",
     )
     splits = {}
     for r in runs:
@@ -210,20 +210,20 @@ def check_compatible(runs: Sequence[LoadedRun], own_data: bool) -> None:
 
 
 def data_for_eval(cfg: DictConfig, ckpt: dict[str, Any], run_dir: Path) -> tuple[PreparedData, str]:
-    """The run's own data with its saved split (``data: null``), or another data config."""
-    if cfg.data is None:
+    """The run's own data with its saved split (``dataset: null``), or another data config."""
+    if cfg.dataset is None:
         data = prepare_data(ckpt["data_cfg"], cache_root=cfg.paths.cache)
         # the saved split, not a re-derived one: the test split is exactly the run's own
         data.splits = load_split(
             run_dir / "split.json", [p for s in data.splits.values() for p in s]
         )
         return data, ckpt["data_cfg"]["name"]
-    data_file = CONFIG_DIR / "data" / f"{cfg.data}.yaml"
+    data_file = CONFIG_DIR / "data" / f"{cfg.dataset}.yaml"
     if not data_file.exists():
         names = sorted(p.stem for p in (CONFIG_DIR / "data").glob("*.yaml"))
         raise DataError(data_file, f"no such data config; choose one of {names}")
     merged = OmegaConf.merge({"paths": cfg.paths}, {"data": OmegaConf.load(data_file)})
-    return prepare_data(merged.data, cache_root=cfg.paths.cache), str(cfg.data)
+    return prepare_data(merged.data, cache_root=cfg.paths.cache), str(cfg.dataset)
 
 
 def default_out_dir(cfg: DictConfig, runs: Sequence[LoadedRun], label: str) -> Path:
@@ -276,7 +276,7 @@ def run_evaluation(cfg: DictConfig) -> dict[str, list[dict[str, dict[int, float]
     ev = cfg.eval
     horizons = _check_settings(ev)
     runs = load_runs(resolve_runs(cfg))
-    check_compatible(runs, own_data=cfg.data is None)
+    check_compatible(runs, own_data=cfg.dataset is None)
     data, data_name = data_for_eval(cfg, runs[0].ckpt, runs[0].path)
     dt = float(runs[0].ckpt["dt"])
     future = max(horizons)
@@ -360,7 +360,7 @@ def run_evaluation(cfg: DictConfig) -> dict[str, list[dict[str, dict[int, float]
         + ([leader.name] if leader is not None else [])
         + [ev.split]
         + ([ev.regime] if ev.regime != "all" else [])
-        + ([data_name] if cfg.data is not None else [])
+        + ([data_name] if cfg.dataset is not None else [])
     )
     out_dir = default_out_dir(cfg, runs, label)
     seeds = {name: len(evs) for name, evs in results.items()}

@@ -183,3 +183,31 @@ def test_table3_and_predicted_leader_through_the_command_line(trained):
         > leader.loc["constant_acceleration", "speed h=5"]
     )
     assert "leader model (eq. 1): constant_acceleration" in (out / "tables.md").read_text()
+
+
+def test_evaluating_on_another_dataset_uses_that_datasets_split(trained, tmp_path):
+    root, runs, cache = trained
+    run = runs / "0_lstm"
+    own_fp = torch.load(run / "checkpoint.pt", weights_only=False)["data_fingerprint"]
+    out_dir = tmp_path / "other"
+    res = subprocess.run(
+        [sys.executable, "evaluate.py", f"run={run}", "dataset=synthetic"]
+        + [f"paths.cache={cache}", "eval.horizons=[5]", "eval.figures.enabled=false"]
+        + [f"eval.out_dir={out_dir}"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    prov = json.loads((out_dir / "provenance.json").read_text())
+    assert prov["data_fingerprint"] != own_fp  # the full synthetic set, not the smoke run's
+    assert "of synthetic" in (out_dir / "tables.md").read_text()
+    bad = subprocess.run(
+        [sys.executable, "evaluate.py", f"run={run}", "dataset=no_such_data"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert bad.returncode == 2 and "no such data config" in bad.stderr
