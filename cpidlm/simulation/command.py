@@ -1,0 +1,176 @@
+"""What ``python simulate.py`` does (``configs/simulate.yaml``): closed-loop platoon
+simulation over a whole recording (paper 002, section 5.2.2, Fig. 10).
+
+1. Models: ``runs`` (``{label: run folder}``, any trained run, e.g. CPIDLM, the calibrated
+   IDM, LSTM) and ``exported`` (``{label: parameter file}`` of ``python export.py``: each
+   follower driven by the IDM with its driver's median parameters). The first run gives
+   the data and its saved split (or ``dataset=<data config>``).
+2. The platoon: ``platoon=<id>``, or the longest platoon of ``split`` with at least
+   ``min_vehicles`` vehicles. A warning names every run whose training split holds one of
+   its vehicles (then the simulation is not a held-out test).
+3. Every model drives the followers after ``warmup`` recorded steps
+   (:func:`cpidlm.simulation.closed_loop.simulate_closed_loop`).
+4. ``out_dir`` (default ``outputs/simulation/<data>-<platoon>``): ``platoon.png`` (the
+   figure), ``errors.csv`` / ``tables.md`` (per-model errors, with provenance),
+   ``trajectories.csv`` (recorded and simulated, long format).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from cpidlm.data.errors import DataError
+from cpidlm.data.platoon import Platoon
+from cpidlm.evaluation.tables import provenance_markdown, provenance_record, write_tables
+from cpidlm.export import formats
+from cpidlm.export.command import load_dataset
+from cpidlm.models.base import Predictor
+from cpidlm.models.reference import ConstantAcceleration, ConstantSpeed
+from cpidlm.simulation.closed_loop import ClosedLoopResult, error_table, simulate_closed_loop
+from cpidlm.simulation.figures import closed_loop_figure, trajectory_table
+from cpidlm.simulation.predictors import ConstantIDM
+from cpidlm.training.runs import find_run, load_run
+
+log = logging.getLogger("cpidlm")
+
+
+def choose_platoon(platoons: list[Platoon], platoon_id: str | None, min_vehicles: int) -> Platoon:
+    """``platoon_id``, else the longest platoon with at least ``min_vehicles`` vehicles."""
+    if platoon_id is not None:
+        for p in platoons:
+            if p.platoon_id == str(platoon_id):
+                return p
+        raise DataError(
+            "platoon", f"no platoon {platoon_id!r} in the split; e.g. {platoons[0].platoon_id}"
+        )
+    fit = [p for p in platoons if p.n_vehicles >= int(min_vehicles)]
+    if not fit:
+        most = max(p.n_vehicles for p in platoons)
+        raise DataError(
+            "min_vehicles", f"no platoon has {min_vehicles} vehicles (the largest has {most})"
+        )
+    return max(fit, key=lambda p: p.n_steps)  # first of the longest
+
+
+def _train_vehicles(run_dir: Path) -> set[str]:
+    path = run_dir / "split.json"
+    if not path.exists():
+        return set()
+    return set(json.loads(path.read_text()).get("train", {}).get("vehicles", []))
+
+
+def run_simulation(cfg: DictConfig) -> dict[str, Any]:
+    """``python simulate.py``: see the module docstring."""
+    runs = dict(cfg.runs or {})
+    exported = dict(cfg.exported or {})
+    if not runs and not exported:
+        raise DataError("runs", "nothing to simulate: give runs={label: run folder} or exported")
+    models: dict[str, Predictor] = {}
+    run_dirs: dict[str, Path] = {}
+    first_ckpt = first_dir = None
+    for label, folder in runs.items():
+        run_dir = find_run(folder, cfg.paths.runs)
+        model, ckpt = load_run(run_dir)
+        if int(ckpt.get("history", cfg.history)) != int(cfg.history):
+            raise DataError(
+                run_dir, f"trained with history {ckpt.get('history')}, not {cfg.history}"
+            )
+        models[str(label)], run_dirs[str(label)] = model, run_dir
+        if first_ckpt is None:
+            first_ckpt, first_dir = ckpt, run_dir
+    data, data_name = load_dataset(cfg, first_ckpt, first_dir)
+    platoon = choose_platoon(list(data.splits[str(cfg.split)]), cfg.platoon, cfg.min_vehicles)
+    for label, run_dir in run_dirs.items():
+        seen = _train_vehicles(run_dir) & set(platoon.vehicle_ids)
+        if seen:
+            log.warning(
+                "run %s (%s) trained on vehicles %s of this platoon", label, run_dir, sorted(seen)
+            )
+    for label, path in exported.items():
+        path = Path(path)
+        table = formats.read_parameter_json(path)[1] if path.suffix == ".json" else (
+            formats.read_sequences(path)
+        )  # fmt: skip
+        delta = float(table["delta"].median())
+        models[str(label)] = ConstantIDM.for_platoon(
+            formats.driver_parameters(table), platoon, delta=delta, name=str(label)
+        )
+    references: dict[str, Predictor] = {}
+    if cfg.reference_rows:  # PROTOCOL.md: every table carries them (not drawn)
+        references = {
+            "constant_speed": ConstantSpeed(dt=platoon.dt),
+            "constant_acceleration": ConstantAcceleration(dt=platoon.dt),
+        }
+
+    def simulate(label: str, model: Predictor) -> ClosedLoopResult:
+        return simulate_closed_loop(
+            model,
+            platoon,
+            int(cfg.warmup),
+            history=int(cfg.history),
+            horizon=int(cfg.horizon),
+            replan=None if cfg.replan is None else int(cfg.replan),
+            label=label,
+        )
+
+    results = [simulate(label, model) for label, model in models.items()]
+    reference_results = [simulate(label, model) for label, model in references.items()]
+    out_dir = (
+        Path(cfg.out_dir)
+        if cfg.out_dir
+        else Path(cfg.paths.root) / "outputs" / "simulation" / f"{data_name}-{platoon.platoon_id}"
+    )
+    table = error_table(results + reference_results)
+    title = (
+        f"closed-loop simulation of platoon {platoon.platoon_id} ({platoon.n_vehicles} vehicles, "
+        f"{platoon.duration:.1f} s, {cfg.split} split of {data_name}); followers simulated "
+        f"after {cfg.warmup} recorded steps"
+    )
+    closed_loop_figure(
+        results,
+        out_dir / "platoon.png",
+        title=title
+        + "\nleader black; followers recorded dashed, simulated solid; grey: warm-up end",
+    )
+    trajectory_table(results).to_csv(out_dir / "trajectories.csv", index=False)
+    record = provenance_record(
+        OmegaConf.to_yaml(cfg),
+        data.fingerprint,
+        {
+            "runs": {k: str(v) for k, v in run_dirs.items()},
+            "exported": {k: str(v) for k, v in exported.items()},
+            "platoon": platoon.platoon_id,
+            "vehicles": list(platoon.vehicle_ids),
+            "warmup_steps": int(cfg.warmup),
+            "horizon_steps": int(cfg.horizon),
+            "replan_steps": int(cfg.replan or cfg.horizon),
+        },
+    )
+    notes = {
+        "errors": "Followers after the warm-up, pooled over positions (speed m/s, gap and "
+        "position m, MAPE % with floors 1 m/s and 1 m); `_f<i>` columns: follower i. "
+        "Reference rows: constant speed / constant acceleration held from each follower's "
+        "last warm-up step (closed loop: its own simulated state)."
+    }
+    md = write_tables(out_dir, title, {"errors": table}, provenance_markdown(record), record, notes)
+    print(f"\n{title}\n")
+    print(table[["speed_rmse", "gap_rmse", "position_rmse"]].to_string(float_format="%.3f"))
+    print(f"\nfigure {out_dir / 'platoon.png'}; tables {md}")
+    return {"out_dir": str(out_dir), "platoon": platoon.platoon_id, "errors": table}
+
+
+def simulate_main(cfg: DictConfig) -> dict[str, Any]:
+    """Entry point of ``simulate.py``: one-line errors (exit 2), the configured threads."""
+    from cpidlm.cli import _set_threads, user_errors
+
+    @user_errors
+    def run() -> dict[str, Any]:
+        _set_threads(cfg)
+        return run_simulation(cfg)
+
+    return run()

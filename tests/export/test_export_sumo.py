@@ -1,0 +1,178 @@
+"""SUMO route files (round trip, ids, fitted distribution) and the real simulator: it loads
+the file cleanly and reproduces the project's IDM rollout."""
+
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+from cpidlm.data.errors import DataError
+from cpidlm.data.platoon import Platoon
+from cpidlm.export import formats, sumo
+from cpidlm.physics.idm import PARAM_NAMES, IDMBounds, IDMSafety
+from cpidlm.physics.rollout import simulate_followers
+from tests.export.test_export_formats import make_sequences
+
+DT = 0.1
+
+
+def idm_platoon(params: np.ndarray, steps: int = 300, pid: str = "syn") -> Platoon:
+    """A leader with a speed wave and IDM followers (exactly our rollout), no noise."""
+    t = DT * np.arange(steps)
+    v_lead = 9.0 + 4.0 * np.sin(2 * np.pi * t / 15.0)
+    x_lead = 120.0 + np.concatenate([[0.0], np.cumsum(0.5 * (v_lead[1:] + v_lead[:-1]) * DT)])
+    n_f = len(params)
+    x0 = 120.0 - 25.0 * np.arange(1, n_f + 1)
+    x_f, v_f = simulate_followers(
+        params[None], x_lead[None], v_lead[None], x0[None], np.full((1, n_f), 9.0),
+        np.full(n_f + 1, 4.5), DT,
+    )  # fmt: skip
+    x = np.concatenate([x_lead[None], x_f[0]])
+    v = np.concatenate([v_lead[None], v_f[0]])
+    return Platoon(
+        platoon_id=pid,
+        vehicle_ids=tuple(f"{pid}:{i}" for i in range(n_f + 1)),
+        x=x,
+        v=v,
+        a=np.gradient(v, DT, axis=1),
+        length=np.full(n_f + 1, 4.5),
+        dt=DT,
+    )
+
+
+def test_route_file_round_trip_and_mapping(tmp_path):
+    seq = make_sequences(4, 6)
+    summary = formats.summarize(seq)
+    lengths = {d: 4.0 + 0.25 * i for i, d in enumerate(summary.index)}
+    path, fit = sumo.write_route_file(summary, tmp_path / "d.rou.xml", lengths, source={"run": "r"})
+    vtypes, dists = sumo.read_route_file(path)
+    drivers = vtypes[vtypes["id"].isin(dists[sumo.DRIVER_DISTRIBUTION])].set_index("driver")
+    assert list(drivers.index) == list(summary.index)
+    for n in PARAM_NAMES:  # exactly the medians, through SUMO's attribute names
+        np.testing.assert_array_equal(drivers[n].to_numpy(), summary[f"{n}_median"].to_numpy())
+    np.testing.assert_array_equal(drivers["length"], [lengths[d] for d in summary.index])
+    text = path.read_text()
+    first = re.search(r"<vType [^>]*>", text).group(0)
+    for attr in ('carFollowModel="IDM"', 'speedFactor="1"', 'speedDev="0"', 'stepping="0.1"'):
+        assert attr in first
+    assert f'accel="{float(summary["a_max_median"].iloc[0])!r}"' in first
+    assert f'desiredMaxSpeed="{float(summary["v0_median"].iloc[0])!r}"' in first
+    assert len(dists[sumo.FITTED_DISTRIBUTION]) == 100 and fit["n_drivers"] == 4
+
+
+def test_sumo_ids_are_valid_unique_and_keep_the_driver():
+    ids = sumo.sumo_ids(["a b", "a|b", "x:1", "set:0400-0415:12"])
+    assert len(set(ids.values())) == 4
+    assert all(re.fullmatch(r"[A-Za-z0-9_.:#\-]+", s) for s in ids.values())
+    assert ids["x:1"] == "d_x:1"
+
+
+def test_fitted_distribution_recovers_the_drivers(tmp_path):
+    bounds = IDMBounds()
+    rng = np.random.default_rng(0)
+    raw = rng.multivariate_normal(np.zeros(5), 0.3 * np.eye(5) + 0.1, size=400)
+    medians = bounds.to_params(torch.as_tensor(raw)).numpy()
+    fit = sumo.fit_distribution(medians)
+    samples = sumo.sample_distribution(fit, 4000, seed=1)
+    assert bounds.contains(torch.as_tensor(samples)).all()
+    np.testing.assert_allclose(np.median(samples, 0), np.median(medians, 0), rtol=0.05)
+    corr = np.corrcoef(bounds.to_raw(torch.as_tensor(samples)).numpy(), rowvar=False)
+    assert corr[0, 1] == pytest.approx(0.25, abs=0.06)  # the correlation is kept
+    one = sumo.sample_distribution(sumo.fit_distribution(medians[:1]), 3)
+    np.testing.assert_allclose(one, np.repeat(medians[:1], 3, 0), rtol=1e-6)
+
+
+def test_missing_sumo_says_how_to_install(monkeypatch, tmp_path):
+    monkeypatch.setenv("SUMO_HOME", str(tmp_path / "nowhere"))
+    monkeypatch.setenv("PATH", str(tmp_path))
+    monkeypatch.setitem(sys.modules, "sumo", None)  # the eclipse-sumo wheel is absent
+    with pytest.raises(DataError, match="pip install eclipse-sumo") as err:
+        sumo.find_sumo()
+    assert "SUMO_HOME" in str(err.value)
+
+
+def test_malformed_route_files(tmp_path):
+    with pytest.raises(DataError, match="no such route file"):
+        sumo.read_route_file(tmp_path / "absent.rou.xml")
+    bad = tmp_path / "bad.rou.xml"
+    bad.write_text("<routes><vType id='a'")
+    with pytest.raises(DataError, match="not a readable XML"):
+        sumo.read_route_file(bad)
+    bad.write_text('<routes><vType id="a" carFollowModel="Krauss"/></routes>')
+    with pytest.raises(DataError, match="not carFollowModel='IDM'"):
+        sumo.read_route_file(bad)
+    bad.write_text('<routes><vType id="a" carFollowModel="IDM" accel="x"/></routes>')
+    with pytest.raises(DataError, match="missing or bad attribute"):
+        sumo.read_route_file(bad)
+
+
+@pytest.mark.slow
+def test_sumo_loads_the_route_file_without_warnings_and_flags_bad_ones(tmp_path):
+    summary = formats.summarize(make_sequences(3, 4))
+    path, _ = sumo.write_route_file(summary, tmp_path / "d.rou.xml", 4.5)
+    assert sumo.load_check(path, tmp_path / "ok") == []
+    text = path.read_text()
+    bad = tmp_path / "bad.rou.xml"
+    bad.write_text(re.sub(r'emergencyDecel="[^"]+"', 'emergencyDecel="0.5"', text, count=1))
+    problems = sumo.load_check(bad, tmp_path / "bad")
+    assert problems and "emergencyDecel" in problems[0]
+
+
+@pytest.mark.slow
+def test_sumo_reproduces_our_idm_rollout(tmp_path):
+    params = np.array([[14.0, 1.2, 1.1, 1.8, 2.5], [18.0, 1.6, 0.9, 2.4, 1.5]])
+    platoon = idm_platoon(params)
+    rows = [
+        {"driver": d, "platoon": "syn", "t": 0.0, **dict(zip(PARAM_NAMES, p, strict=True)),
+         "delta": 4.0, "k": 0.0}
+        for d, p in zip(platoon.vehicle_ids[1:], params, strict=True)
+    ]  # fmt: skip
+    seq = formats.check_sequences(pd.DataFrame(rows))
+    route, _ = sumo.write_route_file(formats.summarize(seq), tmp_path / "d.rou.xml", 4.5)
+    table = sumo.sumo_check([platoon], route, tmp_path / "check")
+    row = table.iloc[0]
+    # SUMO (ballistic update) reproduces our rollout (up to the softplus smoothing of
+    # max(0, .) in s*, inactive here: about 1e-9 m/s); its default Euler update does not
+    assert row["speed_rmse"] < 1e-3 and row["warnings"] == 0
+    assert row["leader_speed_max_abs"] < 1e-9
+    assert row["speed_rmse_euler"] > 10 * row["speed_rmse"]
+    # with the smoothing sharpened our IDM is SUMO's IDM: agreement to ~1e-6 m/s
+    sharp = IDMSafety(gap_sharpness=1e4, smax_sharpness=1e4, accel_sharpness=1e3)
+    exact = sumo.sumo_check([platoon], route, tmp_path / "sharp", safety=sharp, compare_euler=False)
+    assert exact.iloc[0]["speed_rmse"] < 1e-4
+
+
+@pytest.mark.slow
+@pytest.mark.realdata
+def test_sumo_matches_our_rollout_on_ngsim_pairs(tmp_path, data_root):
+    """The CI check of issue 7: EKF parameters of 6 NGSIM I-80 test pairs, exported as
+    vTypes; SUMO's followers against our rollout, speed RMSE < 0.1 m/s on each pair."""
+    from hydra import compose, initialize_config_dir
+
+    from cpidlm.data.datamodule import prepare_data
+    from cpidlm.export.parameters import driver_lengths, ekf_parameter_sequences
+    from tests.conftest import require_folder
+
+    require_folder(data_root, "ngsim-i80-pairs")
+    config_dir = Path(__file__).resolve().parents[2] / "configs"
+    with initialize_config_dir(config_dir=str(config_dir), version_base="1.3"):
+        cfg = compose(
+            config_name="config",
+            overrides=["data=ngsim_i80_pairs", f"paths.data_root={data_root}",
+                       f"paths.cache={tmp_path / 'cache'}"],
+        )  # fmt: skip
+    data = prepare_data(cfg.data, cache_root=None)
+    data.splits["test"] = data.splits["test"][:6]
+    seq = ekf_parameter_sequences(data, "test")
+    summary = formats.summarize(seq)
+    route, _ = sumo.write_route_file(summary, tmp_path / "d.rou.xml", driver_lengths(data))
+    assert sumo.load_check(route, tmp_path / "load") == []
+    table = sumo.sumo_check(data.splits["test"], route, tmp_path / "check")
+    print(table[["steps", "speed_rmse", "speed_max_abs", "gap_rmse", "speed_rmse_euler"]])
+    assert len(table) == 6
+    assert (table["speed_rmse"] < 0.1).all() and (table["warnings"] == 0).all()
+    assert (table["leader_speed_max_abs"] < 1e-9).all()
