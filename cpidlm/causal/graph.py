@@ -179,14 +179,15 @@ class CausalGraph:
 def draw_causal_graph(
     graph: CausalGraph,
     path: str | Path,
-    min_strength: float | None = None,
+    min_strength: float = 0.25,
     title: str | None = None,
 ) -> Path:
     """Draw the graph as in the CPIDLM paper's Fig. 7 and save it as an image.
 
-    Edges with strength ``>= min_strength`` (default: the graph's threshold) are drawn as
-    arrows from cause to effect, width proportional to strength, labelled in red with the
-    strength. Two-way edges are drawn as two arcs.
+    Every edge with strength ``>= min(min_strength, threshold)`` is an arrow from cause
+    to effect, its width proportional to the strength and labelled in red with it. Edges
+    of the thresholded graph (``>= graph.threshold``) are solid and dark; weaker ones are
+    dashed and grey. Two-way edges are drawn as two arcs.
 
     Args:
         graph: the graph.
@@ -200,10 +201,10 @@ def draw_causal_graph(
     import matplotlib.pyplot as plt
     import networkx as nx
 
-    threshold = graph.threshold if min_strength is None else min_strength
+    floor = min(min_strength, graph.threshold)
     g = nx.DiGraph()
     g.add_nodes_from(graph.names)
-    for cause, effect, strength in graph.edges(threshold):
+    for cause, effect, strength in graph.edges(floor):
         g.add_edge(cause, effect, weight=strength)
     pos = nx.circular_layout(g)
     fig, ax = plt.subplots(figsize=(6.4, 6.0))
@@ -213,6 +214,7 @@ def draw_causal_graph(
     nx.draw_networkx_labels(g, pos, ax=ax, font_size=12)
     for cause, effect, data in g.edges(data=True):
         strength = data["weight"]
+        strong = strength >= graph.threshold
         rad = 0.18 if g.has_edge(effect, cause) else 0.06
         nx.draw_networkx_edges(
             g,
@@ -222,11 +224,12 @@ def draw_causal_graph(
             width=0.8 + 6.0 * strength,
             arrowsize=14 + 10 * strength,
             node_size=1900,
-            edge_color="#444444",
+            edge_color="#333333" if strong else "#9a9a9a",
+            style="solid" if strong else "dashed",
             connectionstyle=f"arc3,rad={rad}",
         )
         (x0, y0), (x1, y1) = pos[cause], pos[effect]
-        # label near the arc's middle, pushed sideways like the arc itself
+        # label at the arc's middle: the chord's middle pushed sideways like the arc
         mx, my = (x0 + x1) / 2, (y0 + y1) / 2
         dx, dy = x1 - x0, y1 - y0
         ax.text(
@@ -234,7 +237,7 @@ def draw_causal_graph(
             my - rad * dx * 0.5,
             f"{strength:.2f}",
             color="red",
-            fontsize=10,
+            fontsize=10 if strong else 9,
             ha="center",
             va="center",
             bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.7, "pad": 0.5},
@@ -246,7 +249,11 @@ def draw_causal_graph(
             title += f" of {prov['data']}"
         if prov.get("data_fingerprint"):
             title += f" ({prov['data_fingerprint'][:8]})"
-    ax.set_title(f"{title}\nedges with strength >= {threshold:.2f}", fontsize=11)
+    ax.set_title(
+        f"{title}\nsolid: strength >= {graph.threshold:.2f} (edges); "
+        f"dashed: {floor:.2f} to {graph.threshold:.2f}",
+        fontsize=11,
+    )
     ax.set_axis_off()
     ax.margins(0.15)
     fig.tight_layout()
