@@ -197,6 +197,23 @@ def keep_fraction(platoons: list[Platoon], fraction: float, seed: int) -> list[P
     return [platoons[k] for k in sorted(kept)]
 
 
+def _read_cache_entry(entry: Path) -> tuple[dict[str, Any], dict[str, list[Platoon]]] | None:
+    """``(meta, splits)`` of a cache entry, or None when it is absent or incomplete (an
+    entry that lacks a platoon its split names is rebuilt, not trusted)."""
+    if not (entry / "meta.json").exists():
+        return None
+    meta = json.loads((entry / "meta.json").read_text())
+    platoons = read_interchange(entry / "platoons.parquet", negative_gaps="error").platoons
+    for p in platoons:
+        object.__setattr__(p, "meta", dict(meta["platoon_meta"].get(p.platoon_id, {})))
+    by_id = {p.platoon_id: p for p in platoons}
+    missing = [i for s in SPLITS for i in meta["split"][s] if i not in by_id]
+    if missing:
+        log.warning("cache entry %s lacks platoons %s; rebuilding it", entry, missing[:3])
+        return None
+    return meta, {s: [by_id[i] for i in meta["split"][s]] for s in SPLITS}
+
+
 def prepare_data(
     data_cfg: Mapping[str, Any] | DictConfig, cache_root: str | Path | None = None
 ) -> PreparedData:
@@ -216,13 +233,9 @@ def prepare_data(
         shaping["train_fraction"] = fraction
     fp = combine(_source_fingerprint(loader_cfg), fingerprint_config(shaping))
     entry = Path(cache_root) / f"{name}-{fp}" if cache_root else None
-    if entry is not None and (entry / "meta.json").exists():
-        meta = json.loads((entry / "meta.json").read_text())
-        platoons = read_interchange(entry / "platoons.parquet", negative_gaps="error").platoons
-        for p in platoons:
-            object.__setattr__(p, "meta", dict(meta["platoon_meta"].get(p.platoon_id, {})))
-        by_id = {p.platoon_id: p for p in platoons}
-        splits = {s: [by_id[i] for i in meta["split"][s]] for s in SPLITS}
+    cached = _read_cache_entry(entry) if entry is not None else None
+    if cached is not None:
+        meta, splits = cached
         log.info("data %s: cache hit %s", name, entry)
         return PreparedData(
             name=name,
@@ -268,14 +281,16 @@ def prepare_data(
     )
     if entry is not None:
         entry.mkdir(parents=True, exist_ok=True)
-        write_interchange(result.platoons, entry / "platoons.parquet")
+        # the split's platoons, not the loader's: a split by time cuts new platoons
+        stored = [p for s in SPLITS for p in splits[s]]
+        write_interchange(stored, entry / "platoons.parquet")
         save_split(splits, entry / "split.json")
         meta = {
             "fingerprint": prepared.fingerprint,
             "report": prepared.report,
             "normalizer": normalizer.to_dict() if normalizer else None,
             "split": {s: [p.platoon_id for p in splits[s]] for s in SPLITS},
-            "platoon_meta": {p.platoon_id: _json_meta(p.meta) for p in result.platoons},
+            "platoon_meta": {p.platoon_id: _json_meta(p.meta) for p in stored},
         }
         atomic_write_text(entry / "meta.json", json.dumps(meta, indent=1))
     return prepared

@@ -98,3 +98,28 @@ def test_openacc_human_runs_split_by_time(data_root):
     for train, test in zip(data.splits["train"], data.splits["test"], strict=True):
         assert train.n_vehicles == test.n_vehicles == 5
         assert test.t0 > train.t0 + train.duration - 1e-6  # test comes after train
+
+
+def test_split_by_time_survives_the_cache(tmp_path):
+    cfg = {**SYNTH, "split": {"method": "time", "fractions": [0.6, 0.2, 0.2]}}
+    first = prepare_data(cfg, cache_root=tmp_path)
+    second = prepare_data(cfg, cache_root=tmp_path)  # a cache hit
+    for split in ("train", "val", "test"):
+        a, b = first.splits[split], second.splits[split]
+        assert [p.platoon_id for p in a] == [p.platoon_id for p in b]
+        assert all(p.platoon_id.endswith(f"@{split}") for p in b)
+        np.testing.assert_allclose(a[0].v, b[0].v)
+        assert a[0].t0 == pytest.approx(b[0].t0)
+
+
+def test_an_incomplete_cache_entry_is_rebuilt(tmp_path):
+    import json
+
+    prepare_data(SYNTH, cache_root=tmp_path)
+    (entry,) = tmp_path.iterdir()
+    meta = json.loads((entry / "meta.json").read_text())
+    meta["split"]["test"].append("no-such-platoon")
+    (entry / "meta.json").write_text(json.dumps(meta))
+    data = prepare_data(SYNTH, cache_root=tmp_path)
+    assert "no-such-platoon" not in [p.platoon_id for p in data.splits["test"]]
+    assert "no-such-platoon" not in json.loads((entry / "meta.json").read_text())["split"]["test"]
