@@ -12,6 +12,10 @@ intro: >-
   early stopping on validation with patience 3); the training time of every run is
   listed with the tables. Mean +- sample standard deviation over training seeds where a
   model has several runs; one seed otherwise. The two reference rows need no training.
+# row order: CPIDLM, the paper's baselines, its ablations, then the reference rows
+model_order: [cpidlm, lstm, lnn, transformer, idm, pl_idm, pt_idm, pn_idm, pil_idm, pit_idm,
+  cpl_idm, cpt_idm, cpl_idm_r, cpl_idm_p, cpidlm_t, cpidlm_l, cpidlm_a, constant_speed,
+  constant_acceleration]
 train_commands:
   - python train.py -m experiment=table2                         # 17 models, seed 0
   - python train.py -m experiment=table2 model=<4 models> seed=1,2
@@ -31,6 +35,7 @@ sections:
     tables: [speed_rmse, gap_rmse]
     columns: [h=5, h=10, h=15, h=20, h=25, h=30, h=50]
     figures: [rmse_vs_horizon.png]
+    compare: {model: cpidlm, metric: gap_rmse, columns: [h=20, h=25, h=30, h=50]}
   - id: table2_predicted_leader
     title: "`platoon-predicted-leader` setting (leader extrapolated from its history)"
     evaluate: python evaluate.py runs_dir=multirun/table2 eval.setting=platoon-predicted-leader

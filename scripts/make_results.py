@@ -60,6 +60,15 @@ def run_counts(eval_dir: Path) -> dict[str, int]:
     return runs.groupby("model").size().to_dict()
 
 
+ORDER: list[str] = []  # row order of every table (configs/results.yaml: model_order)
+
+
+def ordered(models) -> list[str]:
+    """Models in ``ORDER`` first, in that order, then any others as they came."""
+    models = list(models)
+    return [m for m in ORDER if m in models] + [m for m in models if m not in ORDER]
+
+
 def metric_table(eval_dir: Path, metric: str, columns: Sequence[str], digits: int = 3) -> str:
     mean, std = read_table(eval_dir, metric)
     counts = run_counts(eval_dir)
@@ -68,7 +77,7 @@ def metric_table(eval_dir: Path, metric: str, columns: Sequence[str], digits: in
         raise SystemExit(f"{eval_dir / (metric + '.csv')}: no columns {missing}")
     header = ["model", "seeds", *columns]
     rows = []
-    for model in mean.index:
+    for model in ordered(mean.index):
         s = std.loc[model] if std is not None else None
         cells = [
             cell(mean.loc[model, c], None if s is None else s.get(c, float("nan")), digits)
@@ -99,7 +108,9 @@ def training_times(eval_dir: Path) -> str:
         )
     df = pd.DataFrame(records)
     rows = []
-    for model, g in df.groupby("model", sort=False):
+    groups = dict(list(df.groupby("model", sort=False)))
+    for model in ordered(groups):
+        g = groups[model]
         if g["wall_time_s"].isna().all():
             rows.append([model, str(len(g)), "no gradient training (fitted in setup)", "", ""])
             continue
@@ -117,6 +128,24 @@ def training_times(eval_dir: Path) -> str:
     return markdown_table(
         ["model", "runs", "training wall time, s", "epochs run", "training windows/s"], rows
     )
+
+
+def comparison(eval_dir: Path, spec: Mapping[str, Any]) -> str:
+    """Which models have a lower mean than ``spec['model']`` in each column: a sentence
+    generated from the table, so the claim cannot drift from the numbers."""
+    mean, _ = read_table(eval_dir, spec["metric"])
+    model = spec["model"]
+    lines = []
+    for c in spec["columns"]:
+        ours = mean.loc[model, c]
+        better = mean[c][mean[c] < ours].sort_values()
+        if better.empty:
+            lines.append(f"- {c}: {model} {ours:.3f} is the lowest of all rows.")
+        else:
+            others = ", ".join(f"{m} {v:.3f}" for m, v in better.items())
+            lines.append(f"- {c}: {model} {ours:.3f}; lower: {others}.")
+    what = spec["metric"].replace("_", " ")
+    return "\n".join([f"Where {model} stands ({what}, mean over its seeds):", "", *lines])
 
 
 def provenance_block(eval_dir: Path) -> str:
@@ -168,6 +197,8 @@ def section(sec: Mapping[str, Any]) -> str:
             copy = FIGURES / f"{sec['id']}_{fig}"
             shutil.copyfile(eval_dir / fig, copy)
             parts += [f"![{sec['id']} {fig}]({copy.relative_to(ROOT)})", ""]
+    if sec.get("compare"):
+        parts += [comparison(eval_dir, sec["compare"]), ""]
     if sec.get("training_times"):
         parts += [
             "**Training time per model** (this machine, 1 torch thread)",
@@ -196,7 +227,7 @@ def combined_section(sec: Mapping[str, Any], parts: list[str]) -> str:
     for metric in sec["tables"]:
         unit = "m/s" if metric.startswith("speed") else "m"
         frames = {label: read_table(d, metric) for label, d in present.items()}
-        models = list(dict.fromkeys(m for mean, _ in frames.values() for m in mean.index))
+        models = ordered(dict.fromkeys(m for mean, _ in frames.values() for m in mean.index))
         header = ["model"] + [f"{label} {c}" for label in frames for c in sec["columns"]]
         rows = []
         for model in models:
@@ -221,6 +252,7 @@ def main(argv: Sequence[str] | None = None) -> Path:
     parser.add_argument("--out", default=str(ROOT / "RESULTS.md"))
     args = parser.parse_args(argv)
     cfg = yaml.safe_load(Path(args.config).read_text())
+    ORDER[:] = cfg.get("model_order", [])
     parts = [
         f"# {cfg['title']}",
         "",

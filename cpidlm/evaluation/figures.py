@@ -49,6 +49,26 @@ def _horizons(columns: Sequence[str]) -> list[int]:
     return [int(str(c).split("=")[1]) for c in columns if str(c).startswith("h=")]
 
 
+REFERENCE_STYLE = {
+    "constant_speed": {"color": "black", "linestyle": ":", "marker": "x"},
+    "constant_acceleration": {"color": "black", "linestyle": "--", "marker": "+"},
+}
+
+
+def _line_style(model: str, index: int) -> dict:
+    """Distinct colours for up to 20 models (tab20), black for the two reference rows and
+    a thick line for CPIDLM itself, so 19 lines stay tellable apart."""
+    if model in REFERENCE_STYLE:
+        return {**REFERENCE_STYLE[model], "ms": 4, "lw": 1.2}
+    import matplotlib
+
+    colour = matplotlib.colormaps["tab20"](index % 20)
+    style = {"color": colour, "marker": "o", "ms": 3, "lw": 1.0}
+    if model == "cpidlm":
+        style.update(color="crimson", lw=2.6, ms=4, zorder=5)
+    return style
+
+
 def rmse_horizon_figure(
     speed: Table, gap: Table, path: str | Path, title: str = "", description: str | None = None
 ) -> Figure:
@@ -59,9 +79,9 @@ def rmse_horizon_figure(
     for ax, table, label in ((axes[0], speed, "speed RMSE (m/s)"), (axes[1], gap, "gap RMSE (m)")):
         cols = [c for c in table.mean.columns if str(c).startswith("h=")]
         hs = _horizons(cols)
-        for model in table.mean.index:
+        for i, model in enumerate(table.mean.index):
             y = table.mean.loc[model, cols].to_numpy(dtype=float)
-            (line,) = ax.plot(hs, y, marker="o", ms=3, label=str(model))
+            (line,) = ax.plot(hs, y, label=str(model), **_line_style(str(model), i))
             if table.std is not None:
                 err = table.std.loc[model, cols].to_numpy(dtype=float)
                 if np.isfinite(err).any():

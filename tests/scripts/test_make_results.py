@@ -19,12 +19,12 @@ def _eval_dir(root, name, speed):
     )
     pd.DataFrame(
         {
-            "h=1": [speed, 0.5],
-            "h=50": [1.25, 2.0],
-            "h=1 std": [0.01, None],
-            "h=50 std": [0.2, None],
+            "h=1": [speed, 0.5, 0.3],
+            "h=50": [1.25, 2.0, 1.0],
+            "h=1 std": [0.01, None, None],
+            "h=50 std": [0.2, None, None],
         },
-        index=pd.Index(["cpidlm", "constant_speed"], name="model"),
+        index=pd.Index(["cpidlm", "constant_speed", "lstm"], name="model"),
     ).to_csv(d / "speed_rmse.csv")
     pd.DataFrame({"run": [str(root / "run_a")], "model": ["cpidlm"], "seed": [0]}).to_csv(
         d / "runs.csv", index=False
@@ -52,6 +52,7 @@ def test_results_carry_the_table_values_and_provenance(tmp_path):
                 "columns": ["h=1", "h=50"],
                 "digits": 4,
                 "training_times": True,
+                "compare": {"model": "cpidlm", "metric": "speed_rmse", "columns": ["h=1", "h=50"]},
             },
             {
                 "id": "t2",
@@ -70,6 +71,9 @@ def test_results_carry_the_table_values_and_provenance(tmp_path):
     assert "| constant_speed | ref | 0.5000 | 2.0000 |" in text
     assert "git revision: `abc123`" in text and "data fingerprint: `f00`" in text
     assert "| cpidlm | 1 | 301 | 8 | 512 |" in text  # training time from train_summary.json
+    # the generated comparison sentences
+    assert "- h=1: cpidlm 0.123 is the lowest of all rows." in text
+    assert "- h=50: cpidlm 1.250; lower: lstm 1.000." in text
     # a section whose folder does not exist says so and gives its command
     assert (
         "## Table two\n\nNot run yet. Command:\n\n    python evaluate.py eval.setting=platoon"
