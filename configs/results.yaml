@@ -60,6 +60,13 @@ sections:
       "100 %":
         evaluate: python evaluate.py "runs=[multirun/generalization/*_f1.0_seed*]" eval.setting=platoon eval.figures.enabled=false eval.out_dir=multirun/generalization/eval/f1.0
         eval_dir: multirun/generalization/eval/f1.0
-    train: python train.py -m experiment=generalization
+    train: >-
+      python train.py -m experiment=generalization model=<all but idm>;
+      python train.py -m experiment=generalization model=idm
+      +model.net.physics.calibration.data.window=600 (the calibrated IDM has no weights to
+      fine-tune: it is recalibrated on the fraction's training period, simulating 60 s
+      windows from their recorded initial states; whole 9-minute trajectories made DIRECT
+      take over 15 minutes). Budget: 3 epochs of 6.7k windows (stride 10), Adam 1e-3, from
+      the seed-0 NGSIM run of the same model; 50 % is one of the two runs' training periods.
     tables: [speed_rmse, gap_rmse]
     columns: [h=20, h=50]

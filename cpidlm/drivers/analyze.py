@@ -1,0 +1,315 @@
+"""Driver analytics command (papers 003 and 004):
+
+    python -m cpidlm.drivers.analyze                                   # NGSIM I-80 pairs
+    python -m cpidlm.drivers.analyze categories=paper arx.benchmark=pooled
+    python -m cpidlm.drivers.analyze clustering.features=idm
+
+On the data config's leakage-free split: threshold categories of every driver; ARX orders
+chosen on the validation drivers; one ARX model per driver; benchmark models per category
+from the training drivers; the share of test drivers best reproduced by their own
+category's benchmark (free-run with recorded inputs, and closed-loop behind the recorded
+leader); a second categorization by k-means on identified parameters and its agreement
+with the first. Tables (Markdown + CSV with provenance) and figures go to the run folder
+(``outputs/drivers/<time>_<data>/``). Configuration: ``configs/drivers.yaml``.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from cpidlm.data.datamodule import prepare_data
+from cpidlm.data.errors import DataError
+from cpidlm.drivers.arx import ARXModel
+from cpidlm.drivers.benchmarks import (
+    benchmark_models,
+    driver_records,
+    fit_per_driver,
+    own_category_share,
+    select_order,
+)
+from cpidlm.drivers.categories import CATEGORIES, CategoryThresholds, categorize_drivers
+from cpidlm.drivers.clustering import agreement, kmeans, standardise
+from cpidlm.drivers.prarx import PrARXModel
+from cpidlm.evaluation.tables import provenance, to_markdown, write_tables
+
+log = logging.getLogger(__name__)
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
+
+
+def closed_loop_errors(
+    records, benchmarks: dict[str, ARXModel], warmup: int, dt: float
+) -> pd.DataFrame:
+    """Speed RMSE (m/s) of every benchmark driving each record's follower behind its recorded
+    leader, through :func:`cpidlm.simulation.closed_loop.simulate_closed_loop`."""
+    from cpidlm.models.prarx import PrARXPredictor
+    from cpidlm.simulation.closed_loop import simulate_closed_loop
+
+    predictors = {
+        c: PrARXPredictor.from_model(PrARXModel.from_arx(m), dt=dt) for c, m in benchmarks.items()
+    }
+    rows = []
+    for r in records:
+        pair = r.platoon.pair(r.follower) if r.platoon.n_vehicles > 2 else r.platoon
+        row = {"driver": r.driver}
+        for c, pred in predictors.items():
+            res = simulate_closed_loop(pred, pair, warmup=warmup, label=c)
+            row[f"speed_rmse_{c}"] = float(res.errors().loc["all", "speed_rmse"])
+        rows.append(row)
+    return pd.DataFrame(rows).set_index("driver")
+
+
+def idm_parameters(platoons, cfg: dict[str, Any]) -> dict[str, np.ndarray]:
+    """Per-driver IDM parameters (DIRECT + SLSQP, closed-loop) of every follower."""
+    from cpidlm.physics.calibration import calibrate_per_driver, prepare_calibration_data
+
+    data = prepare_calibration_data(platoons, mode="pairs", source="drivers")
+    results = calibrate_per_driver(data, **cfg)
+    return {d: r.vector() for d, r in results.items()}
+
+
+def _figures(
+    out_dir: Path, cats: pd.DataFrame, example, benchmarks, grid: pd.DataFrame
+) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = []
+    # Fig. 9 analogue: what the categories rest on
+    fig, ax = plt.subplots(figsize=(6, 4))
+    share = cats["speeding_s"] / cats["duration_s"]
+    jitter = np.random.default_rng(0).uniform(-0.15, 0.15, len(cats))
+    for cat in CATEGORIES:
+        sel = cats["category"] == cat
+        ax.scatter(
+            cats.loc[sel, "n_unique"] + jitter[sel.to_numpy()], 100 * share[sel], label=cat, s=18
+        )
+    ax.set_xlabel("unique abrupt motions")
+    ax.set_ylabel("time above the speed reference (%)")
+    ax.legend()
+    ax.set_title("Threshold categories")
+    fig.tight_layout()
+    paths.append(out_dir / "categories.png")
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+    # Fig. 10 analogue: error signals of one test driver with every benchmark model
+    fig, ax = plt.subplots(figsize=(7, 4))
+    t = example.platoon.dt * np.arange(len(example.y))
+    for cat, model in benchmarks.items():
+        err = model.simulate(example.y, example.u) - example.y
+        ax.plot(t, err, lw=0.8, label=f"{cat} benchmark")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("simulated - recorded acceleration (m/s$^2$)")
+    ax.set_title(f"Driver {example.driver.split(':')[-1]}: error with each benchmark")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    paths.append(out_dir / "benchmark_errors.png")
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+    # order selection
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    for q, sub in grid["mean"].groupby(level="q"):
+        ax.plot(sub.index.get_level_values("p"), sub.to_numpy(), marker="o", label=f"q = {q}")
+    ax.set_xlabel("p (acceleration lags)")
+    ax.set_ylabel("validation RMSE (m/s$^2$)")
+    ax.set_yscale("log")
+    ax.legend()
+    fig.tight_layout()
+    paths.append(out_dir / "arx_orders.png")
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+    return paths
+
+
+def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
+    """Run the analysis of the module docstring; returns the headline figures."""
+    torch.set_num_threads(int(cfg.get("threads", 1) or 1))
+    data = prepare_data(cfg.data, cache_root=cfg.paths.cache)
+    th = CategoryThresholds.from_config(cfg.categories)
+    a = cfg.arx
+    all_platoons = [p for s in data.splits.values() for p in s]
+    split_of = {
+        p.vehicle_ids[i]: s
+        for s, ps in data.splits.items()
+        for p in ps
+        for i in range(1, p.n_vehicles)
+    }
+    cats, events = categorize_drivers(all_platoons, th, drivers=list(split_of))
+    cats.insert(0, "split", [split_of[d] for d in cats.index])
+    category = cats["category"].to_dict()
+    counts = pd.crosstab(cats["category"], cats["split"], margins=True, margins_name="all")
+    counts = counts.reindex([c for c in CATEGORIES if c in counts.index] + ["all"])
+
+    records = driver_records(data.splits, a.inputs)
+    by_split = {s: [r for r in records if r.split == s] for s in data.splits}
+    structure, grid = select_order(
+        by_split["val"],
+        a.p_grid,
+        a.q_grid,
+        a.delay,
+        a.inputs,
+        a.bias,
+        a.ridge,
+        a.fit_fraction,
+        a.metric,
+    )
+    log.info("ARX orders chosen on validation: p=%d, q=%d", structure.p, structure.q)
+    per_driver = fit_per_driver(records, structure, a.ridge)
+    bench, bench_info = benchmark_models(
+        by_split["train"], category, structure, a.benchmark, per_driver, a.ridge, a.metric
+    )
+    results: dict[str, Any] = {"arx_order": {"p": structure.p, "q": structure.q}}
+    share_rows, confusion = {}, {}
+    for split in ("test", "val"):
+        table, summary = own_category_share(by_split[split], category, bench, a.metric)
+        share_rows[f"{split}: free run, recorded inputs"] = summary
+        confusion[split] = pd.crosstab(table["category"], table["best"])
+        if split == "test":
+            own_table = table
+    if cfg.closed_loop.enabled:
+        cl = closed_loop_errors(
+            by_split["test"], bench, int(cfg.closed_loop.warmup), all_platoons[0].dt
+        )
+        best = cl.idxmin(axis=1).str.replace("speed_rmse_", "")
+        cl["best"], cl["category"] = best, [category[d] for d in cl.index]
+        scored = cl[cl["category"].isin(list(bench))]
+        p_cat = scored["category"].value_counts(normalize=True)
+        p_best = scored["best"].value_counts(normalize=True)
+        share_rows["test: closed loop, speed RMSE"] = {
+            "share": float((scored["category"] == scored["best"]).mean()),
+            "n": int(len(scored)),
+            "chance": float(sum(p_cat.get(c, 0) * p_best.get(c, 0) for c in bench)),
+        }
+        own_table = own_table.join(cl.drop(columns=["category"]).add_prefix("cl_"))
+    shares = pd.DataFrame.from_dict(share_rows, orient="index")
+    results["own_category_share"] = share_rows
+
+    # second categorization: k-means on identified parameters
+    c = cfg.clustering
+    drivers = list(cats.index)
+    if c.features == "arx":
+        feats = np.stack([per_driver[d].theta for d in drivers])
+        names = list(structure.regressor_names)
+    elif c.features == "idm":
+        params = idm_parameters(all_platoons, OmegaConf.to_container(c.idm, resolve=True))
+        drivers = [d for d in drivers if d in params]
+        feats = np.stack([params[d] for d in drivers])
+        from cpidlm.physics.idm import PARAM_NAMES
+
+        names = list(PARAM_NAMES)
+    else:
+        raise DataError("clustering.features", f"must be 'arx' or 'idm', got {c.features!r}")
+    z, _, _ = standardise(feats)
+    labels, _, _ = kmeans(z, int(c.k), int(c.n_init), seed=int(c.seed))
+    agree = agreement(cats.loc[drivers, "category"].tolist(), labels.tolist())
+    test_mask = np.array([split_of[d] == "test" for d in drivers])
+    agree_test = agreement(
+        cats.loc[np.array(drivers)[test_mask], "category"].tolist(), labels[test_mask].tolist()
+    )
+    cats.loc[drivers, "cluster"] = labels
+    cats["cluster_as_category"] = cats["cluster"].map(
+        lambda x: agree["mapping"].get(int(x)) if pd.notna(x) else None
+    )
+    agreement_table = pd.DataFrame(
+        {
+            "drivers": [len(drivers), int(test_mask.sum())],
+            "matched_accuracy": [agree["matched_accuracy"], agree_test["matched_accuracy"]],
+            "adjusted_rand_index": [agree["ari"], agree_test["ari"]],
+        },
+        index=["all drivers", "test drivers"],
+    )
+    results["clustering"] = {
+        "features": c.features,
+        "matched_accuracy": agree["matched_accuracy"],
+        "ari": agree["ari"],
+        "mapping": agree["mapping"],
+    }
+    results["category_counts"] = counts["all"].drop("all").to_dict()
+
+    # write
+    out_dir.mkdir(parents=True, exist_ok=True)
+    grid_table = grid.reset_index()
+    grid_table.index = [
+        f"p={p}, q={q}" for p, q in zip(grid_table["p"], grid_table["q"], strict=True)
+    ]
+    grid_table = grid_table.drop(columns=["p", "q"])
+    events.to_csv(out_dir / "abrupt_motions.csv", index=False)
+    cats.to_csv(out_dir / "driver_categories.csv")
+    own_table.to_csv(out_dir / "benchmark_errors_test.csv")
+    (out_dir / "arx_models.json").write_text(
+        json.dumps(
+            {
+                "structure": structure.to_dict(),
+                "regressors": list(structure.regressor_names),
+                "drivers": {d: m.theta.tolist() for d, m in per_driver.items()},
+                "benchmarks": {k: m.theta.tolist() for k, m in bench.items()},
+            },
+            indent=1,
+        )
+    )
+    tables = {
+        "category_counts": counts,
+        "arx_order_selection": grid_table,
+        "benchmarks": bench_info,
+        "own_category_share": shares,
+        "confusion_test": confusion["test"],
+        "cluster_contingency": agree["contingency"],
+        "cluster_agreement": agreement_table,
+    }
+    for t in tables.values():
+        t.index = t.index.map(str)
+    prov = provenance(
+        OmegaConf.to_yaml(cfg),
+        data.fingerprint,
+        {
+            "data": data.name,
+            "split": "categories: all drivers; ARX orders: val; benchmarks: train; share: test",
+            "ARX structure": f"p={structure.p}, q={structure.q}, delay={structure.delay}, "
+            f"inputs={list(structure.inputs)}, regressors {list(structure.regressor_names)}",
+            "clustering features": f"{c.features} ({len(names)} per driver), k={c.k}",
+        },
+    )
+    md = write_tables(out_dir, f"Driver analytics on {data.name}", tables, prov)
+    example_id = cfg.get("example_driver") or by_split["test"][0].driver
+    example = next(r for r in records if r.driver == example_id)
+    figs = _figures(out_dir, cats, example, bench, grid)
+    print(f"\nDriver analytics on {data.name}\n")
+    for name in ("category_counts", "own_category_share", "cluster_agreement"):
+        print(f"{name}\n{to_markdown(tables[name])}\n")
+    print(f"ARX orders chosen on validation: p={structure.p}, q={structure.q}")
+    print(f"tables written to {md}; figures: {', '.join(p.name for p in figs)}")
+    (out_dir / "summary.json").write_text(json.dumps(results, indent=1, default=str))
+    return results
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Hydra entry point; a :class:`DataError` is printed as one line (exit status 2)."""
+    import hydra
+    from hydra.core.hydra_config import HydraConfig
+
+    @hydra.main(version_base="1.3", config_path=str(CONFIG_DIR), config_name="drivers")
+    def _run(cfg: DictConfig) -> None:
+        try:
+            analyze_main(cfg, Path(HydraConfig.get().runtime.output_dir))
+        except DataError as err:
+            print(f"error: {err}", file=sys.stderr)
+            sys.exit(2)
+
+    if argv is not None:
+        sys.argv = [sys.argv[0], *argv]
+    _run()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,62 @@
+"""The energy comparison command end to end on a small synthetic data set."""
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from hydra import compose, initialize_config_dir
+
+from cpidlm.energy.compare import compare_main, find_model_run
+
+CONFIG_DIR = str(Path(__file__).resolve().parents[2] / "configs")
+
+
+def _cfg(tmp_path, *extra):
+    overrides = [
+        "data=synthetic",
+        "data.loader.n_platoons=5",
+        "data.loader.n_vehicles=3",
+        "data.loader.duration=25.0",
+        f"paths.cache={tmp_path / 'cache'}",
+        f"paths.runs={tmp_path / 'runs'}",
+        "sumo.emission_classes=[Energy/unknown]",
+        "models.idm.run=null",
+        "models.cpidlm.run=auto",
+        *extra,
+    ]
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        return compose(config_name="energy", overrides=overrides)
+
+
+@pytest.mark.slow
+def test_compare_reports_relative_errors_per_model(tmp_path):
+    out = tmp_path / "energy"
+    summary = compare_main(_cfg(tmp_path, "driver_comparison.enabled=false"), out)
+    errors = summary["relative_error_road_load"]
+    assert set(errors) == {"prarx", "prarx_personal"}  # idm and cpidlm have no run: skipped
+    assert "no cpidlm run" in summary["notes"]["cpidlm"]
+    table = pd.read_csv(out / "energy_relative_error_road_load.csv", index_col=0)
+    assert table.loc["prarx", "mean_%"] == pytest.approx(errors["prarx"]["mean_%"])
+    cross = pd.read_csv(out / "road_load_vs_sumo.csv", index_col=0)
+    # SUMO's energy model with the same vehicle agrees with the road-load model closely
+    rec = cross.loc["Energy/unknown, recorded profiles"]
+    assert 0.9 < rec["mean_ratio_sumo/road_load"] < 1.05 and rec["spearman_r"] > 0.95
+    profiles = pd.read_csv(out / "profile_energies.csv")
+    assert set(profiles["model"]) == {"recorded", "prarx", "prarx_personal"}
+    n_test = int((profiles["model"] == "recorded").sum())  # every test follower, as a pair
+    assert n_test >= 2 and errors["prarx"]["n"] == errors["prarx_personal"]["n"] == n_test
+    assert (out / "speed_profiles.png").exists()
+    assert json.loads((out / "summary.json").read_text())["notes"]
+
+
+def test_find_model_run_matches_model_and_data(tmp_path):
+    for name, model, data in (("a", "idm", "x"), ("b", "cpidlm", "x"), ("c", "idm", "y")):
+        run = tmp_path / name
+        (run / ".hydra").mkdir(parents=True)
+        (run / ".hydra" / "config.yaml").write_text(
+            f"model: {{name: {model}}}\ndata: {{name: {data}}}\n"
+        )
+        (run / "checkpoint.pt").write_bytes(b"")
+    assert find_model_run(tmp_path, "idm", "x") == tmp_path / "a"
+    assert find_model_run(tmp_path, "idm", "z") is None
