@@ -69,7 +69,7 @@ def load_dataset(
             "this needs a dataset: pass dataset=<data config> (e.g. dataset=ngsim_i80_pairs), "
             "or run=<folder> to use that run's data and split",
         )
-    view = OmegaConf.create({"data": cfg.dataset, "paths": _plain(cfg.paths)})
+    view = OmegaConf.create({"dataset": cfg.dataset, "paths": _plain(cfg.paths)})
     return data_for_eval(view, ckpt or {}, run_dir or Path("."))
 
 
