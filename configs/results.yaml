@@ -70,3 +70,14 @@ sections:
       the seed-0 NGSIM run of the same model; 50 % is one of the two runs' training periods.
     tables: [speed_rmse, gap_rmse]
     columns: [h=20, h=50]
+  - id: simulation
+    title: "Closed-loop platoon simulation (paper Fig. 10): the leader on its recording, each follower from 5 s of recorded history, then driven by the model for the rest of the recording"
+    evaluate: >-
+      python simulate.py "runs={cpidlm:multirun/table2/cpidlm_seed0,idm:multirun/table2/idm_seed0,lstm:multirun/table2/lstm_seed0}"
+      "exported={cpidlm_exported:multirun/table2/cpidlm_seed0/export/model-test/parameters.csv}"
+      (after python export.py run=multirun/table2/cpidlm_seed0)
+    eval_dir: outputs/simulation/ngsim_i80_platoons-66_74_60_84_100_107
+    tables: [errors]
+    table_titles: {errors: "errors over the simulated part, all followers (speed m/s, gap and position m)"}
+    columns: [speed_rmse, gap_rmse, position_rmse]
+    figures: [platoon.png]

@@ -75,7 +75,8 @@ def metric_table(eval_dir: Path, metric: str, columns: Sequence[str], digits: in
     missing = [c for c in columns if c not in mean.columns]
     if missing:
         raise SystemExit(f"{eval_dir / (metric + '.csv')}: no columns {missing}")
-    header = ["model", "seeds", *columns]
+    # the seeds column only where there are runs (runs.csv); references have none
+    header = ["model", "seeds", *columns] if counts else ["model", *columns]
     rows = []
     for model in ordered(mean.index):
         s = std.loc[model] if std is not None else None
@@ -83,7 +84,7 @@ def metric_table(eval_dir: Path, metric: str, columns: Sequence[str], digits: in
             cell(mean.loc[model, c], None if s is None else s.get(c, float("nan")), digits)
             for c in columns
         ]
-        rows.append([model, str(counts.get(model, "ref")), *cells])
+        rows.append([model, str(counts.get(model, "ref")), *cells] if counts else [model, *cells])
     return markdown_table(header, rows)
 
 
@@ -184,8 +185,9 @@ def section(sec: Mapping[str, Any]) -> str:
     for metric in sec["tables"]:
         unit = "m/s" if metric.startswith("speed") else "m"
         kind = "MAPE, %" if metric.endswith("mape") else f"RMSE, {unit}"
+        heading = sec.get("table_titles", {}).get(metric, f"{metric.split('_')[0]} {kind}")
         parts += [
-            f"**{metric.split('_')[0]} {kind}**",
+            f"**{heading}**",
             "",
             metric_table(eval_dir, metric, sec["columns"], sec.get("digits", 3)),
             "",
