@@ -33,11 +33,11 @@ from cpidlm.data.cache import combine, fingerprint_config, fingerprint_platoons
 from cpidlm.data.datamodule import PreparedData, prepare_data
 from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import FEATURES, Platoon
+from cpidlm.entrypoints import hydra_command
 
 log = logging.getLogger(__name__)
 
 SAM_IMPLEMENTATION_VERSION = 1  # bump when a change to sam.py changes the matrices
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
 
 
 def training_samples(platoons: Sequence[Platoon], where: str = "training split") -> np.ndarray:
@@ -195,20 +195,7 @@ def discover_main(cfg: DictConfig) -> CausalGraph:
 
 def main(argv: list[str] | None = None) -> int:
     """Hydra entry point; a :class:`DataError` is printed as one line (exit status 2)."""
-    import hydra
-
-    @hydra.main(version_base="1.3", config_path=str(CONFIG_DIR), config_name="causal")
-    def _run(cfg: DictConfig) -> None:
-        try:
-            discover_main(cfg)
-        except DataError as err:
-            print(f"error: {err}", file=sys.stderr)
-            sys.exit(2)
-
-    if argv is not None:
-        sys.argv = [sys.argv[0], *argv]
-    _run()
-    return 0
+    return hydra_command("causal", discover_main, argv, pass_output_dir=False)
 
 
 if __name__ == "__main__":

@@ -59,9 +59,9 @@ import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from cpidlm.data.errors import DataError
+from cpidlm.entrypoints import CONFIG_DIR
 
 #: Folder of the repository's Hydra configs (``configs/`` beside the package).
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
 
 CHUNK_SIZE = 1 << 20
 USER_AGENT = "cpidlm-fetch/0.1 (+https://github.com/; research data download)"

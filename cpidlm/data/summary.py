@@ -12,14 +12,12 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 
 from cpidlm.data.datamodule import prepare_data
 from cpidlm.data.errors import DataError
-
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
+from cpidlm.entrypoints import CONFIG_DIR
 
 
 def summarise(names: list[str], future: int, train_stride: int, eval_stride: int) -> str:

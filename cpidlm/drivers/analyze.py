@@ -39,10 +39,10 @@ from cpidlm.drivers.benchmarks import (
 from cpidlm.drivers.categories import CATEGORIES, CategoryThresholds, categorize_drivers
 from cpidlm.drivers.clustering import agreement, kmeans, standardise
 from cpidlm.drivers.prarx import PrARXModel
+from cpidlm.entrypoints import hydra_command
 from cpidlm.evaluation.tables import provenance, to_markdown, write_tables
 
 log = logging.getLogger(__name__)
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
 
 
 def closed_loop_errors(
@@ -294,21 +294,7 @@ def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     """Hydra entry point; a :class:`DataError` is printed as one line (exit status 2)."""
-    import hydra
-    from hydra.core.hydra_config import HydraConfig
-
-    @hydra.main(version_base="1.3", config_path=str(CONFIG_DIR), config_name="drivers")
-    def _run(cfg: DictConfig) -> None:
-        try:
-            analyze_main(cfg, Path(HydraConfig.get().runtime.output_dir))
-        except DataError as err:
-            print(f"error: {err}", file=sys.stderr)
-            sys.exit(2)
-
-    if argv is not None:
-        sys.argv = [sys.argv[0], *argv]
-    _run()
-    return 0
+    return hydra_command("drivers", analyze_main, argv, pass_output_dir=True)
 
 
 if __name__ == "__main__":

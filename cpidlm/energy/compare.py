@@ -44,11 +44,11 @@ from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
 from cpidlm.energy.road_load import VehicleParams, profile_energy, relative_error
 from cpidlm.energy.sumo_cycle import emissions_binary, sumo_profile_energy
+from cpidlm.entrypoints import CONFIG_DIR, hydra_command
 from cpidlm.evaluation.tables import provenance, to_markdown, write_tables
 from cpidlm.models.base import Predictor
 
 log = logging.getLogger(__name__)
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
 
 
 def _plain(node: Any) -> Any:
@@ -446,21 +446,7 @@ def driver_comparison(
 
 def main(argv: list[str] | None = None) -> int:
     """Hydra entry point; a :class:`DataError` is printed as one line (exit status 2)."""
-    import hydra
-    from hydra.core.hydra_config import HydraConfig
-
-    @hydra.main(version_base="1.3", config_path=str(CONFIG_DIR), config_name="energy")
-    def _run(cfg: DictConfig) -> None:
-        try:
-            compare_main(cfg, Path(HydraConfig.get().runtime.output_dir))
-        except DataError as err:
-            print(f"error: {err}", file=sys.stderr)
-            sys.exit(2)
-
-    if argv is not None:
-        sys.argv = [sys.argv[0], *argv]
-    _run()
-    return 0
+    return hydra_command("energy", compare_main, argv, pass_output_dir=True)
 
 
 if __name__ == "__main__":

@@ -40,6 +40,7 @@ from cpidlm.data.datamodule import PreparedData, prepare_data
 from cpidlm.data.errors import DataError
 from cpidlm.data.splits import load_split
 from cpidlm.data.windows import PREDICTED_BOUNDARY_KINDS, WINDOW_KINDS, WindowSet
+from cpidlm.entrypoints import CONFIG_DIR
 from cpidlm.evaluation import figures
 from cpidlm.evaluation.evaluate import (
     Evaluation,
@@ -78,7 +79,7 @@ from cpidlm.models.reference import (
 from cpidlm.training.runs import find_run, load_run
 
 log = logging.getLogger("cpidlm")
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
+
 METRICS = ("speed_rmse", "gap_rmse", "speed_final", "gap_final", "speed_mape", "gap_mape")
 
 

@@ -283,7 +283,8 @@ def run_export(cfg: DictConfig) -> dict[str, Any]:
 
 def export_main(cfg: DictConfig) -> dict[str, Any]:
     """Entry point of ``export.py``: one-line errors (exit 2), the configured threads."""
-    from cpidlm.cli import _set_threads, user_errors
+    from cpidlm.entrypoints import set_threads as _set_threads
+    from cpidlm.entrypoints import user_errors
 
     @user_errors
     def run() -> dict[str, Any]:

@@ -166,7 +166,8 @@ def run_simulation(cfg: DictConfig) -> dict[str, Any]:
 
 def simulate_main(cfg: DictConfig) -> dict[str, Any]:
     """Entry point of ``simulate.py``: one-line errors (exit 2), the configured threads."""
-    from cpidlm.cli import _set_threads, user_errors
+    from cpidlm.entrypoints import set_threads as _set_threads
+    from cpidlm.entrypoints import user_errors
 
     @user_errors
     def run() -> dict[str, Any]:
