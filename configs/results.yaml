@@ -9,8 +9,9 @@ intro: >-
   windows every 5 steps; RMSE pooled over steps 1..h and all predicted followers) on
   this 2-core CPU with one torch thread. Each model was trained with the budget of
   `configs/experiment/paper.yaml` (8 epochs of 18.2k windows, batch 256, Adam 2e-3,
-  early stopping on validation with patience 3); the training time of every run is
-  listed with the tables. Mean +- sample standard deviation over training seeds where a
+  early stopping on validation with patience 3; model widths as in `configs/model/`,
+  e.g. CPIDLM: CGAT-LSTM 64 hidden units, liquid network 2 x 64, gate LSTM 16); the
+  training time of every run is listed with the tables. Mean +- sample standard deviation over training seeds where a
   model has several runs; one seed otherwise. The two reference rows need no training.
 # row order: CPIDLM, the paper's baselines, its ablations, then the reference rows
 model_order: [cpidlm, lstm, lnn, transformer, idm, pl_idm, pt_idm, pn_idm, pil_idm, pit_idm,
@@ -81,3 +82,13 @@ sections:
     table_titles: {errors: "errors over the simulated part, all followers (speed m/s, gap and position m)"}
     columns: [speed_rmse, gap_rmse, position_rmse]
     figures: [platoon.png]
+  - id: attempts
+    title: "CPIDLM variants tried on validation (seed 0, h = 50; score = speed² + 0.1 gap², as for early stopping)"
+    about: >-
+      Two changes were tried to make CPIDLM beat the baselines; neither improves the
+      validation score by more than CPIDLM's own three seeds differ from each other
+      (their train_summary.json files), so their test errors were not computed.
+    validation_runs:
+      "CPIDLM, experiment=paper": multirun/table2/cpidlm_seed0
+      "gate bound k_max 1.0 (model.net.gate.k_max=1.0)": multirun/attempts/cpidlm_kmax1_seed0
+      "lr 1e-3, 12 epochs, patience 4": multirun/attempts/cpidlm_lr1e-3_e12_seed0

@@ -173,8 +173,37 @@ def provenance_block(eval_dir: Path) -> str:
     return "\n".join(lines)
 
 
+def validation_section(sec: Mapping[str, Any], parts: list[str]) -> str:
+    """Best validation errors of single runs, from their train_summary.json (for variants
+    compared on validation only; the test split is not read for them)."""
+    rows = []
+    for label, run in sec["validation_runs"].items():
+        path = ROOT / run / "train_summary.json"
+        if not path.exists():
+            rows.append([label, f"`{run}`", "not run yet", "", "", ""])
+            continue
+        s = json.loads(path.read_text())
+        best = s["history"][s["best_epoch"]]
+        v, g = best["val_speed_rmse"], best["val_gap_rmse"]
+        rows.append(
+            [
+                label,
+                f"`{run}`",
+                f"{v:.3f}",
+                f"{g:.3f}",
+                f"{v**2 + sec.get('gap_weight', 0.1) * g**2:.4f}",
+                f"{s['epochs_run']} ({s['wall_time_s']:.0f} s)",
+            ]
+        )
+    header = ["variant", "run", "val speed RMSE", "val gap RMSE", "val score", "epochs (time)"]
+    parts += [sec.get("about", ""), "", markdown_table(header, rows), ""]
+    return "\n".join(parts)
+
+
 def section(sec: Mapping[str, Any]) -> str:
     parts = [f"## {sec['title']}", ""]
+    if "validation_runs" in sec:
+        return validation_section(sec, parts)
     if "combine" in sec:
         return combined_section(sec, parts)
     eval_dir = ROOT / sec["eval_dir"]

@@ -14,7 +14,13 @@ def _eval_dir(root, name, speed):
     (root / "run_a").mkdir(exist_ok=True)
     (root / "run_a" / "train_summary.json").write_text(
         json.dumps(
-            {"wall_time_s": 301.0, "epochs_run": 8, "best_epoch": 6, "train_windows_per_s": 512.0}
+            {
+                "wall_time_s": 301.0,
+                "epochs_run": 8,
+                "best_epoch": 0,
+                "train_windows_per_s": 512.0,
+                "history": [{"val_speed_rmse": 0.5, "val_gap_rmse": 1.0}],
+            }
         )
     )
     pd.DataFrame(
@@ -55,6 +61,11 @@ def test_results_carry_the_table_values_and_provenance(tmp_path):
                 "compare": {"model": "cpidlm", "metric": "speed_rmse", "columns": ["h=1", "h=50"]},
             },
             {
+                "id": "v",
+                "title": "Variants",
+                "validation_runs": {"base": str(tmp_path / "run_a"), "other": "nowhere"},
+            },
+            {
                 "id": "t2",
                 "title": "Table two",
                 "evaluate": "python evaluate.py eval.setting=platoon",
@@ -74,6 +85,9 @@ def test_results_carry_the_table_values_and_provenance(tmp_path):
     # the generated comparison sentences
     assert "- h=1: cpidlm 0.123 is the lowest of all rows." in text
     assert "- h=50: cpidlm 1.250; lower: lstm 1.000." in text
+    # validation of single runs: 0.5^2 + 0.1 * 1.0^2 = 0.35
+    assert f"| base | `{tmp_path / 'run_a'}` | 0.500 | 1.000 | 0.3500 | 8 (301 s) |" in text
+    assert "| other | `nowhere` | not run yet |" in text
     # a section whose folder does not exist says so and gives its command
     assert (
         "## Table two\n\nNot run yet. Command:\n\n    python evaluate.py eval.setting=platoon"
