@@ -23,7 +23,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-import torch
 from omegaconf import DictConfig, OmegaConf
 
 from cpidlm.data.datamodule import prepare_data
@@ -39,7 +38,7 @@ from cpidlm.drivers.benchmarks import (
 from cpidlm.drivers.categories import CATEGORIES, CategoryThresholds, categorize_drivers
 from cpidlm.drivers.clustering import agreement, kmeans, standardise
 from cpidlm.drivers.prarx import PrARXModel
-from cpidlm.entrypoints import hydra_command
+from cpidlm.entrypoints import hydra_command, set_threads
 from cpidlm.evaluation.tables import provenance, to_markdown, write_tables
 
 log = logging.getLogger(__name__)
@@ -133,7 +132,7 @@ def _figures(
 
 def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     """Run the analysis of the module docstring; returns the headline figures."""
-    torch.set_num_threads(int(cfg.get("threads", 1) or 1))
+    set_threads(cfg)
     data = prepare_data(cfg.data, cache_root=cfg.paths.cache)
     th = CategoryThresholds.from_config(cfg.categories)
     a = cfg.arx

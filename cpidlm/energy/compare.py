@@ -44,7 +44,7 @@ from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
 from cpidlm.energy.road_load import VehicleParams, profile_energy, relative_error
 from cpidlm.energy.sumo_cycle import emissions_binary, sumo_profile_energy
-from cpidlm.entrypoints import CONFIG_DIR, hydra_command
+from cpidlm.entrypoints import CONFIG_DIR, hydra_command, set_threads
 from cpidlm.evaluation.tables import provenance, to_markdown, write_tables
 from cpidlm.models.base import Predictor
 
@@ -259,7 +259,7 @@ def _figures(
 
 def compare_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     """Run the comparison of the module docstring; returns the headline figures."""
-    torch.set_num_threads(int(cfg.get("threads", 1) or 1))
+    set_threads(cfg)
     data = prepare_data(cfg.data, cache_root=cfg.paths.cache)
     if not data.splits.get(cfg.split):
         raise DataError(data.name, f"split {cfg.split!r} is empty")

@@ -30,6 +30,7 @@ from cpidlm.data.datamodule import PreparedData, prepare_data
 from cpidlm.data.errors import DataError
 from cpidlm.data.splits import save_split
 from cpidlm.data.windows import Normalizer
+from cpidlm.entrypoints import set_threads
 from cpidlm.evaluation.tables import git_revision
 from cpidlm.models.base import Predictor
 from cpidlm.training.distributed import DistContext, init_distributed, shutdown_distributed
@@ -121,9 +122,7 @@ def _train(
     work_dir = run_dir if ctx.is_main else hydra_dir
     if not ctx.is_main:
         logging.getLogger().setLevel(logging.WARNING)
-    threads = int(cfg.get("threads", 0) or 0)
-    if threads > 0:
-        torch.set_num_threads(threads)
+    set_threads(cfg)
     train_cfg = TrainConfig(**_container(cfg.train))
     if train_cfg.deterministic:
         torch.use_deterministic_algorithms(True, warn_only=True)
