@@ -30,18 +30,25 @@ def follower_features(x: Array, v: Array, a: Array, length: Array, vehicle_axis:
     """
     is_torch = isinstance(x, torch.Tensor)
     axis = vehicle_axis % x.ndim
-    n = x.shape[axis]
+    m = x.shape[axis] - 1  # followers
 
-    def take(arr, start, stop):
-        index = [slice(None)] * arr.ndim
-        index[axis] = slice(start, stop)
-        return arr[tuple(index)]
+    if is_torch:  # narrow: the cheapest slice of a tensor (the rollout calls this every step)
+
+        def take(arr, start):
+            return arr.narrow(axis, start, m)
+
+    else:
+
+        def take(arr, start):
+            index = [slice(None)] * arr.ndim
+            index[axis] = slice(start, start + m)
+            return arr[tuple(index)]
 
     # lengths of the vehicles ahead, aligned with the vehicle axis of x
-    lead_length = length[..., : n - 1]
+    lead_length = length[..., :m]
     for _ in range(x.ndim - 1 - axis):
         lead_length = lead_length[..., None]
-    v_lead, v_own = take(v, 0, n - 1), take(v, 1, n)
-    gap = take(x, 0, n - 1) - take(x, 1, n) - lead_length
-    parts = [v_lead, v_own, take(a, 1, n), gap, v_lead - v_own]
+    v_lead, v_own = take(v, 0), take(v, 1)
+    gap = take(x, 0) - take(x, 1) - lead_length
+    parts = [v_lead, v_own, take(a, 1), gap, v_lead - v_own]
     return torch.stack(parts, dim=-1) if is_torch else np.stack(parts, axis=-1)

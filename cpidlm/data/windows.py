@@ -80,7 +80,10 @@ class WindowBatch:
 
     def history_features(self) -> torch.Tensor:
         """Followers' features over the history only, (B, n - 1, P, 5)."""
-        return self.features()[:, :, : self.history]
+        p = self.history  # the history's columns only: half the work of features()[..., :p]
+        return follower_features(
+            self.x[..., :p], self.v[..., :p], self.a[..., :p], self.length, vehicle_axis=-2
+        )
 
     def initial_state(self) -> PlatoonState:
         """State of all vehicles at the prediction time t (step P - 1), tensors (B, n)."""

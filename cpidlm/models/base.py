@@ -91,13 +91,20 @@ class Predictor(nn.Module, ABC):
         return {}
 
     @abstractmethod
-    def acceleration_fn(self, batch: WindowBatch) -> tuple[AccelerationFn, dict[str, list]]:
+    def acceleration_fn(
+        self, batch: WindowBatch
+    ) -> tuple[AccelerationFn, dict[str, list | torch.Tensor]]:
         """Encode the history and return the per-step acceleration callback, plus a dict
-        whose lists the callback fills with per-step extras (stacked on axis 2)."""
+        of extras: lists the callback fills with per-step tensors (B, n - 1, ...), stacked
+        on axis 2, or tensors known before the rollout, already (B, n - 1, F, ...)."""
 
     def forward(self, batch: WindowBatch) -> Prediction:
         accel_fn, extras = self.acceleration_fn(batch)
         leader_x, leader_v, leader_a = batch.leader_future()
         traj = rollout(accel_fn, batch.initial_state(), leader_x, leader_v, leader_a, self.dt)
-        stacked = {k: torch.stack(v, dim=2) for k, v in extras.items() if v}
+        stacked = {
+            k: v if isinstance(v, torch.Tensor) else torch.stack(v, dim=2)
+            for k, v in extras.items()
+            if isinstance(v, torch.Tensor) or v
+        }
         return Prediction(trajectory=traj, extras=stacked)

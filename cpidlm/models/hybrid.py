@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import json
 import logging
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -42,8 +43,9 @@ from cpidlm.models.base import Prediction, Predictor
 from cpidlm.nn.gate import AdaptiveGate, fuse
 from cpidlm.nn.parameter_network import ParameterNetwork
 from cpidlm.nn.sequence import build_sequence_model
-from cpidlm.physics.idm import PARAM_NAMES, IDMBounds, idm_acceleration
+from cpidlm.physics.idm import PARAM_NAMES, IDMBounds, IDMTerms, idm_acceleration, idm_terms
 from cpidlm.physics.rollout import AccelerationFn, PlatoonState
+from cpidlm.physics.scalars import scalar_like
 
 log = logging.getLogger(__name__)
 FUSIONS = ("physics", "data", "gate", "fixed")
@@ -66,9 +68,28 @@ class DataBranch(nn.Module):
     def encode(self, history: torch.Tensor):
         return self.sequence.encode(history)
 
+    def stepper(
+        self, shape: tuple[int, ...] = (-1,)
+    ) -> Callable[[torch.Tensor, Any], tuple[torch.Tensor, Any]]:
+        """:meth:`step` with the weights looked up once, for every step of one rollout
+        (see :meth:`~cpidlm.nn.sequence.SequenceModel.stepper`); its accelerations come
+        shaped ``shape`` (e.g. (B, n - 1)) instead of (N,)."""
+        seq_step = self.sequence.stepper()
+        b, w_t = self.head.bias, self.head.weight.t()
+        max_accel = scalar_like(self.max_accel, w_t)  # cheaper op, the same values
+
+        def step(x: torch.Tensor, state):
+            out, state = seq_step(x, state)
+            # addmm(b, ., W^T) is what the head (F.linear) runs; its (N, 1) column is
+            # reshaped before the tanh, the same values with one op fewer per step
+            z = torch.addmm(b, torch.cat([out, x], dim=-1), w_t).view(shape)
+            return max_accel * torch.tanh(z), state
+
+        return step
+
     def step(self, x: torch.Tensor, state):
-        out, state = self.sequence.step(x, state)
-        return self.max_accel * torch.tanh(self.head(torch.cat([out, x], dim=-1)))[:, 0], state
+        """Acceleration (N,), m/s^2, from the current input (N, d) and the state."""
+        return self.stepper()(x, state)
 
 
 class HybridPredictor(Predictor):
@@ -168,57 +189,72 @@ class HybridPredictor(Predictor):
             self.param_net.cgat.set_causal_matrix(torch.as_tensor(matrix, dtype=torch.float32))
 
     # -- prediction -----------------------------------------------------------------------
-    def acceleration_fn(self, batch: WindowBatch) -> tuple[AccelerationFn, dict[str, list]]:
+    def acceleration_fn(
+        self, batch: WindowBatch
+    ) -> tuple[AccelerationFn, dict[str, list | torch.Tensor]]:
         hist = self.normalise(batch.history_features())  # (B, m, P, 5)
         b, m, p, _ = hist.shape
+        n_future = batch.future
         flat_hist = hist.reshape(b * m, p, N_FEATURES)
         learned = None
         if self.param_net is not None:
             learned = self.param_net(flat_hist).view(b, m, -1, len(PARAM_NAMES))  # (B, m, F, 5)
-            if learned.shape[2] < batch.future:
+            if learned.shape[2] < n_future:
                 raise ValueError(
                     f"the parameter network emits {learned.shape[2]} steps; the batch asks for "
-                    f"{batch.future} (raise model.net.physics.future)"
+                    f"{n_future} (raise model.net.physics.future)"
                 )
         data_state = self.data_branch.encode(flat_hist) if self.data_branch is not None else None
         gate_state = self.gate.encode(flat_hist) if self.gate is not None else None
-        extras: dict[str, list] = {"k": [], "idm_params": [], "a_phys": [], "a_data": []}
-        states = {"data": data_state, "gate": gate_state}
+        extras: dict[str, list | torch.Tensor] = {
+            "k": [],
+            "idm_params": [],
+            "a_phys": [],
+            "a_data": [],
+        }
         need_phys = self.fusion != "data" or self.physics_loss_weight > 0
+        step_terms: list[IDMTerms] = []
+        if need_phys:
+            # every step's IDM parameters are known before the rollout: unpack them once
+            # here, not at each of the F steps (the same values)
+            if learned is not None:
+                params = learned[:, :, :n_future]  # (B, m, F, 5)
+                step_terms = idm_terms(params).unbind(2)
+            else:  # one global set; 0-d terms broadcast over (B, m)
+                params = self.calibrated_params.expand(b, m, n_future, -1).contiguous()
+                step_terms = [idm_terms(self.calibrated_params)] * n_future
+            extras["idm_params"] = params
+        # what each step uses, looked up once: at batch 1, attribute lookups and module
+        # calls per step cost as much as the arithmetic
+        fusion, delta = self.fusion, self.delta
+        mean, std = self.feature_mean, self.feature_std
+        data_step = self.data_branch.stepper((b, m)) if self.data_branch is not None else None
+        gate_step = self.gate.stepper((b, m)) if self.gate is not None else None
+        fixed_k = self.fixed_k.expand(b, m) if fusion == "fixed" else None
+        a_phys_list, a_data_list, k_list = extras["a_phys"], extras["a_data"], extras["k"]
+        need_x = data_step is not None or gate_step is not None
 
         def accel(step: int, state: PlatoonState) -> torch.Tensor:
-            feats = state.features()  # (B, m, 5)
-            x_now = self.normalise(feats).reshape(b * m, N_FEATURES)
+            nonlocal data_state, gate_state
+            feats = state.features()  # (B, m, 5), contiguous
+            x_now = ((feats - mean) / std).view(b * m, N_FEATURES) if need_x else None  # normalise
             a_phys = a_data = None
             if need_phys:
-                params = (
-                    learned[:, :, step]
-                    if learned is not None
-                    else self.calibrated_params.expand(b, m, -1)
-                )
-                a_phys = idm_acceleration(
-                    v=feats[..., 1],
-                    v_lead=feats[..., 0],
-                    gap=feats[..., 3],
-                    params=params,
-                    delta=self.delta,
-                )
-                extras["idm_params"].append(params)
-                extras["a_phys"].append(a_phys)
-            if self.data_branch is not None:
-                a_data, states["data"] = self.data_branch.step(x_now, states["data"])
-                a_data = a_data.view(b, m)
-                extras["a_data"].append(a_data)
-            if self.fusion == "physics":
+                v_lead, v, _, gap, _ = feats.unbind(-1)  # FEATURES order
+                a_phys = idm_acceleration(v, v_lead, gap, step_terms[step], delta)
+                a_phys_list.append(a_phys)
+            if data_step is not None:
+                a_data, data_state = data_step(x_now, data_state)  # (B, m)
+                a_data_list.append(a_data)
+            if fusion == "physics":
                 return a_phys
-            if self.fusion == "data":
+            if fusion == "data":
                 return a_data
-            if self.fusion == "gate":
-                k, states["gate"] = self.gate.step(x_now, states["gate"])
-                k = k.view(b, m)
+            if gate_step is not None:
+                k, gate_state = gate_step(x_now, gate_state)  # (B, m)
             else:
-                k = self.fixed_k.expand(b, m)
-            extras["k"].append(k)
+                k = fixed_k
+            k_list.append(k)
             return fuse(a_data, a_phys, k)
 
         return accel, extras

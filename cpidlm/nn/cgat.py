@@ -81,24 +81,54 @@ class CausalGraphAttention(nn.Module):
         self.causal_prior.copy_(causal.T)
         self.neighbourhood.copy_((causal.T + torch.eye(self.n_nodes)) > 0)
 
-    def _projected(self, values: torch.Tensor) -> torch.Tensor:
-        h = values[..., None] * self.embed_weight + self.embed_bias  # (N, n, embed)
-        return self.project(h).view(*values.shape[:-1], self.n_nodes, self.heads, self.out_dim)
+    # Internally the graphs (one per row of ``values``) are the last axis, so that every op
+    # runs along a long axis: with the five nodes last, CPU kernels spend their time on
+    # loop overhead. And since a node's embedding and its projection are both affine in
+    # its scalar value, W h_n = value_n W e_n + W b_n: the projected embeddings (and the
+    # attention scores, linear in them) come from (n, .) coefficients, with no matrix
+    # product over the G graphs.
+
+    def _nodes(self, values: torch.Tensor) -> torch.Tensor:
+        """Node values (..., n) as (n, G), G = prod(...)."""
+        return values.reshape(-1, self.n_nodes).t()
+
+    def _affine(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(scale, shift)``, each (n, heads, d): ``W h_n = value_n scale_n + shift_n``."""
+        w_t = self.project.weight.t()  # (embed, heads d)
+        shape = (self.n_nodes, self.heads, self.out_dim)
+        return (self.embed_weight @ w_t).view(shape), (self.embed_bias @ w_t).view(shape)
+
+    def _attention(self, g: torch.Tensor, scale: torch.Tensor, shift: torch.Tensor):
+        """Attention weights (heads, n receivers, n senders, G) for node values g (n, G)."""
+        att = torch.stack([self.att_receiver, self.att_sender])  # (2, heads, d)
+        # a^T W h_n = value_n a^T scale_n + a^T shift_n, for the receiver and sender a
+        coef = torch.einsum("khd,nhd->khn", att, scale)[..., None]  # (2, heads, n, 1)
+        offset = torch.einsum("khd,nhd->khn", att, shift)[..., None]
+        score_r, score_s = torch.addcmul(offset, coef, g)  # (heads, n, G) each
+        logits = F.leaky_relu(score_r[:, :, None] + score_s[:, None], self.negative_slope)
+        # + beta C on the neighbourhood, -inf off it: one op on the (n, n) prior, then one
+        # on the logits (the same values as adding, then masking, the logits)
+        prior = (self.beta * self.causal_prior).masked_fill(~self.neighbourhood, float("-inf"))
+        return torch.softmax(logits + prior[..., None], dim=2)  # over the senders
 
     def attention(self, values: torch.Tensor) -> torch.Tensor:
         """Attention weights (N, heads, n, n) for node values (N, n)."""
-        return self._attention(self._projected(values))
-
-    def _attention(self, wh: torch.Tensor) -> torch.Tensor:
-        score_r = torch.einsum("...nhd,hd->...hn", wh, self.att_receiver)  # (N, heads, n)
-        score_s = torch.einsum("...nhd,hd->...hn", wh, self.att_sender)
-        logits = F.leaky_relu(score_r[..., :, None] + score_s[..., None, :], self.negative_slope)
-        logits = logits + self.beta * self.causal_prior
-        logits = logits.masked_fill(~self.neighbourhood, float("-inf"))
-        return torch.softmax(logits, dim=-1)
+        alpha = self._attention(self._nodes(values), *self._affine())
+        n = self.n_nodes
+        return alpha.permute(3, 0, 1, 2).reshape(*values.shape[:-1], self.heads, n, n)
 
     def forward(self, values: torch.Tensor) -> torch.Tensor:
-        wh = self._projected(values)  # (N, n, heads, d)
-        alpha = self._attention(wh)  # (N, heads, n, n)
-        out = torch.relu(torch.einsum("...hij,...jhd->...ihd", alpha, wh))  # (N, n, heads, d)
-        return out.flatten(-2) if self.concat else out.mean(dim=-2)
+        g = self._nodes(values)  # (n, G)
+        scale, shift = self._affine()  # (n, heads, d)
+        alpha = self._attention(g, scale, shift).transpose(0, 1)  # (n recv, heads, n send, G)
+        wh = torch.addcmul(shift[..., None], scale[..., None], g[:, None, None])  # (n, h, d, G)
+        # out_i = sum_j alpha_ij W h_j, accumulated in place over the senders j: one
+        # (n, heads, d, G) buffer, where a broadcast over j would hold n of them (in place
+        # is safe for autograd: mul and addcmul keep their inputs, not their result)
+        out = alpha[:, :, 0, None] * wh[0]
+        for j in range(1, self.n_nodes):
+            out.addcmul_(alpha[:, :, j, None], wh[j])
+        out = torch.relu(out)  # (n, heads, d, G)
+        if not self.concat:
+            out = out.mean(dim=1, keepdim=True)
+        return out.permute(3, 0, 1, 2).reshape(*values.shape[:-1], self.n_nodes, -1)

@@ -7,10 +7,14 @@ An LSTM reads the follower's recent state and gives ``k = k_max sigmoid(.)`` in
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import torch
 from torch import nn
 
 from cpidlm.nn.sequence import LSTMSequence
+from cpidlm.physics.scalars import scalar_like
 
 
 class AdaptiveGate(nn.Module):
@@ -27,11 +31,28 @@ class AdaptiveGate(nn.Module):
     def encode(self, history: torch.Tensor):
         return self.lstm.encode(history)
 
+    def stepper(
+        self, shape: tuple[int, ...] = (-1,)
+    ) -> Callable[[torch.Tensor, Any], tuple[torch.Tensor, Any]]:
+        """:meth:`step` with the weights looked up once, for every step of one rollout
+        (see :meth:`~cpidlm.nn.sequence.SequenceModel.stepper`); its k come shaped
+        ``shape`` (e.g. (B, n - 1)) instead of (N,)."""
+        lstm_step = self.lstm.stepper()
+        b, w_t = self.head.bias, self.head.weight.t()
+        k_max = scalar_like(self.k_max, w_t)  # cheaper op, the same values
+
+        def step(x: torch.Tensor, state):
+            out, state = lstm_step(x, state)
+            # addmm(b, out, W^T) is what the head (F.linear) runs
+            return k_max * torch.sigmoid(torch.addmm(b, out, w_t).view(shape)), state
+
+        return step
+
     def step(self, x: torch.Tensor, state):
-        out, state = self.lstm.step(x, state)
-        return self.k_max * torch.sigmoid(self.head(out))[:, 0], state
+        return self.stepper()(x, state)
 
 
 def fuse(a_data: torch.Tensor, a_phys: torch.Tensor, k: torch.Tensor) -> torch.Tensor:
     """Eq. 13: ``k a_data + (1 - k) a_phys`` (all broadcastable)."""
-    return k * a_data + (1.0 - k) * a_phys
+    # = a_phys + k (a_data - a_phys): one op instead of four, at every rollout step
+    return torch.lerp(a_phys, a_data, k)

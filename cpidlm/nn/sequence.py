@@ -10,6 +10,7 @@ decoder) and each step reads that context together with the current input.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from typing import Any
 
 import torch
@@ -35,6 +36,12 @@ class SequenceModel(nn.Module, ABC):
     def summary(self, state: Any) -> torch.Tensor:
         """State -> (N, output_size)."""
 
+    def stepper(self) -> Callable[[torch.Tensor, Any], tuple[torch.Tensor, Any]]:
+        """A function computing :meth:`step`, to call at every step of one rollout: models
+        that can look their weights up once for the whole rollout override this (at
+        batch 1, per-step lookups and module calls cost as much as the arithmetic)."""
+        return self.step
+
 
 class LSTMSequence(SequenceModel):
     """A (multi-layer) LSTM; the same weights encode the history and step the future.
@@ -59,13 +66,22 @@ class LSTMSequence(SequenceModel):
         _, (h, c) = self.lstm(sequence)
         return [(h[k], c[k]) for k in range(h.shape[0])]
 
+    def stepper(self):
+        weights = [(c.weight_ih, c.weight_hh, c.bias_ih, c.bias_hh) for c in self.cells]
+
+        def step(x: torch.Tensor, state: list[tuple[torch.Tensor, torch.Tensor]]):
+            new_state = []
+            for w, hc in zip(weights, state, strict=True):
+                # the kernel nn.LSTMCell calls, without its per-call input checks
+                h, c = torch.lstm_cell(x, hc, *w)
+                new_state.append((h, c))
+                x = h
+            return x, new_state
+
+        return step
+
     def step(self, x, state):
-        new_state = []
-        for cell, hc in zip(self.cells, state, strict=True):
-            h, c = cell(x, hc)
-            new_state.append((h, c))
-            x = h
-        return x, new_state
+        return self.stepper()(x, state)
 
     def summary(self, state) -> torch.Tensor:
         return state[-1][0]
@@ -83,9 +99,10 @@ class LiquidSequence(SequenceModel):
 
     def encode(self, sequence: torch.Tensor) -> list[torch.Tensor]:
         state = self.stack.initial_state(sequence.shape[0], sequence)
-        for t in range(sequence.shape[1]):
-            _, state = self.stack.step(sequence[:, t], state)
-        return state
+        return self.stack.run(sequence, state)
+
+    def stepper(self):
+        return self.stack.stepper()
 
     def step(self, x, state):
         return self.stack.step(x, state)

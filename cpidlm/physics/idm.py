@@ -13,10 +13,13 @@ by every model.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from typing import NamedTuple
 
 import numpy as np
 import torch
 import torch.nn.functional as F
+
+from cpidlm.physics.scalars import scalar_like
 
 PARAM_NAMES: tuple[str, ...] = ("v0", "T", "a_max", "b", "s0")
 """The five learned IDM parameters: desired speed (m/s), time headway (s), maximum
@@ -80,11 +83,11 @@ class IDMBounds:
         return ((params >= lo) & (params <= hi)).all(dim=-1)
 
 
-def smooth_floor(x: torch.Tensor, floor: float, sharpness: float) -> torch.Tensor:
+def smooth_floor(x: torch.Tensor, floor: float | torch.Tensor, sharpness: float) -> torch.Tensor:
     """A smooth, increasing, everywhere-differentiable ``max(x, floor)``.
 
     Equals ``floor + softplus(sharpness (x - floor)) / sharpness``: close to ``x`` well above
-    the floor and never below ``floor``.
+    the floor and never below ``floor``. ``floor`` is a number or a 0-d tensor holding one.
     """
     return floor + F.softplus(x - floor, beta=sharpness)  # = softplus(k (x - floor)) / k
 
@@ -111,11 +114,37 @@ class IDMSafety:
 DEFAULT_SAFETY = IDMSafety()
 
 
+class IDMTerms(NamedTuple):
+    """IDM parameters unpacked from ``(..., 5)``, with the parameter-only part of s*
+    precomputed, each of shape (...) in SI units.
+
+    A closed-loop rollout evaluates the IDM at every step with parameters known before
+    the loop: :func:`idm_terms` once over all steps, then :meth:`unbind` per step, saves
+    the unpacking and ``2 sqrt(a_max b)`` at each step (the same values, bit for bit).
+    """
+
+    v0: torch.Tensor
+    T: torch.Tensor
+    a_max: torch.Tensor
+    s0: torch.Tensor
+    two_sqrt_ab: torch.Tensor  # 2 sqrt(a_max b), m/s^2
+
+    def unbind(self, dim: int) -> list[IDMTerms]:
+        """One :class:`IDMTerms` per index of axis ``dim`` of every term (e.g. per step)."""
+        return [IDMTerms(*t) for t in zip(*(term.unbind(dim) for term in self), strict=True)]
+
+
+def idm_terms(params: torch.Tensor) -> IDMTerms:
+    """:class:`IDMTerms` of parameters ``(v0, T, a_max, b, s0)`` on the last axis (..., 5)."""
+    v0, T, a_max, b, s0 = params.unbind(dim=-1)
+    return IDMTerms(v0, T, a_max, s0, 2.0 * torch.sqrt(a_max * b))
+
+
 def idm_acceleration(
     v: torch.Tensor,
     v_lead: torch.Tensor,
     gap: torch.Tensor,
-    params: torch.Tensor,
+    params: torch.Tensor | IDMTerms,
     delta: float | torch.Tensor = 4.0,
     safety: IDMSafety = DEFAULT_SAFETY,
 ) -> torch.Tensor:
@@ -126,7 +155,8 @@ def idm_acceleration(
         v_lead: speed of the vehicle ahead, m/s, broadcastable to S.
         gap: net gap to the vehicle ahead, m, broadcastable to S (may be <= 0).
         params: parameters ``(v0, T, a_max, b, s0)`` on the last axis, shape (..., 5)
-            with ``...`` broadcastable to S.
+            with ``...`` broadcastable to S, or the same already unpacked by
+            :func:`idm_terms` (terms of shape ``...``).
         delta: acceleration exponent (4 by default, not learned).
         safety: numerical-safety settings.
 
@@ -134,17 +164,20 @@ def idm_acceleration(
         Acceleration of shape S (broadcast), finite for any finite input with positive
         parameters, bounded in ``[safety.min_accel, a_max]``.
     """
-    v0, T, a_max, b, s0 = params.unbind(dim=-1)
+    terms = params if isinstance(params, IDMTerms) else idm_terms(params)
+    v0, T, a_max, s0, two_sqrt_ab = terms
     v_pos = v.clamp(min=0.0)  # a measured speed of -0.01 m/s must not make (v/v0)^delta complex
-    s = smooth_floor(gap, safety.gap_floor, safety.gap_sharpness)
-    dynamic = v_pos * T + v_pos * (v_pos - v_lead) / (2.0 * torch.sqrt(a_max * b))
+    # constants as 0-d tensors: the same values, cheaper ops (cpidlm.physics.scalars)
+    s = smooth_floor(gap, scalar_like(safety.gap_floor, gap), safety.gap_sharpness)
+    # v T + v (v - v_lead) / (2 sqrt(a_max b)); addcdiv is that sum in one op, bit for bit
+    dynamic = torch.addcdiv(v_pos * T, v_pos * (v_pos - v_lead), two_sqrt_ab)
     s_star = s0 + F.softplus(dynamic, beta=safety.smax_sharpness)
     # the tiny floor keeps d/d(delta) of 0**delta finite (0 * log 0 would be NaN); its effect
     # on the value is below 1e-20 m/s^2 for delta >= 4
     free_road = (v_pos / v0).clamp(min=_RATIO_FLOOR) ** delta
     interaction = (s_star / s) ** 2
-    accel = a_max * (1.0 - free_road - interaction)
-    return smooth_floor(accel, safety.min_accel, safety.accel_sharpness)
+    accel = a_max * (scalar_like(1.0, free_road) - free_road - interaction)
+    return smooth_floor(accel, scalar_like(safety.min_accel, accel), safety.accel_sharpness)
 
 
 _RATIO_FLOOR = 1e-6

@@ -17,6 +17,7 @@ import torch
 
 from cpidlm.data.features import follower_features
 from cpidlm.physics.idm import DEFAULT_SAFETY, IDMSafety, idm_acceleration
+from cpidlm.physics.scalars import scalar_like
 
 
 def euler_step(
@@ -34,9 +35,13 @@ def euler_step(
     Returns:
         ``(x_next, v_next, a_applied)``, each of the input shape.
     """
-    a_applied = torch.maximum(a, -v.clamp(min=0.0) / dt)
-    v_next = (v + a_applied * dt).clamp(min=0.0)
-    x_next = x + v * dt + 0.5 * a_applied * dt * dt
+    # fewer and cheaper ops than the textbook form, bit for bit the same: the sign moves
+    # into the divisor, a dt is shared, 0.5 (a power of two) scales exactly in any order,
+    # and the constants are 0-d tensors (cpidlm.physics.scalars)
+    a_applied = torch.maximum(a, v.clamp(min=0.0) / scalar_like(-dt, v))
+    a_dt = a_applied * scalar_like(dt, a_applied)
+    v_next = (v + a_dt).clamp(min=0.0)
+    x_next = x + v * scalar_like(dt, v) + a_dt * scalar_like(0.5 * dt, a_dt)  # + a dt^2 / 2
     return x_next, v_next, a_applied
 
 
@@ -106,15 +111,19 @@ def rollout(
     Returns:
         :class:`Trajectory` of shape (B, n, F).
     """
-    n_future = leader_x.shape[-1]
     state = initial
     xs, vs, as_ = [], [], []
-    for step in range(n_future):
+    # at batch 1 every op counts: the leader's columns (B, 1) are cut once, and the
+    # followers' state is carried over from the last step rather than sliced out again
+    columns = [side.split(1, dim=1) for side in (leader_x, leader_v, leader_a)]
+    leader = zip(*columns, strict=True)
+    x_f, v_f = initial.x[:, 1:], initial.v[:, 1:]
+    for step, (lx, lv, la) in enumerate(leader):
         accel = accel_fn(step, state)
-        x_f, v_f, a_f = euler_step(state.x[:, 1:], state.v[:, 1:], accel, dt)
-        x = torch.cat([leader_x[:, step : step + 1], x_f], dim=1)
-        v = torch.cat([leader_v[:, step : step + 1], v_f], dim=1)
-        a_applied = torch.cat([leader_a[:, step : step + 1], a_f], dim=1)
+        x_f, v_f, a_f = euler_step(x_f, v_f, accel, dt)
+        x = torch.cat([lx, x_f], dim=1)
+        v = torch.cat([lv, v_f], dim=1)
+        a_applied = torch.cat([la, a_f], dim=1)
         xs.append(x)
         vs.append(v)
         as_.append(a_applied)

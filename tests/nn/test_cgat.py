@@ -66,3 +66,31 @@ def test_rejects_bad_matrices():
         CausalGraphAttention(torch.zeros(5, 4))
     with pytest.raises(ValueError, match="non-negative"):
         CausalGraphAttention(-torch.ones(5, 5))
+
+
+def _reference_cgat(layer, values):
+    """Eq. 7-9 written out directly, per node: embed, project, score, mask, aggregate."""
+    n, heads, d = layer.n_nodes, layer.heads, layer.out_dim
+    h = values[..., None] * layer.embed_weight + layer.embed_bias  # (N, n, embed)
+    wh = layer.project(h).view(*values.shape, heads, d)  # (N, n, heads, d)
+    score_r = torch.einsum("nihd,hd->nhi", wh, layer.att_receiver)
+    score_s = torch.einsum("njhd,hd->nhj", wh, layer.att_sender)
+    logits = torch.nn.functional.leaky_relu(
+        score_r[..., :, None] + score_s[..., None, :], layer.negative_slope
+    )
+    logits = (logits + layer.beta * layer.causal_prior).masked_fill(
+        ~layer.neighbourhood, float("-inf")
+    )
+    alpha = torch.softmax(logits, dim=-1)  # (N, heads, n, n)
+    out = torch.relu(torch.einsum("nhij,njhd->nihd", alpha, wh))
+    assert out.shape[1] == n
+    return alpha, out.flatten(-2)
+
+
+def test_fast_cgat_equals_the_equations_written_out():
+    torch.manual_seed(3)
+    layer = CausalGraphAttention(CHAIN, embed_dim=4, out_dim=3, heads=2).double()
+    values = torch.randn(11, 5, dtype=torch.float64)
+    alpha, out = _reference_cgat(layer, values)
+    torch.testing.assert_close(layer.attention(values), alpha, rtol=1e-12, atol=1e-12)
+    torch.testing.assert_close(layer(values), out, rtol=1e-12, atol=1e-12)

@@ -46,3 +46,35 @@ def test_gate_stays_in_its_bounds_and_fuses():
     )
     with pytest.raises(ValueError, match="k_max"):
         AdaptiveGate(5, k_max=1.5)
+
+
+@pytest.mark.parametrize("layers", [1, 2, 3])
+def test_liquid_wavefront_encoding_equals_stepping_through_the_history(layers):
+    stack = LiquidStack(5, 6, layers=layers, dt=0.1).double()
+    seq = torch.randn(4, 9, 5, dtype=torch.float64)
+    start = [torch.randn(4, 6, dtype=torch.float64) for _ in range(layers)]
+    state = start
+    for t in range(seq.shape[1]):
+        _, state = stack.step(seq[:, t], state)
+    for got, expected in zip(stack.run(seq, start), state, strict=True):
+        torch.testing.assert_close(got, expected, rtol=1e-12, atol=1e-12)
+
+
+def test_liquid_step_is_one_cell_per_layer():
+    stack = LiquidStack(3, 4, layers=2, dt=0.2)
+    x, state = torch.randn(2, 3), [torch.randn(2, 4), torch.randn(2, 4)]
+    first = stack.cells[0](x, state[0])
+    out, new = stack.step(x, state)
+    torch.testing.assert_close(new[0], first)
+    torch.testing.assert_close(out, stack.cells[1](first, state[1]))
+
+
+def test_lstm_stepper_equals_the_lstm_cells():
+    model = build_sequence_model("lstm", 5, hidden_size=8, layers=2)
+    x, state = torch.randn(3, 5), model.encode(torch.randn(3, 6, 5))
+    out, new = model.step(x, state)
+    h0, c0 = model.cells[0](x, state[0])
+    h1, c1 = model.cells[1](h0, state[1])
+    torch.testing.assert_close(out, h1)
+    torch.testing.assert_close(new[0][1], c0)
+    torch.testing.assert_close(new[1][1], c1)

@@ -92,3 +92,20 @@ def test_no_nan_inf_no_negative_speed_any_state_any_params(v, v_lead, gap, u, dt
 
 def test_param_names_order():
     assert PARAM_NAMES == ("v0", "T", "a_max", "b", "s0")
+
+
+def test_precomputed_terms_give_the_same_acceleration_bit_for_bit():
+    from cpidlm.physics.idm import idm_terms
+
+    gen = torch.Generator().manual_seed(0)
+    params = IDMBounds().low() + torch.rand(4, 3, 6, 5, generator=gen) * (
+        IDMBounds().high() - IDMBounds().low()
+    )
+    v, v_lead = 30 * torch.rand(4, 3, 6, generator=gen), 30 * torch.rand(4, 3, 6, generator=gen)
+    gap = 40 * torch.rand(4, 3, 6, generator=gen) - 2.0
+    direct = idm_acceleration(v, v_lead, gap, params)
+    assert torch.equal(idm_acceleration(v, v_lead, gap, idm_terms(params)), direct)
+    per_step = idm_terms(params).unbind(2)  # one set of terms per step, as the rollout uses
+    for t, terms in enumerate(per_step):
+        step = idm_acceleration(v[:, :, t], v_lead[:, :, t], gap[:, :, t], terms)
+        assert torch.equal(step, direct[:, :, t])
