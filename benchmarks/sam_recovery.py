@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--graphs", choices=["dev", "test", "all"], default="all")
+    parser.add_argument("--graphs", choices=[*GRAPH_SETS, "all"], default="all")
     parser.add_argument("--nruns", type=int, default=None, help="default: the config's")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a SAM setting of configs/causal/sam.yaml")
@@ -51,14 +51,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.nruns is not None:
         overrides["nruns"] = args.nruns
     cfg = default_sam_config(overrides)
-    names = ["dev", "test"] if args.graphs == "all" else [args.graphs]
+    names = list(GRAPH_SETS) if args.graphs == "all" else [args.graphs]
     settings = ", ".join(f"{k}={v}" for k, v in cfg.to_dict().items())
     blocks = [f"SAM settings: {settings}", ""]
     print(blocks[0] + "\n", flush=True)
     results = {}
     for name in names:
         rows = run_recovery(GRAPH_SETS[name], cfg)
-        label = "tuning graphs (dev)" if name == "dev" else "held-out graphs (test)"
+        label = "held-out graphs (test)" if name == "test" else f"tuning graphs ({name})"
         table = format_table(rows, f"{label}, nruns = {cfg.nruns}, threshold = {cfg.threshold}")
         print(table + "\n", flush=True)
         blocks += [table, ""]

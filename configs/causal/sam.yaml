@@ -1,7 +1,9 @@
 # Structural Agnostic Modeling (cpidlm/causal/sam.py; Kalainathan et al., JMLR 2022).
 # A[i, j] = strength of edge i -> j = mean gate probability over the last average_steps,
 # averaged over nruns runs seeded seed, seed + 1, ...
-# Defaults chosen on the "dev" graphs of benchmarks/sam_recovery.py (never per dataset).
+# Defaults chosen on the "dev" graphs of benchmarks/sam_recovery.py (never per dataset);
+# generator_noise: additive did better on the "dev_extra" tuning graphs but not on the
+# held-out ones (see cpidlm/causal/sam.py), so joint stays.
 name: sam
 nruns: 8
 seed: 0
@@ -12,11 +14,14 @@ average_steps: 1000
 lr_generator: 0.01
 lr_discriminator: 0.001
 lr_gates: 0.01
+gate_optimizer: adam      # adam (per entry) | tensor_adam (one scale for the gate matrix)
 gate_warmup: 0.1          # fraction of train_steps with the gates held at gate_init
 generator_hidden: 20
 generator_layers: 2
 generator_activation: tanh  # tanh | leaky_relu | elu
 noise_dim: 1
+generator_noise: joint     # joint: noise is an MLP input | additive: f(parents) + n(noise)
+noise_hidden: 8           # hidden units of the noise MLP n (additive)
 discriminator: per_variable # per_variable (one head per generated variable) | joint
 discriminator_hidden: 64
 discriminator_layers: 2

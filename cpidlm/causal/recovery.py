@@ -22,6 +22,9 @@ from cpidlm.causal.synthetic_dags import sample_nonlinear_dag
 GRAPH_SETS: dict[str, tuple[tuple[int, int], ...]] = {
     # (number of variables, seed); every graph has at least d - 1 edges
     "dev": ((5, 1), (6, 2), (7, 3), (8, 4), (5, 5), (6, 6)),
+    # six more tuning graphs, shaped like the test set, added when the first six no
+    # longer told settings apart
+    "dev_extra": ((5, 7), (6, 8), (7, 9), (8, 10), (7, 11), (8, 12)),
     "test": ((5, 101), (6, 102), (7, 103), (8, 104), (7, 105), (8, 106)),
 }
 N_SAMPLES = 2000

@@ -13,6 +13,20 @@ Model, for ``d`` standardised variables ``X_1 .. X_d``:
   for every sample; ``theta`` is learned.
 - All ``d`` generators run as one batched module: every layer is a batched matrix product
   with weights of shape ``(d, in, out)``.
+- ``generator_noise`` sets how the noise enters. ``joint`` (default, SAM's generator)
+  feeds it to the MLP beside the gated inputs, so a generator can shape any conditional
+  distribution; the dependence between two variables then looks much the same to the
+  discriminator in both directions. ``additive`` makes every generator an additive-noise
+  model, ``X^_j = f_j(g_{.j} * X) + n_j(E_j)``, with ``n_j`` a small MLP of the noise
+  alone (so the noise need not be Gaussian); for non-linear mechanisms with additive
+  noise only the causal direction has this form (Hoyer et al., NeurIPS 2008). Measured
+  with ``benchmarks/sam_recovery.py`` (nruns 8, threshold 0.5), mean recall / false-edge
+  share: 12 tuning graphs 78 % / 21 % (joint) against 80 % / 17 % (additive); 6 held-out
+  graphs 67 % / 30 % (joint) against 64 % / 34 % (additive). The gain did not carry over
+  to the held-out graphs, so ``joint`` stays the default. On bivariate pairs ``x -> y``
+  (two per mechanism, two runs each) both generators orient all four square and cube
+  pairs right but at most one of the four tanh and sin pairs: saturating and periodic
+  mechanisms are where the orientation errors come from.
 - Adversarial fit (the dependence term of eq. 5): *mixed* samples ``(X_{-j}, X^_j)``, in
   which variable ``j`` is replaced by its generated value, are told apart from observed
   samples ``X`` by a discriminator on the joint ``d`` variables. By default there is one
@@ -38,6 +52,12 @@ Model, for ``d`` standardised variables ``X_1 .. X_d``:
   against about 80 % for ``score``; one reason: its gradient is taken at the drawn
   value, and at a closed gate (input 0) it cannot see the benefit of a parent whose
   effect is even (``x^2``), which orients such edges the wrong way.
+- Gate logits are optimised with Adam (``gate_optimizer: adam``), which moves every
+  logit at about the same speed. ``tensor_adam`` (:class:`TensorAdam`) keeps one scale for
+  the whole gate matrix, so a gate with the larger benefit moves faster; on bivariate
+  additive-noise pairs it did not orient edges better (tanh and sin pairs were reversed
+  either way: once the acyclicity weight grows, the gate that happens to be more open
+  wins), so it is not the default.
 - Exact relations (``dv = v_lead - v`` among the car-following variables) would let the
   discriminator become arbitrarily confident, so one gate's benefit could outweigh the
   acyclicity penalty for ever and a cycle survive. Two bounds prevent it: Gaussian
@@ -80,6 +100,8 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "gate_estimator": ("score", "straight_through", "relaxed"),
     "discriminator": ("per_variable", "joint"),
     "generator_activation": ("tanh", "leaky_relu", "elu"),
+    "generator_noise": ("joint", "additive"),
+    "gate_optimizer": ("adam", "tensor_adam"),
 }
 
 
@@ -98,13 +120,23 @@ class SAMConfig:
             into the run's adjacency.
         lr_generator: Adam learning rate of the generator networks.
         lr_discriminator: Adam learning rate of the discriminator.
-        lr_gates: Adam learning rate of the gate logits ``theta``.
+        lr_gates: learning rate of the gate logits ``theta``.
+        gate_optimizer: ``adam`` (per-entry Adam: every gate logit moves at about the same
+            speed whatever the size of its gradient) or ``tensor_adam``
+            (:class:`TensorAdam`, one second moment for the whole gate matrix, so a gate
+            whose parent helps more also opens faster; see the module docstring).
         gate_warmup: fraction of ``train_steps`` during which the gates keep their initial
             probabilities, so the generators learn to use every input before gates close.
         generator_hidden: hidden units per layer of each generator.
         generator_layers: hidden layers of each generator.
         generator_activation: ``tanh``, ``leaky_relu`` or ``elu``.
         noise_dim: noise inputs per generator.
+        generator_noise: ``joint`` (the noise is one more input of the generator MLP, so
+            a generator can shape the conditional distribution freely) or ``additive``
+            (``X^_j = f_j(g * X) + n_j(E_j)``, the noise passing through its own small MLP
+            ``n_j`` that never sees the parents: an additive-noise model, see the module
+            docstring).
+        noise_hidden: hidden units of the one-layer noise MLP ``n_j`` (``additive``).
         discriminator: ``per_variable`` (one head per replaced variable) or ``joint``.
         discriminator_hidden: hidden units per layer of the discriminator (per head).
         discriminator_layers: hidden layers of the discriminator.
@@ -141,11 +173,14 @@ class SAMConfig:
     lr_generator: float = 0.01
     lr_discriminator: float = 0.001
     lr_gates: float = 0.01
+    gate_optimizer: str = "adam"
     gate_warmup: float = 0.1
     generator_hidden: int = 20
     generator_layers: int = 2
     generator_activation: str = "tanh"
     noise_dim: int = 1
+    generator_noise: str = "joint"
+    noise_hidden: int = 8
     discriminator: str = "per_variable"
     discriminator_hidden: int = 64
     discriminator_layers: int = 2
@@ -171,6 +206,7 @@ class SAMConfig:
             "average_steps",
             "generator_hidden",
             "noise_dim",
+            "noise_hidden",
             "discriminator_hidden",
         )
         for name in positive:
@@ -375,7 +411,9 @@ class GatedGenerators(nn.Module):
     """The ``d`` generators of SAM with their structural gates, as one batched module.
 
     ``theta[i, j]`` is the logit of the gate of variable ``i`` on the generator of variable
-    ``j`` (edge ``i -> j``); the diagonal is masked out.
+    ``j`` (edge ``i -> j``); the diagonal is masked out. ``noise="joint"`` feeds the noise
+    into the generator MLP beside the gated inputs; ``noise="additive"`` adds the output of
+    a separate noise MLP (``noise_net``) to an MLP of the gated inputs alone.
     """
 
     def __init__(
@@ -386,13 +424,24 @@ class GatedGenerators(nn.Module):
         noise_dim: int,
         gate_init: float = 0.0,
         activation: str = "tanh",
+        noise: str = "joint",
+        noise_hidden: int = 8,
     ) -> None:
         super().__init__()
+        if noise not in CHOICES["generator_noise"]:
+            raise ValueError(f"noise must be one of {CHOICES['generator_noise']}, got {noise!r}")
         self.n_vars = n_vars
         self.noise_dim = noise_dim
+        self.noise = noise
         self.theta = nn.Parameter(torch.full((n_vars, n_vars), float(gate_init)))
         self.register_buffer("offdiag", 1.0 - torch.eye(n_vars))
-        self.net = BatchedMLP(n_vars, n_vars + noise_dim, hidden, layers, 1, activation)
+        joint = noise == "joint"
+        self.net = BatchedMLP(
+            n_vars, n_vars + (noise_dim if joint else 0), hidden, layers, 1, activation
+        )
+        self.noise_net = (
+            None if joint else BatchedMLP(n_vars, noise_dim, noise_hidden, 1, 1, activation)
+        )
 
     def gate_probabilities(self) -> torch.Tensor:
         """``P[i, j] = sigmoid(theta[i, j])`` with a zero diagonal, shape (d, d)."""
@@ -430,8 +479,11 @@ class GatedGenerators(nn.Module):
             ``X^``, shape (B, d): column ``j`` is generator ``j``'s output.
         """
         noise = torch.randn(self.n_vars, x.shape[0], self.noise_dim, dtype=x.dtype)
-        h = torch.cat([x.unsqueeze(0) * gates, noise], dim=-1)  # (d, B, d + noise_dim)
-        return self.net(h).squeeze(-1).T
+        gated = x.unsqueeze(0) * gates  # (d, B, d)
+        if self.noise_net is None:
+            return self.net(torch.cat([gated, noise], dim=-1)).squeeze(-1).T
+        # additive noise: the noise MLP never sees the parents
+        return (self.net(gated) + self.noise_net(noise)).squeeze(-1).T
 
 
 class Discriminator(nn.Module):
@@ -468,6 +520,40 @@ class Discriminator(nn.Module):
             real = self.net(x.unsqueeze(0)).squeeze(-1)
             fake = self.net(mixed.reshape(1, d * batch, d)).reshape(d, batch)
         return real, fake
+
+
+class TensorAdam(torch.optim.Optimizer):
+    """Adam with one second-moment estimate per parameter *tensor* instead of per entry.
+
+    Per-entry Adam divides each gate logit's gradient by its own running RMS, so all gates
+    move at nearly the same rate and the sizes of their benefits (which decide the
+    orientation of an edge when the acyclicity penalty forces a choice) are lost. Here the
+    momentum ``m`` is per entry and the scale ``v`` is the running mean of the squared
+    gradient over the whole tensor: ``theta -= lr * m_hat / (sqrt(v_hat) + eps)``.
+    """
+
+    def __init__(self, params, lr: float = 0.01, betas=(0.9, 0.999), eps: float = 1e-8):
+        super().__init__(params, {"lr": lr, "betas": betas, "eps": eps})
+
+    @torch.no_grad()
+    def step(self, closure=None):  # noqa: D102 (torch.optim.Optimizer.step)
+        for group in self.param_groups:
+            beta1, beta2 = group["betas"]
+            for param in group["params"]:
+                if param.grad is None:
+                    continue
+                state = self.state[param]
+                if not state:
+                    state["step"] = 0
+                    state["m"] = torch.zeros_like(param)
+                    state["v"] = torch.zeros((), dtype=param.dtype)
+                state["step"] += 1
+                state["m"].mul_(beta1).add_(param.grad, alpha=1 - beta1)
+                state["v"].mul_(beta2).add_(param.grad.square().mean(), alpha=1 - beta2)
+                m_hat = state["m"] / (1 - beta1 ** state["step"])
+                v_hat = state["v"] / (1 - beta2 ** state["step"])
+                param.sub_(group["lr"] * m_hat / (v_hat.sqrt() + group["eps"]))
+        return None
 
 
 def with_instance_noise(x: torch.Tensor, std: float) -> torch.Tensor:
@@ -573,13 +659,17 @@ def train_sam_run(
             cfg.noise_dim,
             cfg.gate_init,
             cfg.generator_activation,
+            cfg.generator_noise,
+            cfg.noise_hidden,
         )
         discriminator = Discriminator(
             d, cfg.discriminator_hidden, cfg.discriminator_layers, cfg.discriminator
         )
         betas = (0.5, 0.9)
-        opt_g = torch.optim.Adam(generators.net.parameters(), lr=cfg.lr_generator, betas=betas)
-        opt_gates = torch.optim.Adam([generators.theta], lr=cfg.lr_gates, betas=betas)
+        generator_weights = [p for name, p in generators.named_parameters() if name != "theta"]
+        opt_g = torch.optim.Adam(generator_weights, lr=cfg.lr_generator, betas=betas)
+        gate_adam = torch.optim.Adam if cfg.gate_optimizer == "adam" else TensorAdam
+        opt_gates = gate_adam([generators.theta], lr=cfg.lr_gates, betas=betas)
         opt_d = torch.optim.Adam(discriminator.parameters(), lr=cfg.lr_discriminator, betas=betas)
         gates_from = int(cfg.gate_warmup * cfg.train_steps)
         dag_from = int(cfg.dag_start * cfg.train_steps)

@@ -27,9 +27,11 @@ def test_sam_recovers_most_edges_of_three_nonlinear_dags_with_few_false_ones():
 
 
 def test_graph_sets_are_fixed_and_disjoint():
-    dev, test = set(GRAPH_SETS["dev"]), set(GRAPH_SETS["test"])
-    assert len(dev) == len(test) == 6 and not dev & test
-    assert {d for d, _ in dev | test} == {5, 6, 7, 8}
+    dev, extra, test = (set(GRAPH_SETS[k]) for k in ("dev", "dev_extra", "test"))
+    assert len(dev) == len(extra) == len(test) == 6
+    seeds = [s for k in ("dev", "dev_extra", "test") for _, s in GRAPH_SETS[k]]
+    assert len(set(seeds)) == len(seeds)  # no graph is both tuned on and held out
+    assert {d for d, _ in dev | extra | test} == {5, 6, 7, 8}
 
 
 def test_table_reports_the_target_verdict():

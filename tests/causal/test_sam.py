@@ -11,6 +11,7 @@ from cpidlm.causal.sam import (
     Discriminator,
     GatedGenerators,
     SAMConfig,
+    TensorAdam,
     acyclicity,
     exact_dependencies,
     fit_sam,
@@ -70,6 +71,67 @@ def test_generator_output_ignores_inputs_whose_gate_is_closed():
     x_own[:, 2] += 5.0
     torch.manual_seed(1)
     assert torch.equal(gen(x_own, gates)[:, 2], out[:, 2])
+
+
+def _generate(gen, x, gates, seed):
+    torch.manual_seed(seed)
+    return gen(x, gates)
+
+
+def test_additive_generator_adds_noise_that_never_depends_on_the_parents():
+    torch.manual_seed(0)
+    gen = GatedGenerators(n_vars=3, hidden=8, layers=2, noise_dim=1, noise="additive")
+    x1, x2 = torch.randn(10, 3), torch.randn(10, 3)
+    gates = torch.ones(3, 10, 3) * gen.offdiag.T.unsqueeze(1)
+    # the effect of changing the inputs is the same whatever the noise draw ...
+    effect_a = _generate(gen, x1, gates, 1) - _generate(gen, x2, gates, 1)
+    effect_b = _generate(gen, x1, gates, 2) - _generate(gen, x2, gates, 2)
+    assert torch.allclose(effect_a, effect_b, atol=1e-6)
+    assert effect_a.abs().max() > 1e-3
+    # ... and the noise moves the output by the same amount at any input
+    shift_1 = _generate(gen, x1, gates, 1) - _generate(gen, x1, gates, 2)
+    shift_2 = _generate(gen, x2, gates, 1) - _generate(gen, x2, gates, 2)
+    assert torch.allclose(shift_1, shift_2, atol=1e-6)
+    assert shift_1.abs().max() > 1e-3
+
+
+def test_joint_generator_lets_the_noise_interact_with_the_parents():
+    torch.manual_seed(0)
+    gen = GatedGenerators(n_vars=3, hidden=8, layers=2, noise_dim=1, noise="joint")
+    x1, x2 = torch.randn(10, 3), torch.randn(10, 3)
+    gates = torch.ones(3, 10, 3) * gen.offdiag.T.unsqueeze(1)
+    effect_a = _generate(gen, x1, gates, 1) - _generate(gen, x2, gates, 1)
+    effect_b = _generate(gen, x1, gates, 2) - _generate(gen, x2, gates, 2)
+    assert not torch.allclose(effect_a, effect_b, atol=1e-4)
+
+
+def test_tensor_adam_keeps_the_ratio_of_gradients_where_adam_does_not():
+    gradient = torch.tensor([[0.1, 1.0], [0.0, -0.5]])
+    moves = {}
+    for optimiser in (TensorAdam, torch.optim.Adam):
+        theta = torch.zeros(2, 2, requires_grad=True)
+        opt = optimiser([theta], lr=0.01, betas=(0.5, 0.9))
+        for _ in range(20):
+            opt.zero_grad()
+            (theta * gradient).sum().backward()  # constant gradient
+            opt.step()
+        moves[optimiser] = -theta.detach()
+    tensor_moves, adam_moves = moves[TensorAdam], moves[torch.optim.Adam]
+    # one scale for the tensor: each entry moves in proportion to its gradient
+    assert torch.allclose(tensor_moves / tensor_moves[0, 1], gradient / gradient[0, 1], atol=1e-6)
+    assert tensor_moves[1, 0] == 0.0
+    # per-entry Adam moves 0.1 and 1.0 by about the same amount
+    assert adam_moves[0, 0] / adam_moves[0, 1] > 0.9
+    # the step size is about lr * (entry's gradient / RMS gradient) per step
+    rms = gradient.square().mean().sqrt()
+    assert torch.allclose(tensor_moves, 20 * 0.01 * gradient / rms, rtol=0.05)
+
+
+def test_unknown_generator_noise_is_rejected():
+    with pytest.raises(ValueError, match="noise must be one of"):
+        GatedGenerators(n_vars=3, hidden=8, layers=2, noise_dim=1, noise="multiplicative")
+    with pytest.raises(DataError, match="causal.generator_noise"):
+        SAMConfig(generator_noise="multiplicative")
 
 
 @pytest.mark.parametrize("estimator", ["score", "straight_through", "relaxed"])
