@@ -73,36 +73,43 @@ def test_generator_output_ignores_inputs_whose_gate_is_closed():
     assert torch.equal(gen(x_own, gates)[:, 2], out[:, 2])
 
 
-def _generate(gen, x, gates, seed):
-    torch.manual_seed(seed)
-    return gen(x, gates)
+def _input_effects(noise: str):
+    """Generator outputs for two inputs x1, x2 under two noise draws each."""
+    torch.manual_seed(0)
+    gen = GatedGenerators(n_vars=3, hidden=8, layers=2, noise_dim=1, noise=noise)
+    x1, x2 = torch.randn(10, 3), torch.randn(10, 3)
+    gates = torch.ones(3, 10, 3) * gen.offdiag.T.unsqueeze(1)
+    out = {}
+    for name, x in (("x1", x1), ("x2", x2)):
+        for seed in (1, 2):
+            torch.manual_seed(seed)  # the same noise for both inputs
+            out[name, seed] = gen(x, gates)
+    return out
 
 
 def test_additive_generator_adds_noise_that_never_depends_on_the_parents():
-    torch.manual_seed(0)
-    gen = GatedGenerators(n_vars=3, hidden=8, layers=2, noise_dim=1, noise="additive")
-    x1, x2 = torch.randn(10, 3), torch.randn(10, 3)
-    gates = torch.ones(3, 10, 3) * gen.offdiag.T.unsqueeze(1)
+    out = _input_effects("additive")
     # the effect of changing the inputs is the same whatever the noise draw ...
-    effect_a = _generate(gen, x1, gates, 1) - _generate(gen, x2, gates, 1)
-    effect_b = _generate(gen, x1, gates, 2) - _generate(gen, x2, gates, 2)
-    assert torch.allclose(effect_a, effect_b, atol=1e-6)
-    assert effect_a.abs().max() > 1e-3
+    effect_1, effect_2 = (out["x1", s] - out["x2", s] for s in (1, 2))
+    assert torch.allclose(effect_1, effect_2, atol=1e-6)
+    assert effect_1.abs().max() > 1e-3
     # ... and the noise moves the output by the same amount at any input
-    shift_1 = _generate(gen, x1, gates, 1) - _generate(gen, x1, gates, 2)
-    shift_2 = _generate(gen, x2, gates, 1) - _generate(gen, x2, gates, 2)
+    shift_1, shift_2 = (out[x, 1] - out[x, 2] for x in ("x1", "x2"))
     assert torch.allclose(shift_1, shift_2, atol=1e-6)
     assert shift_1.abs().max() > 1e-3
 
 
 def test_joint_generator_lets_the_noise_interact_with_the_parents():
-    torch.manual_seed(0)
-    gen = GatedGenerators(n_vars=3, hidden=8, layers=2, noise_dim=1, noise="joint")
-    x1, x2 = torch.randn(10, 3), torch.randn(10, 3)
-    gates = torch.ones(3, 10, 3) * gen.offdiag.T.unsqueeze(1)
-    effect_a = _generate(gen, x1, gates, 1) - _generate(gen, x2, gates, 1)
-    effect_b = _generate(gen, x1, gates, 2) - _generate(gen, x2, gates, 2)
-    assert not torch.allclose(effect_a, effect_b, atol=1e-4)
+    out = _input_effects("joint")
+    effect_1, effect_2 = (out["x1", s] - out["x2", s] for s in (1, 2))
+    assert not torch.allclose(effect_1, effect_2, atol=1e-4)
+
+
+def test_unknown_generator_noise_is_rejected():
+    with pytest.raises(ValueError, match="noise must be one of"):
+        GatedGenerators(n_vars=3, hidden=8, layers=2, noise_dim=1, noise="multiplicative")
+    with pytest.raises(DataError, match="causal.generator_noise"):
+        SAMConfig(generator_noise="multiplicative")
 
 
 def test_tensor_adam_keeps_the_ratio_of_gradients_where_adam_does_not():
@@ -125,13 +132,6 @@ def test_tensor_adam_keeps_the_ratio_of_gradients_where_adam_does_not():
     # the step size is about lr * (entry's gradient / RMS gradient) per step
     rms = gradient.square().mean().sqrt()
     assert torch.allclose(tensor_moves, 20 * 0.01 * gradient / rms, rtol=0.05)
-
-
-def test_unknown_generator_noise_is_rejected():
-    with pytest.raises(ValueError, match="noise must be one of"):
-        GatedGenerators(n_vars=3, hidden=8, layers=2, noise_dim=1, noise="multiplicative")
-    with pytest.raises(DataError, match="causal.generator_noise"):
-        SAMConfig(generator_noise="multiplicative")
 
 
 @pytest.mark.parametrize("estimator", ["score", "straight_through", "relaxed"])
