@@ -22,6 +22,7 @@ from pathlib import Path
 import yaml
 
 from cpidlm.causal.recovery import GRAPH_SETS, default_sam_config, format_table, run_recovery
+from cpidlm.evaluation.tables import git_revision
 
 
 def _parse_overrides(items: list[str]) -> dict:
@@ -53,8 +54,10 @@ def main(argv: list[str] | None = None) -> int:
     cfg = default_sam_config(overrides)
     names = list(GRAPH_SETS) if args.graphs == "all" else [args.graphs]
     settings = ", ".join(f"{k}={v}" for k, v in cfg.to_dict().items())
-    blocks = [f"SAM settings: {settings}", ""]
-    print(blocks[0] + "\n", flush=True)
+    revision = git_revision()
+    command = "python benchmarks/sam_recovery.py " + " ".join(argv or sys.argv[1:])
+    blocks = [f"Command: `{command.strip()}` (git {revision})", "", f"SAM settings: {settings}", ""]
+    print("\n".join(blocks), flush=True)
     results = {}
     for name in names:
         rows = run_recovery(GRAPH_SETS[name], cfg)
@@ -69,7 +72,9 @@ def main(argv: list[str] | None = None) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "sam_recovery.md").write_text("\n".join(blocks))
         (args.out / "sam_recovery.json").write_text(
-            json.dumps({"config": cfg.to_dict(), "results": results}, indent=1)
+            json.dumps(
+                {"config": cfg.to_dict(), "git_revision": revision, "results": results}, indent=1
+            )
         )
     return 0
 

@@ -92,3 +92,26 @@ sections:
       "CPIDLM, experiment=paper": multirun/table2/cpidlm_seed0
       "gate bound k_max 1.0 (model.net.gate.k_max=1.0)": multirun/attempts/cpidlm_kmax1_seed0
       "lr 1e-3, 12 epochs, patience 4": multirun/attempts/cpidlm_lr1e-3_e12_seed0
+  - id: sam_ngsim
+    title: "SAM causal graph of the NGSIM I-80 platoons' training split (the CGAT prior of every causal model above)"
+    about: >-
+      Default settings (`configs/causal/sam.yaml`, joint-noise generators): this is the graph
+      the causal models of the tables were trained with. Below it, the same command with
+      additive-noise generators (not the default; see the recovery benchmark).
+    command: python -m cpidlm.causal.discover data=ngsim_i80_platoons
+    include: [results/causal/ngsim_sam_joint/causal_graph.md, results/causal/ngsim_sam_additive/causal_graph.md]
+    figures: [results/causal/ngsim_sam_joint/causal_graph.png]
+  - id: sam_recovery
+    title: "SAM on known non-linear DAGs (2,000 samples per graph, 5-8 variables)"
+    about: >-
+      Settings were chosen on the tuning graphs (`dev`, `dev_extra`); `test` graphs are held
+      out. Default (joint-noise) generators first, then additive-noise generators, which did
+      better on the tuning graphs and worse on the held-out ones. Both were run with the SAM
+      code of revision 23c9811 (the additive tables from the working tree just before that
+      commit, with the same SAM code). Target of issue 4: mean recall >= 80 %, mean FDR <= 20 %.
+    command: python benchmarks/sam_recovery.py --out results/causal/sam_recovery_joint
+    include:
+      - results/causal/sam_recovery_joint/sam_recovery.md
+      - results/causal/sam_recovery_additive_dev.md
+      - results/causal/sam_recovery_additive_dev_extra.md
+      - results/causal/sam_recovery_additive_test.md

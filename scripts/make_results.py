@@ -200,8 +200,32 @@ def validation_section(sec: Mapping[str, Any], parts: list[str]) -> str:
     return "\n".join(parts)
 
 
+def included_section(sec: Mapping[str, Any], parts: list[str]) -> str:
+    """Markdown written by benchmark commands (their tables, command, revision), as is,
+    one file or a list; ``figures`` are copied next to RESULTS.md and shown."""
+    files = sec["include"] if isinstance(sec["include"], list) else [sec["include"]]
+    paths = [ROOT / f for f in files]
+    if not all(p.exists() for p in paths):
+        parts += ["Not run yet. Command:", "", f"    {sec['command']}", ""]
+        return "\n".join(parts)
+    if sec.get("about"):
+        parts += [sec["about"], ""]
+    for path in paths:
+        text = path.read_text().replace("### ", "#### ")  # below this section's heading
+        parts += [text.strip(), ""]
+    for fig in sec.get("figures", []):
+        if (ROOT / fig).exists():
+            FIGURES.mkdir(exist_ok=True)
+            copy = FIGURES / f"{sec['id']}_{Path(fig).name}"
+            shutil.copyfile(ROOT / fig, copy)
+            parts += [f"![{sec['id']}]({copy.relative_to(ROOT)})", ""]
+    return "\n".join(parts)
+
+
 def section(sec: Mapping[str, Any]) -> str:
     parts = [f"## {sec['title']}", ""]
+    if "include" in sec:
+        return included_section(sec, parts)
     if "validation_runs" in sec:
         return validation_section(sec, parts)
     if "combine" in sec:

@@ -34,6 +34,7 @@ from cpidlm.data.datamodule import PreparedData, prepare_data
 from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import FEATURES, Platoon
 from cpidlm.entrypoints import hydra_command
+from cpidlm.evaluation.tables import git_revision
 
 log = logging.getLogger(__name__)
 
@@ -176,6 +177,16 @@ def format_graph(graph: CausalGraph) -> str:
     return "\n".join(lines)
 
 
+def _overrides() -> list[str]:
+    """The command line's Hydra overrides (empty outside a Hydra run)."""
+    from hydra.core.hydra_config import HydraConfig
+
+    try:
+        return list(HydraConfig.get().overrides.task)
+    except ValueError:  # HydraConfig is not set
+        return []
+
+
 def discover_main(cfg: DictConfig) -> CausalGraph:
     """Run (or load) SAM on ``cfg.data`` and write the graph to the run folder."""
     data = prepare_data(cfg.data, cache_root=cfg.paths.cache)
@@ -187,6 +198,11 @@ def discover_main(cfg: DictConfig) -> CausalGraph:
     out_dir = Path(cfg.out_dir or Path(cfg.out_root) / f"{data.name}-{data.fingerprint}")
     paths = graph.save(out_dir)
     (out_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    # the report as Markdown too, with what made it (RESULTS.md includes this file)
+    command = " ".join(["python -m cpidlm.causal.discover", *_overrides()])
+    report = f"Command: `{command}` (git {git_revision()})\n\n{format_graph(graph)}\n"
+    paths["report"] = out_dir / "causal_graph.md"
+    paths["report"].write_text(report)
     print(format_graph(graph))
     print(f"\nwall time of this command's causal step: {elapsed:.1f} s")
     print("written: " + ", ".join(str(p) for p in paths.values()))

@@ -143,6 +143,10 @@ def test_command_writes_matrix_figure_and_config(tmp_path):
     assert graph.provenance["data"] == "synthetic"
     assert (out / "causal_graph.png").stat().st_size > 10_000
     assert "nruns: 1" in (out / "config.yaml").read_text()
+    report = (out / "causal_graph.md").read_text()
+    assert report.startswith("Command: `python -m cpidlm.causal.discover ")
+    assert f"out_dir={out}" in report.splitlines()[0] and "(git " in report.splitlines()[0]
+    assert "| cause \\ effect | v_lead | v | a | gap | dv |" in report
     payload = json.loads((out / "causal_graph.json").read_text())
     assert payload["config"]["train_steps"] == 40
     assert not (REPO / "discover.log").exists()

@@ -93,3 +93,22 @@ def test_results_carry_the_table_values_and_provenance(tmp_path):
         "## Table two\n\nNot run yet. Command:\n\n    python evaluate.py eval.setting=platoon"
         in text
     )
+
+
+def test_benchmark_markdown_is_included_with_its_headings_nested(tmp_path):
+    bench = tmp_path / "sam_recovery.md"
+    bench.write_text("Command: `python benchmarks/sam_recovery.py` (git abc)\n\n### dev\n\n| a |\n")
+    cfg = {
+        "title": "T",
+        "intro": "I",
+        "sections": [
+            {"id": "s", "title": "SAM", "include": str(bench), "command": "c", "about": "why"},
+            {"id": "m", "title": "Missing", "include": str(tmp_path / "no.md"), "command": "c2"},
+        ],
+    }
+    (tmp_path / "results.yaml").write_text(yaml.safe_dump(cfg))
+    text = main(["--config", str(tmp_path / "results.yaml"), "--out", str(tmp_path / "R.md")])
+    text = text.read_text()
+    assert "## SAM\n\nwhy\n\nCommand: `python benchmarks/sam_recovery.py` (git abc)" in text
+    assert "#### dev\n\n| a |" in text
+    assert "## Missing\n\nNot run yet. Command:\n\n    c2" in text
