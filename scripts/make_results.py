@@ -214,12 +214,19 @@ def included_section(sec: Mapping[str, Any], parts: list[str]) -> str:
         text = path.read_text().replace("### ", "#### ")  # below this section's heading
         parts += [text.strip(), ""]
     for fig in sec.get("figures", []):
-        if (ROOT / fig).exists():
-            FIGURES.mkdir(exist_ok=True)
-            copy = FIGURES / f"{sec['id']}_{Path(fig).name}"
-            shutil.copyfile(ROOT / fig, copy)
-            parts += [f"![{sec['id']}]({copy.relative_to(ROOT)})", ""]
+        parts += shown_figure(sec["id"], ROOT / fig)
     return "\n".join(parts)
+
+
+def shown_figure(section_id: str, path: Path) -> list[str]:
+    """A copy of ``path`` in the repo (so RESULTS.md shows it; the original stays where
+    the command wrote it) and its Markdown image line; nothing when it does not exist."""
+    if not path.exists():
+        return []
+    FIGURES.mkdir(exist_ok=True)
+    copy = FIGURES / f"{section_id}_{path.name}"
+    shutil.copyfile(path, copy)
+    return [f"![{section_id} {path.name}]({copy.relative_to(ROOT)})", ""]
 
 
 def section(sec: Mapping[str, Any]) -> str:
@@ -246,12 +253,7 @@ def section(sec: Mapping[str, Any]) -> str:
             "",
         ]
     for fig in sec.get("figures", []):
-        if (eval_dir / fig).exists():
-            # a copy in the repo, so RESULTS.md shows it; the original stays in the run folder
-            FIGURES.mkdir(exist_ok=True)
-            copy = FIGURES / f"{sec['id']}_{fig}"
-            shutil.copyfile(eval_dir / fig, copy)
-            parts += [f"![{sec['id']} {fig}]({copy.relative_to(ROOT)})", ""]
+        parts += shown_figure(sec["id"], eval_dir / fig)
     if sec.get("compare"):
         parts += [comparison(eval_dir, sec["compare"]), ""]
     if sec.get("training_times"):

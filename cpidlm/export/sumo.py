@@ -42,6 +42,7 @@ reported beside it to show the effect of the integration scheme.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shutil
@@ -322,12 +323,10 @@ def find_sumo(binary: str = "sumo") -> str:
     candidates = []
     if os.environ.get("SUMO_HOME"):
         candidates.append(Path(os.environ["SUMO_HOME"]) / "bin" / binary)
-    try:
-        import sumo  # the eclipse-sumo wheel
+    with contextlib.suppress(ImportError):  # the eclipse-sumo wheel is optional
+        import sumo
 
         candidates.append(Path(sumo.SUMO_HOME) / "bin" / binary)
-    except ImportError:
-        pass
     for c in candidates:
         if c.is_file() and os.access(c, os.X_OK):
             return str(c)
