@@ -107,8 +107,8 @@ sections:
       Settings were chosen on the tuning graphs (`dev`, `dev_extra`); `test` graphs are held
       out. Default (joint-noise) generators first, then additive-noise generators, which did
       better on the tuning graphs and worse on the held-out ones. Both were run with the SAM
-      code of revision 23c9811 (the additive tables from the working tree just before that
-      commit, with the same SAM code). Target of issue 4: mean recall >= 80 %, mean FDR <= 20 %.
+      code of revision 23c9811 (the additive tables from working trees of the same session whose
+      additive-noise code is the code of that commit). Target of issue 4: mean recall >= 80 %, mean FDR <= 20 %.
     command: python benchmarks/sam_recovery.py --out results/causal/sam_recovery_joint
     include:
       - results/causal/sam_recovery_joint/sam_recovery.md
