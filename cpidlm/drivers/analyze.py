@@ -39,6 +39,7 @@ from cpidlm.drivers.categories import CATEGORIES, CategoryThresholds, categorize
 from cpidlm.drivers.clustering import agreement, kmeans, standardise
 from cpidlm.drivers.prarx import PrARXModel
 from cpidlm.entrypoints import hydra_command, set_threads
+from cpidlm.evaluation.figures import write_png
 from cpidlm.evaluation.tables import provenance, to_markdown, write_tables
 
 log = logging.getLogger(__name__)
@@ -97,10 +98,7 @@ def _figures(
     ax.set_ylabel("time above the speed reference (%)")
     ax.legend()
     ax.set_title("Threshold categories")
-    fig.tight_layout()
-    paths.append(out_dir / "categories.png")
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
+    paths.append(write_png(fig, out_dir / "categories.png"))
     # Fig. 10 analogue: error signals of one test driver with every benchmark model
     fig, ax = plt.subplots(figsize=(7, 4))
     t = example.platoon.dt * np.arange(len(example.y))
@@ -111,10 +109,7 @@ def _figures(
     ax.set_ylabel("simulated - recorded acceleration (m/s$^2$)")
     ax.set_title(f"Driver {example.driver.split(':')[-1]}: error with each benchmark")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    paths.append(out_dir / "benchmark_errors.png")
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
+    paths.append(write_png(fig, out_dir / "benchmark_errors.png"))
     # order selection
     fig, ax = plt.subplots(figsize=(5, 3.5))
     for q, sub in grid["mean"].groupby(level="q"):
@@ -123,10 +118,7 @@ def _figures(
     ax.set_ylabel("validation RMSE (m/s$^2$)")
     ax.set_yscale("log")
     ax.legend()
-    fig.tight_layout()
-    paths.append(out_dir / "arx_orders.png")
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
+    paths.append(write_png(fig, out_dir / "arx_orders.png"))
     return paths
 
 

@@ -45,6 +45,7 @@ from cpidlm.data.platoon import Platoon
 from cpidlm.energy.road_load import VehicleParams, profile_energy, relative_error
 from cpidlm.energy.sumo_cycle import emissions_binary, sumo_profile_energy
 from cpidlm.entrypoints import CONFIG_DIR, hydra_command, set_threads
+from cpidlm.evaluation.figures import write_png
 from cpidlm.evaluation.tables import provenance, to_markdown, write_tables
 from cpidlm.models.base import Predictor
 
@@ -236,10 +237,7 @@ def _figures(
     ax.set_ylabel("speed (m/s)")
     ax.set_title(f"Follower {pair.vehicle_ids[1].split(':')[-1]} behind its recorded leader")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    paths.append(out_dir / "speed_profiles.png")
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
+    paths.append(write_png(fig, out_dir / "speed_profiles.png"))
     if comparison and comp_pair is not None:
         fig, ax = plt.subplots(figsize=(8, 4))
         t = comp_pair.time - comp_pair.t0
@@ -250,10 +248,7 @@ def _figures(
         ax.set_ylabel("speed (m/s)")
         ax.set_title("Soft and aggressive driver models behind the same leader")
         ax.legend(fontsize=8)
-        fig.tight_layout()
-        paths.append(out_dir / "driver_comparison.png")
-        fig.savefig(paths[-1], dpi=120)
-        plt.close(fig)
+        paths.append(write_png(fig, out_dir / "driver_comparison.png"))
     return paths
 
 

@@ -45,6 +45,17 @@ def _save(fig: Figure, path: str | Path, description: str | None = None) -> Figu
     return fig
 
 
+def write_png(fig: Figure, path: str | Path) -> Path:
+    """Lay ``fig`` out, write it as a PNG (120 dpi, folders made) and close it; returns
+    the path. For the commands that draw a figure, save it and move on."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)
+    return Path(path)
+
+
 def _horizons(columns: Sequence[str]) -> list[int]:
     return [int(str(c).split("=")[1]) for c in columns if str(c).startswith("h=")]
 
