@@ -102,6 +102,9 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "generator_activation": ("tanh", "leaky_relu", "elu"),
     "generator_noise": ("joint", "additive"),
     "gate_optimizer": ("adam", "tensor_adam"),
+    "orientation": ("independent", "pairwise"),
+    "objective": ("adversarial", "residual"),
+    "reconstruction": ("nll", "log_mse", "mse"),
 }
 
 
@@ -127,6 +130,11 @@ class SAMConfig:
             whose parent helps more also opens faster; see the module docstring).
         gate_warmup: fraction of ``train_steps`` during which the gates keep their initial
             probabilities, so the generators learn to use every input before gates close.
+        orientation: ``independent`` (SAM: one logit per gate, ``P = sigmoid(theta)``) or
+            ``pairwise`` (``P[i, j] = sigmoid(theta[i, j]) * sigmoid(omega[i, j])`` with an
+            antisymmetric orientation logit ``omega[j, i] = -omega[i, j]``, so the two
+            directions of a pair share one probability mass and the one whose gate helps
+            more takes it; see the module docstring).
         generator_hidden: hidden units per layer of each generator.
         generator_layers: hidden layers of each generator.
         generator_activation: ``tanh``, ``leaky_relu`` or ``elu``.
@@ -137,6 +145,19 @@ class SAMConfig:
             ``n_j`` that never sees the parents: an additive-noise model, see the module
             docstring).
         noise_hidden: hidden units of the one-layer noise MLP ``n_j`` (``additive``).
+        objective: ``adversarial`` (SAM: generators with noise, the discriminator tells
+            mixed from observed samples) or ``residual`` (the CPIDLM paper's eq. 5: each
+            generator is a regression of its variable on its gated inputs, fitted by the
+            reconstruction error plus ``lambda_dependence`` times an adversarial measure
+            of the dependence between its residual and those inputs; see the module
+            docstring). ``generator_noise`` and ``noise_*`` apply to ``adversarial`` only.
+        reconstruction: ``residual`` objective: ``nll`` (negative log-likelihood of the
+            residual under a learned Gaussian mixture per variable, :class:`ResidualDensity`;
+            summed over the variables of a DAG with independent residuals it is the
+            negative log-likelihood of the data), ``log_mse`` (``log E[(X_j - f_j)^2]``,
+            the same with one Gaussian) or ``mse`` (eq. 5 as printed).
+        residual_components: Gaussians per variable in the ``nll`` residual density.
+        lambda_dependence: weight of the dependence term of the ``residual`` objective.
         discriminator: ``per_variable`` (one head per replaced variable) or ``joint``.
         discriminator_hidden: hidden units per layer of the discriminator (per head).
         discriminator_layers: hidden layers of the discriminator.
@@ -175,12 +196,17 @@ class SAMConfig:
     lr_gates: float = 0.01
     gate_optimizer: str = "adam"
     gate_warmup: float = 0.1
+    orientation: str = "independent"
     generator_hidden: int = 20
     generator_layers: int = 2
     generator_activation: str = "tanh"
     noise_dim: int = 1
     generator_noise: str = "joint"
     noise_hidden: int = 8
+    objective: str = "adversarial"
+    reconstruction: str = "nll"
+    residual_components: int = 5
+    lambda_dependence: float = 1.0
     discriminator: str = "per_variable"
     discriminator_hidden: int = 64
     discriminator_layers: int = 2
@@ -208,6 +234,7 @@ class SAMConfig:
             "noise_dim",
             "noise_hidden",
             "discriminator_hidden",
+            "residual_components",
         )
         for name in positive:
             if int(getattr(self, name)) < 1:
@@ -245,7 +272,7 @@ class SAMConfig:
         ):
             if not getattr(self, name) > 0:
                 raise DataError(where, f"causal.{name} must be > 0, got {getattr(self, name)}")
-        for name in ("lambda_sparsity", "dag_increase", "instance_noise"):
+        for name in ("lambda_sparsity", "dag_increase", "instance_noise", "lambda_dependence"):
             if getattr(self, name) < 0:
                 raise DataError(where, f"causal.{name} must be >= 0, got {getattr(self, name)}")
 
@@ -413,7 +440,8 @@ class GatedGenerators(nn.Module):
     ``theta[i, j]`` is the logit of the gate of variable ``i`` on the generator of variable
     ``j`` (edge ``i -> j``); the diagonal is masked out. ``noise="joint"`` feeds the noise
     into the generator MLP beside the gated inputs; ``noise="additive"`` adds the output of
-    a separate noise MLP (``noise_net``) to an MLP of the gated inputs alone.
+    a separate noise MLP (``noise_net``) to an MLP of the gated inputs alone; ``"none"``
+    makes each generator a deterministic regression (the ``residual`` objective).
     """
 
     def __init__(
@@ -426,26 +454,73 @@ class GatedGenerators(nn.Module):
         activation: str = "tanh",
         noise: str = "joint",
         noise_hidden: int = 8,
+        orientation: str = "independent",
+        residual_components: int = 0,
     ) -> None:
         super().__init__()
-        if noise not in CHOICES["generator_noise"]:
-            raise ValueError(f"noise must be one of {CHOICES['generator_noise']}, got {noise!r}")
+        if noise not in (*CHOICES["generator_noise"], "none"):
+            raise ValueError(
+                f"noise must be one of {[*CHOICES['generator_noise'], 'none']}, got {noise!r}"
+            )
+        if orientation not in CHOICES["orientation"]:
+            raise ValueError(
+                f"orientation must be one of {CHOICES['orientation']}, got {orientation!r}"
+            )
         self.n_vars = n_vars
         self.noise_dim = noise_dim
         self.noise = noise
         self.theta = nn.Parameter(torch.full((n_vars, n_vars), float(gate_init)))
+        # pairwise: only the upper triangle of omega is used, omega[j, i] = -omega[i, j]
+        self.omega = (
+            nn.Parameter(torch.zeros(n_vars, n_vars)) if orientation == "pairwise" else None
+        )
         self.register_buffer("offdiag", 1.0 - torch.eye(n_vars))
+        self.register_buffer("upper", torch.triu(torch.ones(n_vars, n_vars), diagonal=1))
         joint = noise == "joint"
         self.net = BatchedMLP(
             n_vars, n_vars + (noise_dim if joint else 0), hidden, layers, 1, activation
         )
         self.noise_net = (
-            None if joint else BatchedMLP(n_vars, noise_dim, noise_hidden, 1, 1, activation)
+            BatchedMLP(n_vars, noise_dim, noise_hidden, 1, 1, activation)
+            if noise == "additive"
+            else None
+        )
+        # the density of each regression's residual (the "nll" reconstruction)
+        self.residual_density = (
+            ResidualDensity(n_vars, residual_components) if residual_components > 0 else None
         )
 
+    def gate_parameters(self) -> list[nn.Parameter]:
+        """The gate logits (``theta``, and ``omega`` when pairwise), optimised apart from
+        the generator weights."""
+        return [self.theta] + ([] if self.omega is None else [self.omega])
+
+    def orientation_logits(self) -> torch.Tensor:
+        """Antisymmetric ``omega`` (d, d): ``omega[i, j] = -omega[j, i]`` (pairwise only)."""
+        upper = self.omega * self.upper
+        return upper - upper.T
+
+    def gate_log_probabilities(self) -> torch.Tensor:
+        """``log P`` (d, d); the diagonal is not masked."""
+        log_p = F.logsigmoid(self.theta)
+        if self.omega is not None:
+            log_p = log_p + F.logsigmoid(self.orientation_logits())
+        return log_p
+
     def gate_probabilities(self) -> torch.Tensor:
-        """``P[i, j] = sigmoid(theta[i, j])`` with a zero diagonal, shape (d, d)."""
-        return torch.sigmoid(self.theta) * self.offdiag
+        """``P[i, j]`` (``sigmoid(theta[i, j])``, times ``sigmoid(omega[i, j])`` when
+        pairwise) with a zero diagonal, shape (d, d)."""
+        if self.omega is None:
+            return torch.sigmoid(self.theta) * self.offdiag
+        return self.gate_log_probabilities().exp() * self.offdiag
+
+    def gate_logits(self) -> torch.Tensor:
+        """``logit(P)`` (d, d), the logits of the Bernoulli gates; the diagonal is not
+        masked."""
+        if self.omega is None:
+            return self.theta
+        log_p = self.gate_log_probabilities()
+        return log_p - torch.log1p(-log_p.exp().clamp(max=1.0 - 1e-7))
 
     def sample_gates(
         self, batch: int, estimator: str = "score", temperature: float = 1.0
@@ -458,7 +533,7 @@ class GatedGenerators(nn.Module):
         in (0, 1).
         """
         mask = self.offdiag.T.unsqueeze(1)  # (d, 1, d)
-        logits = self.theta.T.unsqueeze(1).expand(self.n_vars, batch, self.n_vars)
+        logits = self.gate_logits().T.unsqueeze(1).expand(self.n_vars, batch, self.n_vars)
         u = torch.rand(logits.shape)
         if estimator == "score":
             return (u < torch.sigmoid(logits.detach())).to(u.dtype) * mask
@@ -478,12 +553,37 @@ class GatedGenerators(nn.Module):
         Returns:
             ``X^``, shape (B, d): column ``j`` is generator ``j``'s output.
         """
-        noise = torch.randn(self.n_vars, x.shape[0], self.noise_dim, dtype=x.dtype)
         gated = x.unsqueeze(0) * gates  # (d, B, d)
-        if self.noise_net is None:
+        if self.noise == "none":  # a regression of each variable on its gated inputs
+            return self.net(gated).squeeze(-1).T
+        noise = torch.randn(self.n_vars, x.shape[0], self.noise_dim, dtype=x.dtype)
+        if self.noise == "joint":
             return self.net(torch.cat([gated, noise], dim=-1)).squeeze(-1).T
         # additive noise: the noise MLP never sees the parents
         return (self.net(gated) + self.noise_net(noise)).squeeze(-1).T
+
+
+class ResidualDensity(nn.Module):
+    """One Gaussian mixture per variable, the density of its residual (``nll``).
+
+    Parameters per variable ``j`` and component ``k``: weight logit, mean and log scale,
+    each of shape (d, K); the means start spread over [-1, 1] (standardised units).
+    """
+
+    def __init__(self, n_vars: int, n_components: int) -> None:
+        super().__init__()
+        start = torch.linspace(-1.0, 1.0, n_components) if n_components > 1 else torch.zeros(1)
+        self.weight_logits = nn.Parameter(torch.zeros(n_vars, n_components))
+        self.means = nn.Parameter(start.repeat(n_vars, 1))
+        self.log_scales = nn.Parameter(torch.full((n_vars, n_components), -0.5))
+
+    def log_prob(self, residual: torch.Tensor) -> torch.Tensor:
+        """Log density of each residual, shape (B, d) -> (d, B)."""
+        r = residual.T.unsqueeze(-1)  # (d, B, 1)
+        z = (r - self.means.unsqueeze(1)) / self.log_scales.exp().unsqueeze(1)
+        log_component = -0.5 * z.square() - self.log_scales.unsqueeze(1) - 0.5 * math.log(2 * math.pi)
+        log_weight = F.log_softmax(self.weight_logits, dim=-1).unsqueeze(1)
+        return torch.logsumexp(log_weight + log_component, dim=-1)
 
 
 class Discriminator(nn.Module):
@@ -515,11 +615,17 @@ class Discriminator(nn.Module):
         d, batch = self.n_vars, x.shape[0]
         if self.kind == "per_variable":
             real = self.net(x.unsqueeze(0).expand(d, batch, d)).squeeze(-1)
-            fake = self.net(mixed).squeeze(-1)
         else:
             real = self.net(x.unsqueeze(0)).squeeze(-1)
-            fake = self.net(mixed.reshape(1, d * batch, d)).reshape(d, batch)
-        return real, fake
+        return real, self.score(mixed)
+
+    def score(self, samples: torch.Tensor) -> torch.Tensor:
+        """Logits of ``d`` sets of samples, shape (d, B, d) -> (d, B); set ``j`` goes to
+        head ``j`` (``per_variable``) or all to the one head (``joint``)."""
+        d, batch, _ = samples.shape
+        if self.kind == "per_variable":
+            return self.net(samples).squeeze(-1)
+        return self.net(samples.reshape(1, d * batch, d)).reshape(d, batch)
 
 
 class TensorAdam(torch.optim.Optimizer):
@@ -575,6 +681,30 @@ def mixed_samples(x: torch.Tensor, generated: torch.Tensor) -> torch.Tensor:
     return x.unsqueeze(0) * (1.0 - eye) + generated.T.unsqueeze(-1) * eye
 
 
+def dependence_samples(
+    x: torch.Tensor, gates: torch.Tensor, residual: torch.Tensor
+) -> torch.Tensor:
+    """What the dependence discriminator of the ``residual`` objective sees.
+
+    Sample ``b`` of set ``j`` holds generator ``j``'s gated inputs ``gates[j, b] * x[b]``
+    with entry ``j`` (whose gate is always 0) replaced by the residual ``residual[b, j]``.
+    Passing ``x`` in a shuffled row order gives the same gate patterns and residuals with
+    the input values of other samples: samples from the product of the marginals, which
+    the discriminator must tell from the joint ones. The gate pattern stays with its own
+    residual, so a closed gate (a larger residual) is not mistaken for dependence.
+
+    Args:
+        x: input values, shape (B, d).
+        gates: shape (d, B, d), ``gates[j, b, i]`` gating variable ``i`` into generator ``j``.
+        residual: ``X_j - f_j``, shape (B, d).
+
+    Returns:
+        Shape (d, B, d).
+    """
+    eye = torch.eye(x.shape[1], dtype=x.dtype).unsqueeze(1)  # (d, 1, d)
+    return x.unsqueeze(0) * gates + residual.T.unsqueeze(-1) * eye
+
+
 def acyclicity(p: torch.Tensor, kind: str = "expm") -> torch.Tensor:
     """Acyclicity penalty of a non-negative (d, d) matrix: 0 iff its support is a DAG.
 
@@ -619,6 +749,87 @@ def gate_loss_differences(per_sample_loss: torch.Tensor, gates: torch.Tensor) ->
 # -- training ---------------------------------------------------------------------------
 
 
+def _adversarial_step(
+    generators: GatedGenerators,
+    discriminator: Discriminator,
+    opt_d: torch.optim.Optimizer,
+    batch: torch.Tensor,
+    gates: torch.Tensor,
+    instance_noise: float,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """SAM's adversarial fit: one discriminator update, then the generators' loss.
+
+    Returns:
+        ``(fit, per_sample, adversarial, discriminator_loss)``: the generators' loss to
+        minimise (with gradients), its per-sample terms of shape (d, B) for the score
+        estimator, the adversarial loss, and the discriminator's loss.
+    """
+    mixed = mixed_samples(batch, generators(batch, gates))  # (d, B, d)
+    # discriminator: observed -> 1, mixed -> 0 (each head, or the joint one)
+    opt_d.zero_grad(set_to_none=True)
+    real, fake = discriminator(
+        with_instance_noise(batch, instance_noise),
+        with_instance_noise(mixed.detach(), instance_noise),
+    )
+    loss_d = (F.softplus(-real).mean(1) + F.softplus(fake).mean(1)).sum()
+    loss_d.backward()
+    opt_d.step()
+    # generators: fool the discriminator
+    discriminator.requires_grad_(False)  # its gradients here would be discarded
+    fooled = discriminator.score(with_instance_noise(mixed, instance_noise))
+    discriminator.requires_grad_(True)
+    per_sample = F.softplus(-fooled)  # (d, B): non-saturating loss of generator j
+    adv = per_sample.mean(dim=1).sum()
+    return adv, per_sample, adv, loss_d
+
+
+def _residual_step(
+    generators: GatedGenerators,
+    discriminator: Discriminator,
+    opt_d: torch.optim.Optimizer,
+    batch: torch.Tensor,
+    gates: torch.Tensor,
+    cfg: SAMConfig,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The CPIDLM paper's eq. 5: reconstruction error plus the adversarially measured
+    dependence between each residual and its generator's gated inputs.
+
+    Returns:
+        As :func:`_adversarial_step`; ``adversarial`` is the dependence term.
+    """
+    residual = batch - generators(batch, gates)  # (B, d)
+    squared = residual.square().T  # (d, B)
+    mse = squared.mean(dim=1)
+    joint = dependence_samples(batch, gates, residual)
+    shuffled = dependence_samples(batch[torch.randperm(len(batch))], gates, residual)
+    # discriminator: joint -> 1, product of the marginals -> 0
+    opt_d.zero_grad(set_to_none=True)
+    logit_joint = discriminator.score(with_instance_noise(joint.detach(), cfg.instance_noise))
+    logit_product = discriminator.score(
+        with_instance_noise(shuffled.detach(), cfg.instance_noise)
+    )
+    loss_d = (F.softplus(-logit_joint).mean(1) + F.softplus(logit_product).mean(1)).sum()
+    loss_d.backward()
+    opt_d.step()
+    # generators: small residuals that the discriminator cannot tell from independent ones
+    discriminator.requires_grad_(False)
+    dependence = F.softplus(discriminator.score(with_instance_noise(joint, cfg.instance_noise)))
+    discriminator.requires_grad_(True)
+    if cfg.reconstruction == "nll":
+        per_sample_fit = -generators.residual_density.log_prob(residual)  # (d, B)
+        reconstruction = per_sample_fit.mean(dim=1).sum()
+    elif cfg.reconstruction == "log_mse":
+        reconstruction = mse.log().sum()
+        # d log(mse) = d mse / mse: the per-sample terms of the log are scaled squares
+        per_sample_fit = squared / mse.detach().unsqueeze(1)
+    else:
+        reconstruction = mse.sum()
+        per_sample_fit = squared
+    adv = dependence.mean(dim=1).sum()
+    fit = reconstruction + cfg.lambda_dependence * adv
+    return fit, per_sample_fit + cfg.lambda_dependence * dependence, adv, loss_d
+
+
 @dataclass
 class SAMRunTrace:
     """What one run did: final losses, the acyclicity of the averaged gates and, when
@@ -659,17 +870,22 @@ def train_sam_run(
             cfg.noise_dim,
             cfg.gate_init,
             cfg.generator_activation,
-            cfg.generator_noise,
+            "none" if cfg.objective == "residual" else cfg.generator_noise,
             cfg.noise_hidden,
+            cfg.orientation,
+            cfg.residual_components
+            if cfg.objective == "residual" and cfg.reconstruction == "nll"
+            else 0,
         )
         discriminator = Discriminator(
             d, cfg.discriminator_hidden, cfg.discriminator_layers, cfg.discriminator
         )
         betas = (0.5, 0.9)
-        generator_weights = [p for name, p in generators.named_parameters() if name != "theta"]
+        gate_ids = {id(p) for p in generators.gate_parameters()}
+        generator_weights = [p for p in generators.parameters() if id(p) not in gate_ids]
         opt_g = torch.optim.Adam(generator_weights, lr=cfg.lr_generator, betas=betas)
         gate_adam = torch.optim.Adam if cfg.gate_optimizer == "adam" else TensorAdam
-        opt_gates = gate_adam([generators.theta], lr=cfg.lr_gates, betas=betas)
+        opt_gates = gate_adam(generators.gate_parameters(), lr=cfg.lr_gates, betas=betas)
         opt_d = torch.optim.Adam(discriminator.parameters(), lr=cfg.lr_discriminator, betas=betas)
         gates_from = int(cfg.gate_warmup * cfg.train_steps)
         dag_from = int(cfg.dag_start * cfg.train_steps)
@@ -680,29 +896,18 @@ def train_sam_run(
         for step in range(cfg.train_steps):
             batch = samples[torch.randint(n, (batch_size,))]
             gates = generators.sample_gates(batch_size, cfg.gate_estimator, cfg.gate_temperature)
-            generated = generators(batch, gates)
-            mixed = mixed_samples(batch, generated)  # (d, B, d)
-
-            # discriminator: observed -> 1, mixed -> 0 (each head, or the joint one)
-            opt_d.zero_grad(set_to_none=True)
-            real, fake = discriminator(
-                with_instance_noise(batch, cfg.instance_noise),
-                with_instance_noise(mixed.detach(), cfg.instance_noise),
-            )
-            loss_d = (F.softplus(-real).mean(1) + F.softplus(fake).mean(1)).sum()
-            loss_d.backward()
-            opt_d.step()
-
-            # generators and gates: fool the discriminator with few edges and no cycle
+            if cfg.objective == "adversarial":
+                fit, per_sample, adv, loss_d = _adversarial_step(
+                    generators, discriminator, opt_d, batch, gates, cfg.instance_noise
+                )
+            else:
+                fit, per_sample, adv, loss_d = _residual_step(
+                    generators, discriminator, opt_d, batch, gates, cfg
+                )
             opt_g.zero_grad(set_to_none=True)
             opt_gates.zero_grad(set_to_none=True)
-            discriminator.requires_grad_(False)  # its gradients here would be discarded
-            _, fooled = discriminator(batch, with_instance_noise(mixed, cfg.instance_noise))
-            discriminator.requires_grad_(True)
-            per_sample = F.softplus(-fooled)  # (d, B): non-saturating loss of generator j
-            adv = per_sample.mean(dim=1).sum()
             p = generators.gate_probabilities()
-            loss_g = adv + cfg.lambda_sparsity * p.sum()
+            loss_g = fit + cfg.lambda_sparsity * p.sum()
             if cfg.gate_estimator == "score":
                 bounded = per_sample.detach()
                 if cfg.score_loss_clip is not None:
