@@ -2,12 +2,18 @@
 
     python benchmarks/sam_bivariate.py                            # config defaults, 2 runs
     python benchmarks/sam_bivariate.py --set generator_noise=additive --nruns 8
+    python benchmarks/sam_bivariate.py --benefits 0.5 --set objective=residual
 
 Each pair is ``y = w f(x) + s N`` with ``x ~ N(0, 1)``, ``f`` one of the mechanisms of
 ``cpidlm/causal/synthetic_dags.py``, ``w`` in [0.7, 1.5] and ``s`` in [0.3, 0.6]. The
 effect is the first column for every other seed, so the column order cannot help. A pair
 counts as oriented right when the forward strength exceeds the reverse one. Seeds 1000+
 are disjoint from the graph sets of ``benchmarks/sam_recovery.py``.
+
+``--benefits P`` does not learn gates: it holds every gate at probability ``P`` and
+prints how much each direction's gate lowers its generator's loss (nats;
+``cpidlm.causal.sam.gate_benefits``). The gate updates can only orient an edge right
+when the forward benefit is the larger one.
 """
 
 from __future__ import annotations
@@ -20,7 +26,7 @@ import numpy as np
 import yaml
 
 from cpidlm.causal.recovery import default_sam_config
-from cpidlm.causal.sam import fit_sam
+from cpidlm.causal.sam import fit_sam, gate_benefits
 from cpidlm.causal.synthetic_dags import MECHANISMS
 
 
@@ -40,22 +46,30 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--nruns", type=int, default=2)
     parser.add_argument("--seeds", type=int, nargs="+", default=[1000, 1001])
+    parser.add_argument("--benefits", type=float, default=None, metavar="P",
+                        help="print the gate benefits with all gates held at P instead")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a SAM setting of configs/causal/sam.yaml")
     args = parser.parse_args(argv)
     overrides = {k: yaml.safe_load(v) for k, _, v in (s.partition("=") for s in args.set)}
     cfg = default_sam_config({"n_samples": None, **overrides, "nruns": args.nruns})
-    print(f"SAM overrides: {overrides or 'none'}, nruns = {cfg.nruns}\n")
+    what = "nruns = " + str(cfg.nruns) if args.benefits is None else (
+        f"gate benefits (nats) with every gate held at P = {args.benefits}"
+    )
+    print(f"SAM overrides: {overrides or 'none'}, {what}\n")
     print("| mechanism | seed | forward | reverse | oriented right |")
     print("|---|---|---|---|---|")
     started, right = time.perf_counter(), []
     for kind in MECHANISMS:
         for seed in args.seeds:
             samples, cause_first = pair(kind, seed)
-            m = fit_sam(samples, ["a", "b"], cfg).matrix
+            if args.benefits is None:
+                m = fit_sam(samples, ["a", "b"], cfg).matrix
+            else:
+                m = gate_benefits(samples, cfg, args.benefits)
             forward, reverse = (m[0, 1], m[1, 0]) if cause_first else (m[1, 0], m[0, 1])
             right.append(forward > reverse)
-            print(f"| {kind} | {seed} | {forward:.2f} | {reverse:.2f} | {right[-1]} |", flush=True)
+            print(f"| {kind} | {seed} | {forward:.3f} | {reverse:.3f} | {right[-1]} |", flush=True)
     print(f"\nOriented right: {sum(right)} of {len(right)} "
           f"({time.perf_counter() - started:.0f} s)")
     return 0

@@ -78,11 +78,12 @@ generative model, not a conditional mean.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -156,7 +157,9 @@ class SAMConfig:
             summed over the variables of a DAG with independent residuals it is the
             negative log-likelihood of the data), ``log_mse`` (``log E[(X_j - f_j)^2]``,
             the same with one Gaussian) or ``mse`` (eq. 5 as printed).
-        residual_components: Gaussians per variable in the ``nll`` residual density.
+        residual_components: Gaussians per variable in the ``nll`` residual density; their
+            scales are at least ``instance_noise`` (a bound on the likelihood of an exact
+            relation, like the instance noise on the discriminator's inputs).
         lambda_dependence: weight of the dependence term of the ``residual`` objective.
         discriminator: ``per_variable`` (one head per replaced variable) or ``joint``.
         discriminator_hidden: hidden units per layer of the discriminator (per head).
@@ -456,6 +459,7 @@ class GatedGenerators(nn.Module):
         noise_hidden: int = 8,
         orientation: str = "independent",
         residual_components: int = 0,
+        residual_min_scale: float = 0.0,
     ) -> None:
         super().__init__()
         if noise not in (*CHOICES["generator_noise"], "none"):
@@ -487,7 +491,9 @@ class GatedGenerators(nn.Module):
         )
         # the density of each regression's residual (the "nll" reconstruction)
         self.residual_density = (
-            ResidualDensity(n_vars, residual_components) if residual_components > 0 else None
+            ResidualDensity(n_vars, residual_components, residual_min_scale)
+            if residual_components > 0
+            else None
         )
 
     def gate_parameters(self) -> list[nn.Parameter]:
@@ -567,11 +573,14 @@ class ResidualDensity(nn.Module):
     """One Gaussian mixture per variable, the density of its residual (``nll``).
 
     Parameters per variable ``j`` and component ``k``: weight logit, mean and log scale,
-    each of shape (d, K); the means start spread over [-1, 1] (standardised units).
+    each of shape (d, K); the means start spread over [-1, 1] (standardised units). Scales
+    are at least ``min_scale``: an exact relation (``dv = v_lead - v``) leaves a residual of
+    0, whose likelihood would otherwise grow without bound and keep a cycle open.
     """
 
-    def __init__(self, n_vars: int, n_components: int) -> None:
+    def __init__(self, n_vars: int, n_components: int, min_scale: float = 0.0) -> None:
         super().__init__()
+        self.log_min_scale = math.log(min_scale) if min_scale > 0 else -math.inf
         start = torch.linspace(-1.0, 1.0, n_components) if n_components > 1 else torch.zeros(1)
         self.weight_logits = nn.Parameter(torch.zeros(n_vars, n_components))
         self.means = nn.Parameter(start.repeat(n_vars, 1))
@@ -580,10 +589,16 @@ class ResidualDensity(nn.Module):
     def log_prob(self, residual: torch.Tensor) -> torch.Tensor:
         """Log density of each residual, shape (B, d) -> (d, B)."""
         r = residual.T.unsqueeze(-1)  # (d, B, 1)
-        z = (r - self.means.unsqueeze(1)) / self.log_scales.exp().unsqueeze(1)
-        log_component = -0.5 * z.square() - self.log_scales.unsqueeze(1) - 0.5 * math.log(2 * math.pi)
+        log_scales = self.log_scales.clamp(min=self.log_min_scale).unsqueeze(1)
+        z = (r - self.means.unsqueeze(1)) / log_scales.exp()
+        log_norm = log_scales + 0.5 * math.log(2 * math.pi)
+        log_component = -0.5 * z.square() - log_norm
         log_weight = F.log_softmax(self.weight_logits, dim=-1).unsqueeze(1)
         return torch.logsumexp(log_weight + log_component, dim=-1)
+
+    def forward(self, residual: torch.Tensor) -> torch.Tensor:
+        """Same as :meth:`log_prob`."""
+        return self.log_prob(residual)
 
 
 class Discriminator(nn.Module):
@@ -749,7 +764,7 @@ def gate_loss_differences(per_sample_loss: torch.Tensor, gates: torch.Tensor) ->
 # -- training ---------------------------------------------------------------------------
 
 
-def _adversarial_step(
+def adversarial_step(
     generators: GatedGenerators,
     discriminator: Discriminator,
     opt_d: torch.optim.Optimizer,
@@ -783,7 +798,7 @@ def _adversarial_step(
     return adv, per_sample, adv, loss_d
 
 
-def _residual_step(
+def residual_step(
     generators: GatedGenerators,
     discriminator: Discriminator,
     opt_d: torch.optim.Optimizer,
@@ -795,7 +810,7 @@ def _residual_step(
     dependence between each residual and its generator's gated inputs.
 
     Returns:
-        As :func:`_adversarial_step`; ``adversarial`` is the dependence term.
+        As :func:`adversarial_step`; ``adversarial`` is the dependence term.
     """
     residual = batch - generators(batch, gates)  # (B, d)
     squared = residual.square().T  # (d, B)
@@ -843,6 +858,107 @@ class SAMRunTrace:
     snapshots: dict[int, np.ndarray] = field(default_factory=dict)
 
 
+def build_sam(
+    d: int, cfg: SAMConfig
+) -> tuple[
+    GatedGenerators,
+    Discriminator,
+    torch.optim.Optimizer,
+    torch.optim.Optimizer,
+    torch.optim.Optimizer,
+]:
+    """Generators, discriminator and their optimisers (generator weights, gate logits,
+    discriminator) for ``d`` variables, initialised from torch's current random state."""
+    generators = GatedGenerators(
+        d,
+        cfg.generator_hidden,
+        cfg.generator_layers,
+        cfg.noise_dim,
+        cfg.gate_init,
+        cfg.generator_activation,
+        "none" if cfg.objective == "residual" else cfg.generator_noise,
+        cfg.noise_hidden,
+        cfg.orientation,
+        cfg.residual_components if cfg.objective == "residual" and cfg.reconstruction == "nll"
+        else 0,
+        cfg.instance_noise,  # the residual density's smallest scale, like the instance noise
+    )
+    discriminator = Discriminator(
+        d, cfg.discriminator_hidden, cfg.discriminator_layers, cfg.discriminator
+    )
+    betas = (0.5, 0.9)
+    gate_ids = {id(p) for p in generators.gate_parameters()}
+    generator_weights = [p for p in generators.parameters() if id(p) not in gate_ids]
+    opt_g = torch.optim.Adam(generator_weights, lr=cfg.lr_generator, betas=betas)
+    gate_adam = torch.optim.Adam if cfg.gate_optimizer == "adam" else TensorAdam
+    opt_gates = gate_adam(generators.gate_parameters(), lr=cfg.lr_gates, betas=betas)
+    opt_d = torch.optim.Adam(discriminator.parameters(), lr=cfg.lr_discriminator, betas=betas)
+    return generators, discriminator, opt_g, opt_gates, opt_d
+
+
+def fit_step(
+    generators: GatedGenerators,
+    discriminator: Discriminator,
+    opt_d: torch.optim.Optimizer,
+    batch: torch.Tensor,
+    gates: torch.Tensor,
+    cfg: SAMConfig,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """One discriminator update and the generators' loss, for ``cfg.objective``
+    (:func:`adversarial_step` or :func:`residual_step`)."""
+    if cfg.objective == "adversarial":
+        return adversarial_step(generators, discriminator, opt_d, batch, gates, cfg.instance_noise)
+    return residual_step(generators, discriminator, opt_d, batch, gates, cfg)
+
+
+def gate_benefits(
+    samples: np.ndarray, cfg: SAMConfig, probability: float = 0.5, seed: int = 0
+) -> np.ndarray:
+    """How much each gate lowers its generator's loss, with every gate held at one
+    probability (a diagnostic of what the gate updates see; ``benchmarks/sam_bivariate.py
+    --benefits``).
+
+    The generators and the discriminator train for ``cfg.train_steps`` with all gates
+    drawn at ``probability`` and never updated; over the last ``cfg.average_steps`` steps
+    the per-sample losses (clipped like the score estimator's) give
+    ``benefit[i, j] = E[loss_j | g_ij = 0] - E[loss_j | g_ij = 1]`` (nats).
+
+    Args:
+        samples: shape (n, d), standardised here when ``cfg.standardise``.
+        cfg: SAM settings (the gate settings are ignored).
+        probability: the fixed gate probability, in (0, 1).
+        seed: seeds initialisation, batches, gates and noise.
+
+    Returns:
+        Shape (d, d), indexed ``[i, j]`` like the adjacency; zero diagonal.
+    """
+    if not 0.0 < probability < 1.0:
+        raise ValueError(f"probability must be in (0, 1), got {probability}")
+    x = np.asarray(samples, dtype=np.float64)
+    x = torch.as_tensor(standardise(x) if cfg.standardise else x, dtype=torch.float32)
+    n, d = x.shape
+    fixed = dataclasses.replace(
+        cfg, gate_init=math.log(probability / (1 - probability)), orientation="independent"
+    )
+    total = torch.zeros(d, d)
+    with torch_settings(cfg), torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        generators, discriminator, opt_g, _, opt_d = build_sam(d, fixed)
+        for step in range(cfg.train_steps):
+            batch = x[torch.randint(n, (cfg.batch_size,))]
+            gates = generators.sample_gates(cfg.batch_size)
+            fit, per_sample, _, _ = fit_step(generators, discriminator, opt_d, batch, gates, fixed)
+            opt_g.zero_grad(set_to_none=True)
+            fit.backward()
+            opt_g.step()
+            if step >= cfg.train_steps - cfg.average_steps:
+                bounded = per_sample.detach()
+                if cfg.score_loss_clip is not None:
+                    bounded = bounded.clamp(max=cfg.score_loss_clip)
+                total -= gate_loss_differences(bounded, gates)
+    return (total / cfg.average_steps).numpy().astype(np.float64)
+
+
 def train_sam_run(
     samples: torch.Tensor, cfg: SAMConfig, seed: int, snapshot_every: int = 0
 ) -> tuple[np.ndarray, SAMRunTrace]:
@@ -863,30 +979,7 @@ def train_sam_run(
     batch_size = cfg.batch_size
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
-        generators = GatedGenerators(
-            d,
-            cfg.generator_hidden,
-            cfg.generator_layers,
-            cfg.noise_dim,
-            cfg.gate_init,
-            cfg.generator_activation,
-            "none" if cfg.objective == "residual" else cfg.generator_noise,
-            cfg.noise_hidden,
-            cfg.orientation,
-            cfg.residual_components
-            if cfg.objective == "residual" and cfg.reconstruction == "nll"
-            else 0,
-        )
-        discriminator = Discriminator(
-            d, cfg.discriminator_hidden, cfg.discriminator_layers, cfg.discriminator
-        )
-        betas = (0.5, 0.9)
-        gate_ids = {id(p) for p in generators.gate_parameters()}
-        generator_weights = [p for p in generators.parameters() if id(p) not in gate_ids]
-        opt_g = torch.optim.Adam(generator_weights, lr=cfg.lr_generator, betas=betas)
-        gate_adam = torch.optim.Adam if cfg.gate_optimizer == "adam" else TensorAdam
-        opt_gates = gate_adam(generators.gate_parameters(), lr=cfg.lr_gates, betas=betas)
-        opt_d = torch.optim.Adam(discriminator.parameters(), lr=cfg.lr_discriminator, betas=betas)
+        generators, discriminator, opt_g, opt_gates, opt_d = build_sam(d, cfg)
         gates_from = int(cfg.gate_warmup * cfg.train_steps)
         dag_from = int(cfg.dag_start * cfg.train_steps)
         average_from = cfg.train_steps - cfg.average_steps
@@ -896,14 +989,9 @@ def train_sam_run(
         for step in range(cfg.train_steps):
             batch = samples[torch.randint(n, (batch_size,))]
             gates = generators.sample_gates(batch_size, cfg.gate_estimator, cfg.gate_temperature)
-            if cfg.objective == "adversarial":
-                fit, per_sample, adv, loss_d = _adversarial_step(
-                    generators, discriminator, opt_d, batch, gates, cfg.instance_noise
-                )
-            else:
-                fit, per_sample, adv, loss_d = _residual_step(
-                    generators, discriminator, opt_d, batch, gates, cfg
-                )
+            fit, per_sample, adv, loss_d = fit_step(
+                generators, discriminator, opt_d, batch, gates, cfg
+            )
             opt_g.zero_grad(set_to_none=True)
             opt_gates.zero_grad(set_to_none=True)
             p = generators.gate_probabilities()
@@ -962,6 +1050,21 @@ class SAMResult:
     notes: list[str] = field(default_factory=list)
 
 
+@contextlib.contextmanager
+def torch_settings(cfg: SAMConfig) -> Iterator[None]:
+    """Deterministic algorithms and ``cfg.num_threads`` threads inside; restored after."""
+    previous = torch.are_deterministic_algorithms_enabled()
+    previous_threads = torch.get_num_threads()
+    torch.use_deterministic_algorithms(True)
+    if cfg.num_threads is not None:
+        torch.set_num_threads(cfg.num_threads)
+    try:
+        yield
+    finally:
+        torch.use_deterministic_algorithms(previous)
+        torch.set_num_threads(previous_threads)
+
+
 def subsample(samples: np.ndarray, n_samples: int | None, seed: int) -> np.ndarray:
     """A seeded random subset of at most ``n_samples`` rows, in their original order."""
     if n_samples is None or len(samples) <= n_samples:
@@ -1009,12 +1112,7 @@ def fit_sam(
     x = torch.as_tensor(standardise(samples) if cfg.standardise else samples, dtype=torch.float32)
     start = time.perf_counter()
     runs, traces = [], []
-    previous = torch.are_deterministic_algorithms_enabled()
-    previous_threads = torch.get_num_threads()
-    torch.use_deterministic_algorithms(True)
-    if cfg.num_threads is not None:
-        torch.set_num_threads(cfg.num_threads)
-    try:
+    with torch_settings(cfg):
         for k in range(cfg.nruns):
             adjacency, trace = train_sam_run(x, cfg, cfg.seed + k)
             log.info(
@@ -1028,9 +1126,6 @@ def fit_sam(
             )
             runs.append(adjacency)
             traces.append(trace)
-    finally:
-        torch.use_deterministic_algorithms(previous)
-        torch.set_num_threads(previous_threads)
     stacked = np.stack(runs)
     return SAMResult(
         names=names,

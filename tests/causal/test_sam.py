@@ -10,11 +10,14 @@ from cpidlm.causal.sam import (
     BatchedLinear,
     Discriminator,
     GatedGenerators,
+    ResidualDensity,
     SAMConfig,
     TensorAdam,
     acyclicity,
+    dependence_samples,
     exact_dependencies,
     fit_sam,
+    gate_benefits,
     gate_loss_differences,
     mixed_samples,
     subsample,
@@ -318,14 +321,18 @@ def test_config_file_defaults_equal_the_dataclass_defaults():
 
 
 @pytest.mark.slow
-def test_exact_linear_relation_still_gives_an_acyclic_graph():
-    # x2 = x0 - x1 exactly (like dv = v_lead - v): the discriminator could become
-    # arbitrarily confident; instance noise and the loss clip keep the DAG penalty effective
+@pytest.mark.parametrize(
+    "settings", [{}, {"objective": "residual", "orientation": "pairwise", "gate_init": 2.0}]
+)
+def test_exact_linear_relation_still_gives_an_acyclic_graph(settings):
+    # x2 = x0 - x1 exactly (like dv = v_lead - v): the discriminator (or the residual
+    # density) could become arbitrarily confident; instance noise, the residual density's
+    # smallest scale and the loss clip keep the DAG penalty effective
     rng = np.random.default_rng(0)
     x0 = rng.standard_normal(2000)
     x1 = np.tanh(2 * x0) + 0.4 * rng.standard_normal(2000)
     data = np.column_stack([x0, x1, x0 - x1])
-    cfg = SAMConfig(nruns=1, train_steps=2000, average_steps=500, n_samples=None)
+    cfg = SAMConfig(nruns=1, train_steps=2000, average_steps=500, n_samples=None, **settings)
     result = fit_sam(data, ("x0", "x1", "x2"), cfg)
     edges = result.matrix >= cfg.threshold
     assert float(acyclicity(torch.as_tensor(edges, dtype=torch.float64))) == 0.0, result.matrix
@@ -333,3 +340,144 @@ def test_exact_linear_relation_still_gives_an_acyclic_graph():
     linked = [edges[i, j] or edges[j, i] for i, j in ((0, 1), (0, 2), (1, 2))]
     assert sum(linked) >= 2, result.matrix
     assert len(result.notes) == 1
+
+
+# -- residual objective (CPIDLM eq. 5) and pairwise orientation --------------------------
+
+
+def test_pairwise_gates_share_one_probability_between_the_two_directions():
+    torch.manual_seed(0)
+    gen = GatedGenerators(4, 8, 1, 1, orientation="pairwise")
+    with torch.no_grad():
+        gen.theta.normal_(0.0, 3.0)
+        gen.omega.normal_(0.0, 3.0)
+    p = gen.gate_probabilities().detach()
+    omega = gen.orientation_logits().detach()
+    assert torch.equal(omega, -omega.T)
+    off = ~torch.eye(4, dtype=torch.bool)
+    assert torch.all((p + p.T)[off] <= 1.0 + 1e-6)
+    assert torch.all(torch.diag(p) == 0)
+    # the Bernoulli gates are drawn from the same probabilities
+    assert torch.allclose(torch.sigmoid(gen.gate_logits().detach())[off], p[off], atol=1e-6)
+    assert [t.shape for t in gen.gate_parameters()] == [(4, 4), (4, 4)]
+    assert len(GatedGenerators(4, 8, 1, 1).gate_parameters()) == 1
+
+
+def test_pairwise_orientation_moves_toward_the_gate_that_helps_more():
+    # score-estimator loss sum(P * diff) with diff = E[loss | open] - E[loss | closed]:
+    # gate 0 -> 1 lowers the loss by 0.8 nats, gate 1 -> 0 only by 0.5
+    gen = GatedGenerators(2, 8, 1, 1, gate_init=2.0, orientation="pairwise")
+    diff = torch.tensor([[0.0, -0.8], [-0.5, 0.0]])
+    (gen.gate_probabilities() * diff).sum().backward()
+    assert gen.omega.grad[0, 1] < 0  # a descent step raises omega[0, 1]: 0 -> 1 wins
+    # with equal benefits there is no pull either way
+    gen.omega.grad = None
+    (gen.gate_probabilities() * torch.tensor([[0.0, -0.6], [-0.6, 0.0]])).sum().backward()
+    assert abs(float(gen.omega.grad[0, 1])) < 1e-7
+
+
+def test_dependence_samples_put_the_residual_in_place_of_the_own_variable():
+    torch.manual_seed(1)
+    x = torch.randn(5, 3)
+    residual = torch.randn(5, 3)
+    gates = (torch.rand(3, 5, 3) < 0.5).float() * (1 - torch.eye(3)).unsqueeze(1)
+    joint = dependence_samples(x, gates, residual)
+    for j in range(3):
+        assert torch.equal(joint[j, :, j], residual[:, j])
+        others = [i for i in range(3) if i != j]
+        assert torch.equal(joint[j][:, others], (x * gates[j])[:, others])
+    # shuffled inputs keep every sample's gate pattern and residual
+    perm = torch.tensor([4, 0, 1, 2, 3])
+    shuffled = dependence_samples(x[perm], gates, residual)
+    eye = torch.eye(3, dtype=torch.bool).unsqueeze(1).expand(3, 5, 3)
+    assert torch.equal((shuffled != 0) & ~eye, (gates != 0) & (x[perm] != 0).unsqueeze(0))
+    assert torch.equal(shuffled[eye], joint[eye])
+
+
+def test_residual_density_is_a_normalised_mixture_and_one_component_is_a_gaussian():
+    torch.manual_seed(2)
+    density = ResidualDensity(2, 4)
+    with torch.no_grad():
+        density.means.normal_()
+        density.weight_logits.normal_()
+    grid = torch.linspace(-12, 12, 24001)
+    values = density.log_prob(grid.unsqueeze(1).expand(-1, 2)).exp()  # (2, N)
+    mass = torch.trapezoid(values, grid, dim=1)
+    assert torch.allclose(mass, torch.ones(2), atol=1e-4)
+    single = ResidualDensity(1, 1)
+    with torch.no_grad():
+        single.means.fill_(0.3)
+        single.log_scales.fill_(math.log(0.7))
+    r = torch.randn(50, 1)
+    expected = torch.distributions.Normal(0.3, 0.7).log_prob(r[:, 0])
+    assert torch.allclose(single.log_prob(r)[0], expected, atol=1e-5)
+    # a scale floor bounds the density of an exact (zero) residual
+    floored = ResidualDensity(1, 2, min_scale=0.05)
+    with torch.no_grad():
+        floored.means.zero_()
+        floored.log_scales.fill_(-20.0)
+    bound = -math.log(0.05) - 0.5 * math.log(2 * math.pi)
+    assert float(floored.log_prob(torch.zeros(1, 1)).detach()) == pytest.approx(bound, abs=1e-5)
+
+
+def test_residual_density_gradients_are_correct():
+    density = ResidualDensity(2, 3).double()
+    r = torch.randn(6, 2, dtype=torch.float64, requires_grad=True)
+    assert torch.autograd.gradcheck(lambda v: density.log_prob(v), (r,))
+    params = tuple(density.parameters())
+    assert torch.autograd.gradcheck(
+        lambda *ps: torch.func.functional_call(
+            density,
+            dict(zip(["weight_logits", "means", "log_scales"], ps, strict=True)),
+            (r.detach(),),
+        ),
+        params,
+    )
+
+
+def _sin_pair(n=2000, seed=5, cause_first=True):
+    rng = np.random.default_rng(seed)
+    x = rng.standard_normal(n)
+    y = 1.1 * np.sin(2 * x) + 0.4 * rng.standard_normal(n)
+    return np.column_stack([x, y] if cause_first else [y, x])
+
+
+@pytest.mark.parametrize("cause_first", [True, False])
+def test_residual_objective_with_pairwise_orientation_orients_a_sin_edge(cause_first):
+    # The adversarial objective orients tanh and sin edges backwards in most runs
+    # (benchmarks/sam_bivariate.py); the residual objective's likelihood and
+    # independence terms favour the causal direction.
+    cfg = SAMConfig(
+        nruns=1, n_samples=None, objective="residual", orientation="pairwise", gate_init=2.0
+    )
+    m = fit_sam(_sin_pair(cause_first=cause_first), ("a", "b"), cfg).matrix
+    forward, reverse = (m[0, 1], m[1, 0]) if cause_first else (m[1, 0], m[0, 1])
+    assert forward > 0.8 and reverse < 0.2, m
+
+
+def test_residual_objective_is_reproducible_and_validates_its_settings():
+    cfg = SAMConfig(**TINY, objective="residual", orientation="pairwise")
+    first = fit_sam(_data(), ("x0", "x1", "x2"), cfg).matrix
+    assert np.array_equal(first, fit_sam(_data(), ("x0", "x1", "x2"), cfg).matrix)
+    for reconstruction in ("log_mse", "mse"):
+        m = fit_sam(_data(), ("x0", "x1", "x2"), SAMConfig(**TINY, objective="residual",
+                    reconstruction=reconstruction)).matrix
+        assert np.all(np.isfinite(m)) and np.all(np.diag(m) == 0)
+    with pytest.raises(DataError, match="causal.objective must be one of"):
+        SAMConfig(objective="likelihood")
+    with pytest.raises(DataError, match="causal.residual_components must be >= 1"):
+        SAMConfig(residual_components=0)
+    with pytest.raises(DataError, match="causal.orientation must be one of"):
+        SAMConfig(orientation="symmetric")
+
+
+@pytest.mark.parametrize("objective", ["adversarial", "residual"])
+def test_gate_benefits_are_positive_between_dependent_variables_only(objective):
+    cfg = SAMConfig(**{**TINY, "train_steps": 400, "average_steps": 200}, objective=objective)
+    benefit = gate_benefits(_data(n=1000), cfg, probability=0.5)
+    assert benefit.shape == (3, 3) and np.all(np.diag(benefit) == 0)
+    assert benefit[0, 1] > 0.1 and benefit[1, 0] > 0.1, benefit  # x0 -> x1 (tanh)
+    independent = [benefit[0, 2], benefit[2, 0], benefit[1, 2], benefit[2, 1]]
+    assert max(abs(b) for b in independent) < 0.5 * min(benefit[0, 1], benefit[1, 0]), benefit
+    with pytest.raises(ValueError, match="probability must be in"):
+        gate_benefits(_data(), cfg, probability=1.0)
