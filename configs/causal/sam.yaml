@@ -1,9 +1,11 @@
 # Structural Agnostic Modeling (cpidlm/causal/sam.py; Kalainathan et al., JMLR 2022).
 # A[i, j] = strength of edge i -> j = mean gate probability over the last average_steps,
 # averaged over nruns runs seeded seed, seed + 1, ...
-# Defaults chosen on the "dev" graphs of benchmarks/sam_recovery.py (never per dataset);
-# generator_noise: additive did better on the "dev_extra" tuning graphs but not on the
-# held-out ones (see cpidlm/causal/sam.py), so joint stays.
+# Defaults chosen on the "dev" and "dev_extra" graphs of benchmarks/sam_recovery.py (never
+# per dataset) and judged once on the fresh "holdout" graphs: the residual objective
+# (CPIDLM eq. 5) with pairwise orientation and gates held for the first 30 % of the steps.
+# The causal models (configs/model/c*.yaml) pin the adversarial settings their published
+# runs were trained with. generator_noise applies to objective: adversarial only.
 name: sam
 nruns: 8
 seed: 0
@@ -15,13 +17,18 @@ lr_generator: 0.01
 lr_discriminator: 0.001
 lr_gates: 0.01
 gate_optimizer: adam      # adam (per entry) | tensor_adam (one scale for the gate matrix)
-gate_warmup: 0.1          # fraction of train_steps with the gates held at gate_init
+gate_warmup: 0.3          # fraction of train_steps with the gates held at gate_init
+orientation: pairwise     # independent (one logit per gate) | pairwise (i->j, j->i share one)
 generator_hidden: 20
 generator_layers: 2
 generator_activation: tanh  # tanh | leaky_relu | elu
 noise_dim: 1
 generator_noise: joint     # joint: noise is an MLP input | additive: f(parents) + n(noise)
 noise_hidden: 8           # hidden units of the noise MLP n (additive)
+objective: residual      # adversarial (SAM) | residual (CPIDLM eq. 5, see cpidlm/causal/sam.py)
+reconstruction: nll       # residual: nll (mixture density of the residual) | log_mse | mse
+residual_components: 5    # residual, nll: Gaussians per variable (scales >= instance_noise)
+lambda_dependence: 1.0    # residual: weight of the residual-input dependence term
 discriminator: per_variable # per_variable (one head per generated variable) | joint
 discriminator_hidden: 64
 discriminator_layers: 2
@@ -33,7 +40,7 @@ gate_estimator: score     # score | straight_through | relaxed (see cpidlm/causa
 score_loss_clip: 5.0      # nats (null: none); bounds a gate's benefit under the score estimator
 instance_noise: 0.05      # std of noise on the discriminator's inputs (standardised units)
 gate_temperature: 1.0     # Gumbel-sigmoid temperature (straight_through, relaxed)
-gate_init: 0.0            # initial gate logit: probability 0.5
+gate_init: 2.0            # initial gate logit (pairwise: P = sigmoid(2) / 2 = 0.44)
 threshold: 0.5            # fixed: edges are strengths >= threshold
 standardise: true
 num_threads: 1            # torch threads while training; null keeps the current setting

@@ -70,10 +70,35 @@ Model, for ``d`` standardised variables ``X_1 .. X_d``:
 Orientation everywhere in this package: ``A[i, j]`` is the strength of the edge
 ``i -> j`` (variable ``i`` is an input of the generator of variable ``j``).
 
-The CPIDLM paper writes SAM's objective as a squared reconstruction error plus a
-dependence term (its eq. 5). SAM itself, which the paper cites and which is implemented
-here, fits the generators adversarially: the noise input makes each ``f_j`` a conditional
-generative model, not a conditional mean.
+Two objectives (``objective``):
+
+- ``adversarial`` is SAM as published (JMLR 2022), described above: the noise input makes
+  each ``f_j`` a conditional generative model, and the discriminator compares mixed with
+  observed samples. Why it orients tanh and sin edges backwards: a closed gate replaces
+  ``X_j`` by a draw from its marginal, so the loss a gate saves measures the dependence
+  between ``X_j`` and its parent, which is symmetric; the two directions differ only by
+  how well each conditional generator happens to fit. ``gate_benefits`` (run by
+  ``benchmarks/sam_bivariate.py --benefits 0.5``) shows it: with every gate held at 0.5
+  the reverse gate saved more than the forward one on every tanh and sin pair.
+- ``residual`` is the CPIDLM paper's own statement of SAM's loss (its eq. 5): a
+  reconstruction error of each ``f_j`` plus ``lambda_dependence`` times the dependence
+  between the residual ``X_j - f_j(g_{.j} * X)`` and the inputs, measured adversarially.
+  Each generator is a regression (no noise input). The reconstruction term is by default
+  ``nll``, the negative log-likelihood of the residual under a learned Gaussian mixture
+  per variable (:class:`ResidualDensity`): in a DAG of additive-noise mechanisms the map
+  from the data to the residuals has a unit Jacobian, so the sum of these terms is the
+  negative log-likelihood of the data when the residuals are independent, and in the
+  anti-causal direction it is worse by the information the residual keeps about its
+  input (the identifiability of additive-noise models, Hoyer et al. 2008).
+  ``log_mse`` (one Gaussian) and ``mse`` (eq. 5 as printed) are simpler variants. The
+  dependence discriminator (:func:`dependence_samples`) tells each generator's gated
+  inputs with its own residual from the same with the input values of another sample.
+
+``orientation: pairwise`` gives the two directions of a pair one shared probability
+(``sigmoid(theta) * sigmoid(+-omega)``, as in ENCO, Lippe et al., ICLR 2022), so the
+gradient of ``omega`` is the difference of the two gates' benefits: the direction whose
+gate helps more takes the edge, instead of the one that happened to be more open when
+the acyclicity weight grew. Longer cycles are still removed by the acyclicity penalty.
 """
 
 from __future__ import annotations
@@ -198,15 +223,15 @@ class SAMConfig:
     lr_discriminator: float = 0.001
     lr_gates: float = 0.01
     gate_optimizer: str = "adam"
-    gate_warmup: float = 0.1
-    orientation: str = "independent"
+    gate_warmup: float = 0.3
+    orientation: str = "pairwise"
     generator_hidden: int = 20
     generator_layers: int = 2
     generator_activation: str = "tanh"
     noise_dim: int = 1
     generator_noise: str = "joint"
     noise_hidden: int = 8
-    objective: str = "adversarial"
+    objective: str = "residual"
     reconstruction: str = "nll"
     residual_components: int = 5
     lambda_dependence: float = 1.0
@@ -221,7 +246,7 @@ class SAMConfig:
     score_loss_clip: float | None = 5.0
     instance_noise: float = 0.05
     gate_temperature: float = 1.0
-    gate_init: float = 0.0
+    gate_init: float = 2.0
     threshold: float = 0.5
     standardise: bool = True
     num_threads: int | None = 1
