@@ -1,13 +1,15 @@
 """How well SAM recovers known non-linear DAGs: SHD, precision, recall, FDR and F1.
 
-    python benchmarks/sam_recovery.py                    # dev and test graphs, config defaults
-    python benchmarks/sam_recovery.py --graphs test --nruns 8
+    python benchmarks/sam_recovery.py                    # every graph set, config defaults
+    python benchmarks/sam_recovery.py --graphs holdout --nruns 8
     python benchmarks/sam_recovery.py --set lambda_sparsity=0.05 --set train_steps=4000
 
 Graphs: random DAGs of 5-8 variables with tanh / sin / square / cube mechanisms of the
 parents plus Gaussian noise, 2,000 samples each (``cpidlm/causal/synthetic_dags.py``).
-``dev`` graphs were used to choose the defaults of ``configs/causal/sam.yaml``; ``test``
-graphs were not. Edges are matrix entries >= the config's fixed ``threshold``.
+``dev`` and ``dev_extra`` graphs were used to choose the defaults of
+``configs/causal/sam.yaml``; ``holdout`` graphs were not (``test`` graphs judged earlier
+candidates; see ``cpidlm/causal/recovery.py``). Edges are matrix entries >= the config's
+fixed ``threshold``.
 Prints Markdown tables; ``--out`` also writes them (and the matrices as JSON).
 """
 
@@ -61,7 +63,10 @@ def main(argv: list[str] | None = None) -> int:
     results = {}
     for name in names:
         rows = run_recovery(GRAPH_SETS[name], cfg)
-        label = "held-out graphs (test)" if name == "test" else f"tuning graphs ({name})"
+        label = {
+            "holdout": "held-out graphs (holdout)",
+            "test": "earlier held-out graphs (test, seen by two earlier candidates)",
+        }.get(name, f"tuning graphs ({name})")
         table = format_table(rows, f"{label}, nruns = {cfg.nruns}, threshold = {cfg.threshold}")
         print(table + "\n", flush=True)
         blocks += [table, ""]

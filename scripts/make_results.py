@@ -213,18 +213,23 @@ def included_section(sec: Mapping[str, Any], parts: list[str]) -> str:
     for path in paths:
         text = path.read_text().replace("### ", "#### ")  # below this section's heading
         parts += [text.strip(), ""]
-    for fig in sec.get("figures", []):
-        parts += shown_figure(sec["id"], ROOT / fig)
+    figures = [ROOT / fig for fig in sec.get("figures", [])]
+    names = [fig.name for fig in figures]
+    for fig in figures:
+        # figures of the same name (causal_graph.png of two runs) keep their folder's name
+        label = fig.name if names.count(fig.name) == 1 else f"{fig.parent.name}_{fig.name}"
+        parts += shown_figure(sec["id"], fig, label)
     return "\n".join(parts)
 
 
-def shown_figure(section_id: str, path: Path) -> list[str]:
+def shown_figure(section_id: str, path: Path, label: str | None = None) -> list[str]:
     """A copy of ``path`` in the repo (so RESULTS.md shows it; the original stays where
-    the command wrote it) and its Markdown image line; nothing when it does not exist."""
+    the command wrote it), named ``<section_id>_<label>`` (label: the file name), and its
+    Markdown image line; nothing when it does not exist."""
     if not path.exists():
         return []
     FIGURES.mkdir(exist_ok=True)
-    copy = FIGURES / f"{section_id}_{path.name}"
+    copy = FIGURES / f"{section_id}_{label or path.name}"
     shutil.copyfile(path, copy)
     return [f"![{section_id} {path.name}]({copy.relative_to(ROOT)})", ""]
 

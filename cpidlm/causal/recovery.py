@@ -1,9 +1,11 @@
 """How well SAM recovers known non-linear DAGs (``benchmarks/sam_recovery.py``).
 
-Two fixed sets of random graphs (:mod:`cpidlm.causal.synthetic_dags`, 2,000 samples
-each): ``dev`` was used while choosing SAM's default hyperparameters, ``test`` was not
-(so its scores are the honest ones). The threshold is the fixed ``threshold`` of the
-config, the same for every graph.
+Fixed sets of random graphs (:mod:`cpidlm.causal.synthetic_dags`, 2,000 samples each):
+``dev`` and ``dev_extra`` were used while choosing SAM's default hyperparameters.
+``test`` was held out until two candidate settings had been judged on it; ``holdout``
+was fixed before any run on it and judges the settings chosen after that, so its scores
+are the honest ones. The threshold is the fixed ``threshold`` of the config, the same for
+every graph.
 """
 
 from __future__ import annotations

@@ -20,18 +20,21 @@ def test_sam_recovers_most_edges_of_three_nonlinear_dags_with_few_false_ones():
     means = summary(rows)
     table = format_table(rows, "slow test")
     # the benchmark target is 0.8 / 0.2; one run per graph is noisier, hence the margin.
-    # A SAM with broken gates or a broken adversarial fit scores recall ~0.35 here.
+    # A SAM with broken gates or a broken fit scores recall ~0.35 here.
     assert means["recall"] >= 0.7, table
     assert means["fdr"] <= 0.3, table
     assert all(r["shd"] <= 3 for r in rows), table
 
 
 def test_graph_sets_are_fixed_and_disjoint():
-    dev, extra, test = (set(GRAPH_SETS[k]) for k in ("dev", "dev_extra", "test"))
-    assert len(dev) == len(extra) == len(test) == 6
-    seeds = [s for k in ("dev", "dev_extra", "test") for _, s in GRAPH_SETS[k]]
+    names = ("dev", "dev_extra", "test", "holdout")
+    sets = [set(GRAPH_SETS[k]) for k in names]
+    assert [len(g) for g in sets] == [6, 6, 6, 6]
+    seeds = [s for k in names for _, s in GRAPH_SETS[k]]
     assert len(set(seeds)) == len(seeds)  # no graph is both tuned on and held out
-    assert {d for d, _ in dev | extra | test} == {5, 6, 7, 8}
+    assert {d for d, _ in set().union(*sets)} == {5, 6, 7, 8}
+    # the fresh held-out set has the shapes of the earlier one
+    assert [d for d, _ in GRAPH_SETS["holdout"]] == [d for d, _ in GRAPH_SETS["test"]]
 
 
 def test_table_reports_the_target_verdict():

@@ -322,7 +322,11 @@ def test_config_file_defaults_equal_the_dataclass_defaults():
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    "settings", [{}, {"objective": "residual", "orientation": "pairwise", "gate_init": 2.0}]
+    "settings",
+    [
+        {"objective": "adversarial", "orientation": "independent", "gate_init": 0.0},
+        {"objective": "residual", "orientation": "pairwise", "gate_init": 2.0},
+    ],
 )
 def test_exact_linear_relation_still_gives_an_acyclic_graph(settings):
     # x2 = x0 - x1 exactly (like dv = v_lead - v): the discriminator (or the residual

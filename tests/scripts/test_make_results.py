@@ -112,3 +112,25 @@ def test_benchmark_markdown_is_included_with_its_headings_nested(tmp_path):
     assert "## SAM\n\nwhy\n\nCommand: `python benchmarks/sam_recovery.py` (git abc)" in text
     assert "#### dev\n\n| a |" in text
     assert "## Missing\n\nNot run yet. Command:\n\n    c2" in text
+
+
+def test_figures_of_the_same_name_are_kept_apart(tmp_path, monkeypatch):
+    from scripts import make_results
+
+    monkeypatch.setattr(make_results, "ROOT", tmp_path)
+    monkeypatch.setattr(make_results, "FIGURES", tmp_path / "results")
+    for run, content in (("run_a", b"a"), ("run_b", b"b")):
+        (tmp_path / run).mkdir()
+        (tmp_path / run / "graph.png").write_bytes(content)
+        (tmp_path / run / "graph.md").write_text(f"### {run}\n")
+    sec = {
+        "id": "g",
+        "include": ["run_a/graph.md", "run_b/graph.md"],
+        "figures": ["run_a/graph.png", "run_b/graph.png"],
+        "command": "c",
+    }
+    text = make_results.included_section(sec, ["## G", ""])
+    assert "![g graph.png](results/g_run_a_graph.png)" in text
+    assert "![g graph.png](results/g_run_b_graph.png)" in text
+    assert (tmp_path / "results" / "g_run_a_graph.png").read_bytes() == b"a"
+    assert (tmp_path / "results" / "g_run_b_graph.png").read_bytes() == b"b"
