@@ -93,24 +93,37 @@ sections:
       "gate bound k_max 1.0 (model.net.gate.k_max=1.0)": multirun/attempts/cpidlm_kmax1_seed0
       "lr 1e-3, 12 epochs, patience 4": multirun/attempts/cpidlm_lr1e-3_e12_seed0
   - id: sam_ngsim
-    title: "SAM causal graph of the NGSIM I-80 platoons' training split (the CGAT prior of every causal model above)"
+    title: "SAM causal graph of the NGSIM I-80 platoons' training split (the CGAT prior of the causal models)"
     about: >-
-      Default settings (`configs/causal/sam.yaml`, joint-noise generators): this is the graph
-      the causal models of the tables were trained with. Below it, the same command with
-      additive-noise generators (not the default; see the recovery benchmark).
+      First the default settings (`configs/causal/sam.yaml`: the residual objective of the
+      CPIDLM paper's eq. 5 with pairwise orientation). Then the adversarial SAM graph: this is
+      the graph the causal models of the tables above were trained with, and their configs
+      (`configs/model/c*.yaml`) pin its settings. Last, the adversarial SAM with additive-noise
+      generators. v_lead, v and dv are exactly related (dv = v_lead - v), so the edges among
+      them are not identifiable from the data alone.
     command: python -m cpidlm.causal.discover data=ngsim_i80_platoons
-    include: [results/causal/ngsim_sam_joint/causal_graph.md, results/causal/ngsim_sam_additive/causal_graph.md]
-    figures: [results/causal/ngsim_sam_joint/causal_graph.png]
+    include:
+      - results/causal/ngsim_sam_residual/causal_graph.md
+      - results/causal/ngsim_sam_joint/causal_graph.md
+      - results/causal/ngsim_sam_additive/causal_graph.md
+    figures: [results/causal/ngsim_sam_residual/causal_graph.png, results/causal/ngsim_sam_joint/causal_graph.png]
   - id: sam_recovery
     title: "SAM on known non-linear DAGs (2,000 samples per graph, 5-8 variables)"
     about: >-
-      Settings were chosen on the tuning graphs (`dev`, `dev_extra`); `test` graphs are held
-      out. Default (joint-noise) generators first, then additive-noise generators, which did
-      better on the tuning graphs and worse on the held-out ones. Both were run with the SAM
-      code of revision 23c9811 (the additive tables from working trees of the same session whose
-      additive-noise code is the code of that commit). Target of issue 4: mean recall >= 80 %, mean FDR <= 20 %.
-    command: python benchmarks/sam_recovery.py --out results/causal/sam_recovery_joint
+      Target of issue 4: mean recall >= 80 %, mean FDR <= 20 %. Settings were chosen on the
+      tuning graphs (`dev`, `dev_extra`). `holdout` was fixed (revision 238613b) before any run
+      on it and run once, with the final defaults; `test` had already judged two earlier
+      candidates. First the default settings (residual objective, pairwise orientation,
+      gates held for the first 30 % of the steps) on dev (run with the same settings as
+      `--set` overrides before they became the defaults), dev_extra, holdout and test. Then
+      the adversarial SAM of the previous session (joint-noise generators, revision 23c9811),
+      then its additive-noise variant.
+    command: python benchmarks/sam_recovery.py --graphs holdout
     include:
+      - results/causal/sam_recovery_residual_dev.md
+      - results/causal/sam_recovery_residual_dev_extra.md
+      - results/causal/sam_recovery_residual_holdout.md
+      - results/causal/sam_recovery_residual_test.md
       - results/causal/sam_recovery_joint/sam_recovery.md
       - results/causal/sam_recovery_additive_dev.md
       - results/causal/sam_recovery_additive_dev_extra.md

@@ -1,4 +1,4 @@
-"""Structural Agnostic Modeling (SAM): adversarial learning of a causal graph.
+"""Structural Agnostic Modeling (SAM): learning a causal graph with gated generators.
 
 Own PyTorch implementation of Kalainathan, Goudet, Guyon, Lopez-Paz and Sebag,
 "Structural Agnostic Modeling: Adversarial Learning of Causal Graphs" (JMLR 2022), as used
@@ -23,7 +23,8 @@ Model, for ``d`` standardised variables ``X_1 .. X_d``:
   with ``benchmarks/sam_recovery.py`` (nruns 8, threshold 0.5), mean recall / false-edge
   share: 12 tuning graphs 78 % / 21 % (joint) against 80 % / 17 % (additive); 6 held-out
   graphs 67 % / 30 % (joint) against 64 % / 34 % (additive). The gain did not carry over
-  to the held-out graphs, so ``joint`` stays the default. On bivariate pairs ``x -> y``
+  to the held-out graphs, so ``joint`` stays the adversarial objective's default. On
+  bivariate pairs ``x -> y``
   (two per mechanism, two runs each) both generators orient all four square and cube
   pairs right but at most one of the four tanh and sin pairs: saturating and periodic
   mechanisms are where the orientation errors come from.
@@ -99,6 +100,14 @@ Two objectives (``objective``):
 gradient of ``omega`` is the difference of the two gates' benefits: the direction whose
 gate helps more takes the edge, instead of the one that happened to be more open when
 the acyclicity weight grew. Longer cycles are still removed by the acyclicity penalty.
+
+Defaults (``configs/causal/sam.yaml``): ``residual`` with ``nll``, ``pairwise``, gates
+held for the first 30 % of the steps (``gate_warmup``: until then the regressions of
+steep mechanisms such as ``x^3`` are not yet fitted and the reverse direction looks
+better). ``benchmarks/sam_recovery.py`` (nruns 8, threshold 0.5), mean recall / false-edge
+share: dev 93 % / 7 %, dev_extra 89 % / 12 %, and 95 % / 7 % on the fresh held-out graphs
+(``holdout``, run once), against 67 % / 30 % for the adversarial objective on the earlier
+held-out graphs. With ``gate_warmup`` 0.1 the dev graphs gave 74 % / 27 %.
 """
 
 from __future__ import annotations
