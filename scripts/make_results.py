@@ -231,7 +231,7 @@ def shown_figure(section_id: str, path: Path, label: str | None = None) -> list[
     FIGURES.mkdir(exist_ok=True)
     copy = FIGURES / f"{section_id}_{label or path.name}"
     shutil.copyfile(path, copy)
-    return [f"![{section_id} {path.name}]({copy.relative_to(ROOT)})", ""]
+    return [f"![{section_id} {label or path.name}]({copy.relative_to(ROOT)})", ""]
 
 
 def section(sec: Mapping[str, Any]) -> str:

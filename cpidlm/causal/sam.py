@@ -102,12 +102,14 @@ gate helps more takes the edge, instead of the one that happened to be more open
 the acyclicity weight grew. Longer cycles are still removed by the acyclicity penalty.
 
 Defaults (``configs/causal/sam.yaml``): ``residual`` with ``nll``, ``pairwise``, gates
-held for the first 30 % of the steps (``gate_warmup``: until then the regressions of
-steep mechanisms such as ``x^3`` are not yet fitted and the reverse direction looks
-better). ``benchmarks/sam_recovery.py`` (nruns 8, threshold 0.5), mean recall / false-edge
-share: dev 93 % / 7 %, dev_extra 89 % / 12 %, and 95 % / 7 % on the fresh held-out graphs
-(``holdout``, run once), against 67 % / 30 % for the adversarial objective on the earlier
-held-out graphs. With ``gate_warmup`` 0.1 the dev graphs gave 74 % / 27 %.
+held for the first 30 % of the steps (``gate_warmup``; with 0.1, edges of steep
+mechanisms such as ``x^3`` were reversed inside graphs, plausibly because their
+regressions were not yet fitted when the orientations were decided).
+``benchmarks/sam_recovery.py`` (nruns 8, threshold 0.5), mean recall / false-edge share:
+dev 93 % / 7 %, dev_extra 89 % / 12 %, and 95 % / 7 % on the fresh held-out graphs
+(``holdout``, run once); 92 % / 8 % on the earlier held-out graphs (``test``), where the
+adversarial objective gave 67 % / 30 %. With ``gate_warmup`` 0.1 the dev graphs gave
+74 % / 27 %.
 """
 
 from __future__ import annotations

@@ -130,7 +130,7 @@ def test_figures_of_the_same_name_are_kept_apart(tmp_path, monkeypatch):
         "command": "c",
     }
     text = make_results.included_section(sec, ["## G", ""])
-    assert "![g graph.png](results/g_run_a_graph.png)" in text
-    assert "![g graph.png](results/g_run_b_graph.png)" in text
+    assert "![g run_a_graph.png](results/g_run_a_graph.png)" in text
+    assert "![g run_b_graph.png](results/g_run_b_graph.png)" in text
     assert (tmp_path / "results" / "g_run_a_graph.png").read_bytes() == b"a"
     assert (tmp_path / "results" / "g_run_b_graph.png").read_bytes() == b"b"
