@@ -797,6 +797,17 @@ def gate_loss_differences(per_sample_loss: torch.Tensor, gates: torch.Tensor) ->
     return torch.where(both, mean_open - mean_closed, torch.zeros_like(mean_open)).T
 
 
+def clipped_loss_differences(
+    per_sample_loss: torch.Tensor, gates: torch.Tensor, clip: float | None
+) -> torch.Tensor:
+    """:func:`gate_loss_differences` of the detached losses clipped at ``clip`` (nats;
+    None: no clip), as the ``score`` estimator compares them; shape (d_in, d_gen)."""
+    bounded = per_sample_loss.detach()
+    if clip is not None:
+        bounded = bounded.clamp(max=clip)
+    return gate_loss_differences(bounded, gates)
+
+
 # -- training ---------------------------------------------------------------------------
 
 
@@ -988,10 +999,7 @@ def gate_benefits(
             fit.backward()
             opt_g.step()
             if step >= cfg.train_steps - cfg.average_steps:
-                bounded = per_sample.detach()
-                if cfg.score_loss_clip is not None:
-                    bounded = bounded.clamp(max=cfg.score_loss_clip)
-                total -= gate_loss_differences(bounded, gates)
+                total -= clipped_loss_differences(per_sample, gates, cfg.score_loss_clip)
     return (total / cfg.average_steps).numpy().astype(np.float64)
 
 
@@ -1033,10 +1041,7 @@ def train_sam_run(
             p = generators.gate_probabilities()
             loss_g = fit + cfg.lambda_sparsity * p.sum()
             if cfg.gate_estimator == "score":
-                bounded = per_sample.detach()
-                if cfg.score_loss_clip is not None:
-                    bounded = bounded.clamp(max=cfg.score_loss_clip)
-                diff = gate_loss_differences(bounded, gates)
+                diff = clipped_loss_differences(per_sample, gates, cfg.score_loss_clip)
                 loss_g = loss_g + (p * diff).sum()
             if step >= dag_from and cfg.dag_penalty != "none":
                 mu = cfg.dag_increase * (step - dag_from + 1)
