@@ -29,16 +29,19 @@ from cpidlm.data.cache import (
 from cpidlm.data.errors import DataError
 from cpidlm.data.interchange import read_interchange, write_interchange
 from cpidlm.data.platoon import Platoon
-from cpidlm.data.report import LoadResult
+from cpidlm.data.report import LoadReport, LoadResult
 from cpidlm.data.splits import (
     SPLITS,
     check_disjoint,
+    read_split_file,
     save_split,
+    split_by_file,
     split_by_time,
     split_platoons,
     vehicle_groups,
 )
 from cpidlm.data.windows import Normalizer, WindowSet, make_windows
+from cpidlm.entrypoints import CONFIG_DIR
 
 log = logging.getLogger(__name__)
 
@@ -145,7 +148,19 @@ def _json_meta(meta: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _split(platoons: list[Platoon], split_cfg: Mapping[str, Any]) -> dict[str, list[Platoon]]:
+def split_file_path(split_cfg: Mapping[str, Any]) -> Path:
+    """``data.split.path`` of ``method: file``; a relative path is taken from the repository
+    root (where ``data/splits/`` lives), not from the working directory."""
+    if not split_cfg.get("path"):
+        raise DataError("data.split", "method 'file' needs data.split.path, a split JSON file")
+    path = Path(str(split_cfg["path"]))
+    return path if path.is_absolute() else CONFIG_DIR.parent / path
+
+
+def _split(
+    platoons: list[Platoon], split_cfg: Mapping[str, Any], report: LoadReport
+) -> dict[str, list[Platoon]]:
+    """Platoons per split by ``data.split.method``; what a method drops goes to ``report``."""
     method = split_cfg.get("method", "groups")
     if method == "groups":
         return split_platoons(
@@ -156,6 +171,18 @@ def _split(platoons: list[Platoon], split_cfg: Mapping[str, Any]) -> dict[str, l
         )
     if method == "all_test":
         return {"train": [], "val": [], "test": list(platoons)}
+    if method == "file":
+        # {path: data/splits/<name>.json, val_fraction: 0.2, seed: 0, weight: steps}
+        path = split_file_path(split_cfg)
+        return split_by_file(
+            platoons,
+            read_split_file(path),
+            val_fraction=float(split_cfg.get("val_fraction", 0.2)),
+            seed=int(split_cfg.get("seed", 0)),
+            weight=split_cfg.get("weight", "groups"),
+            where=path.name,
+            report=report,
+        )
     if method == "time":
         return split_by_time(platoons, tuple(split_cfg.get("fractions", (0.6, 0.2, 0.2))))
     if method == "meta":
@@ -172,7 +199,7 @@ def _split(platoons: list[Platoon], split_cfg: Mapping[str, Any]) -> dict[str, l
         check_disjoint(out)
         return out
     raise ValueError(
-        f"data.split.method must be 'groups', 'time', 'meta' or 'all_test', got {method!r}"
+        f"data.split.method must be 'groups', 'time', 'meta', 'file' or 'all_test', got {method!r}"
     )
 
 
@@ -231,6 +258,10 @@ def prepare_data(
     shaping = {"loader": loader_cfg, "split": split_cfg}
     if fraction != 1.0:  # the key of full-data entries stays as it was
         shaping["train_fraction"] = fraction
+    if split_cfg.get("method") == "file":  # the listed names, not only the file's path
+        split_path = split_file_path(split_cfg)
+        read_split_file(split_path)  # a missing or malformed file fails before any reading
+        shaping["split_file"] = fingerprint_files([split_path])
     fp = combine(_source_fingerprint(loader_cfg), fingerprint_config(shaping))
     entry = Path(cache_root) / f"{name}-{fp}" if cache_root else None
     cached = _read_cache_entry(entry) if entry is not None else None
@@ -257,7 +288,7 @@ def prepare_data(
             name,
             "the loader returned no platoons; see the report: " + "; ".join(result.report.lines()),
         )
-    splits = _split(result.platoons, split_cfg)
+    splits = _split(result.platoons, split_cfg, result.report)
     report = result.report.lines()
     if fraction != 1.0:
         n_train = len(splits["train"])

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Literal
 
@@ -17,6 +17,7 @@ import numpy as np
 
 from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
+from cpidlm.data.report import LoadReport
 
 SPLITS: tuple[str, ...] = ("train", "val", "test")
 Weight = Literal["groups", "platoons", "steps"]
@@ -180,3 +181,111 @@ def split_by_time(
             out[name].append(block)
     check_disjoint(out)
     return out
+
+
+# -- a split listed in a file ----------------------------------------------------------
+LISTED_SPLITS: tuple[str, ...] = ("train", "test")
+
+
+def _platoon_name(name: str) -> str:
+    """A listed name as a platoon id: the file name without ``.csv``."""
+    return name[: -len(".csv")] if name.endswith(".csv") else name
+
+
+def read_split_file(path: str | Path) -> dict[str, list[str]]:
+    """The ``train`` and ``test`` platoon names of a split file, as platoon ids.
+
+    The file is a JSON object whose ``train`` and ``test`` entries are lists of platoon
+    names (file names with or without ``.csv``; other entries, e.g. a description, are
+    ignored), as in ``data/splits/ngsim-i80-platoons-peer.json``.
+
+    Returns:
+        ``{"train": [ids], "test": [ids]}`` in the file's order; a missing file, invalid
+        JSON, a missing or empty list, or a name listed twice raises :class:`DataError`.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise DataError(
+            path,
+            "split file not found (a relative data.split.path is taken from the repository root)",
+        )
+    try:
+        doc = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise DataError(path, f"split file is not valid JSON ({err})") from None
+    lists = {name: doc.get(name) if isinstance(doc, dict) else None for name in LISTED_SPLITS}
+    for name, names in lists.items():
+        if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+            raise DataError(path, f"split file needs {name!r}: a list of platoon file names")
+        if not names:
+            raise DataError(path, f"split file lists no {name} platoons: the split is empty")
+    listed = {name: [_platoon_name(n) for n in names] for name, names in lists.items()}
+    seen: dict[str, str] = {}
+    for name, ids in listed.items():
+        for pid in ids:
+            if pid in seen:
+                raise DataError(path, f"platoon {pid} is listed twice ({seen[pid]} and {name})")
+            seen[pid] = name
+    return listed
+
+
+def split_by_file(
+    platoons: Sequence[Platoon],
+    listed: Mapping[str, Sequence[str]],
+    val_fraction: float = 0.2,
+    seed: int = 0,
+    weight: Weight = "groups",
+    where: object = "data.split.path",
+    report: LoadReport | None = None,
+) -> dict[str, list[Platoon]]:
+    """Split platoons as a file lists them, with validation carved out of its training list.
+
+    The ``test`` platoons go to ``test`` as listed. Validation takes ``val_fraction`` of
+    the listed ``train`` platoons in whole groups of shared vehicles
+    (:func:`split_platoons` with fractions ``(1 - val_fraction, val_fraction, 0)``,
+    ``seed``, ``weight``); the rest are ``train``. Platoons in neither list are dropped,
+    and the count is recorded in ``report``.
+
+    Args:
+        platoons: the loaded platoons, matched by ``platoon_id``.
+        listed: ``{"train": [ids], "test": [ids]}``, see :func:`read_split_file`.
+        val_fraction: share of the training list for validation, in (0, 1).
+        where: the split file, for messages.
+
+    Returns:
+        ``{"train": [...], "val": [...], "test": [...]}``; a listed name not in the data,
+        an empty split or a vehicle in two splits raises :class:`DataError`.
+    """
+    if not 0 < val_fraction < 1:
+        raise DataError(where, f"data.split.val_fraction must be in (0, 1), got {val_fraction}")
+    by_id = {p.platoon_id: p for p in platoons}
+    for name in LISTED_SPLITS:
+        missing = [pid for pid in listed[name] if pid not in by_id]
+        if missing:
+            raise DataError(
+                where,
+                f"{name} platoon {missing[0]} is not in the data ({len(missing)} listed names "
+                "missing): other data, or dropped by the reader (see its report)?",
+            )
+    train = [by_id[pid] for pid in listed["train"]]
+    test = [by_id[pid] for pid in listed["test"]]
+    check_disjoint({"train": train, "test": test})
+    split = split_platoons(train, (1 - val_fraction, val_fraction, 0.0), seed, weight)
+    split["test"] = test
+    for name, items in split.items():
+        if not items:
+            raise DataError(
+                where,
+                f"split {name} is empty: the {len(train)} listed training platoons form too "
+                f"few vehicle groups for val_fraction {val_fraction}",
+            )
+    check_disjoint(split)
+    n_unlisted = len(platoons) - sum(len(listed[name]) for name in LISTED_SPLITS)
+    if report is not None:
+        report.drop("platoons", n_unlisted, f"in neither the train nor the test list of {where}")
+        report.note(
+            f"split of {where}: {len(split['train'])} train, {len(split['val'])} validation "
+            f"(whole vehicle groups of the {len(train)} listed for training, seed {seed}), "
+            f"{len(split['test'])} test platoons"
+        )
+    return split

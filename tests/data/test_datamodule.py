@@ -1,3 +1,5 @@
+import json
+
 import numpy as np
 import pytest
 
@@ -123,3 +125,49 @@ def test_an_incomplete_cache_entry_is_rebuilt(tmp_path):
     data = prepare_data(SYNTH, cache_root=tmp_path)
     assert "no-such-platoon" not in [p.platoon_id for p in data.splits["test"]]
     assert "no-such-platoon" not in json.loads((entry / "meta.json").read_text())["split"]["test"]
+
+
+def _listed_synthetic(tmp_path, train=range(6), test=range(8, 10)):
+    """SYNTH with a split file listing, by index into the sorted platoon ids, ``train``
+    (names as ids) and ``test`` (names as file names); returns the config and the ids."""
+    names = sorted(p.platoon_id for items in prepare_data(SYNTH).splits.values() for p in items)
+    path = tmp_path / "listed.json"
+    path.write_text(
+        json.dumps({"train": [names[k] for k in train], "test": [names[k] + ".csv" for k in test]})
+    )
+    split = {"method": "file", "path": str(path), "val_fraction": 0.2, "seed": 0}
+    return {**SYNTH, "split": split}, names
+
+
+def test_file_split_keeps_the_listed_platoons_and_reports_the_rest(tmp_path):
+    cfg, names = _listed_synthetic(tmp_path)
+    data = prepare_data(cfg, cache_root=tmp_path / "cache")
+    ids = {s: [p.platoon_id for p in items] for s, items in data.splits.items()}
+    assert ids["test"] == names[8:10]
+    assert sorted(ids["train"] + ids["val"]) == names[:6]
+    assert len(ids["val"]) > 0 and len(ids["train"]) > len(ids["val"])
+    line = "2 platoons dropped: in neither the train nor the test list of listed.json"
+    assert line in data.report
+    cached = prepare_data(cfg, cache_root=tmp_path / "cache")  # a cache hit
+    assert {s: [p.platoon_id for p in items] for s, items in cached.splits.items()} == ids
+    assert line in cached.report
+
+
+def test_file_split_content_enters_the_cache_key(tmp_path):
+    cfg, _ = _listed_synthetic(tmp_path, test=range(8, 10))
+    first = prepare_data(cfg, cache_root=tmp_path / "cache")
+    _listed_synthetic(tmp_path, test=range(7, 10))  # same path, other list
+    second = prepare_data(cfg, cache_root=tmp_path / "cache")
+    assert len(list((tmp_path / "cache").iterdir())) == 2
+    assert len(second.splits["test"]) == len(first.splits["test"]) + 1
+
+
+def test_file_split_relative_path_is_taken_from_the_repository_root(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    cfg = {**SYNTH, "split": {"method": "file", "path": "data/splits/ngsim-i80-platoons-peer.json"}}
+    # the shipped file is found from any working directory; synthetic platoons are not in it
+    with pytest.raises(DataError, match="ngsim-i80-platoons-peer.json: train platoon "):
+        prepare_data(cfg)
+    cfg["split"]["path"] = "data/splits/absent.json"
+    with pytest.raises(DataError, match="absent.json: split file not found"):
+        prepare_data(cfg, cache_root=tmp_path / "cache")

@@ -1,16 +1,23 @@
+import json
+
 import numpy as np
 import pytest
 
 from cpidlm.data.errors import DataError
-from cpidlm.data.readers import read_wide_platoons
+from cpidlm.data.readers import read_wide_platoon_file, read_wide_platoons
+from cpidlm.data.report import LoadReport
 from cpidlm.data.splits import (
     check_disjoint,
     load_split,
+    read_split_file,
     save_split,
+    split_by_file,
     split_platoons,
     vehicle_groups,
 )
-from tests.conftest import make_platoon, require_folder
+from tests.conftest import REPO, make_platoon, require_folder
+
+PEER_SPLIT = REPO / "data" / "splits" / "ngsim-i80-platoons-peer.json"
 
 
 def _chain(n=30):
@@ -101,3 +108,88 @@ def test_time_split_refuses_a_platoon_too_short_to_split():
 
     with pytest.raises(DataError, match="too few to split by time"):
         split_by_time([make_platoon(2, steps=2)], (0.6, 0.2, 0.2))
+
+
+# -- split listed in a file ------------------------------------------------------------
+def _write_split(path, **lists):
+    path.write_text(json.dumps({"what": "a test split", **lists}))
+    return path
+
+
+def test_split_file_names_match_platoon_ids_with_or_without_csv(tmp_path):
+    path = _write_split(tmp_path / "s.json", train=["p0.csv", "p1"], test=["p2.csv"])
+    assert read_split_file(path) == {"train": ["p0", "p1"], "test": ["p2"]}
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (None, "split file not found"),
+        ("{not json", "not valid JSON"),
+        ('["p0"]', "needs 'train'"),
+        ('{"train": ["p0"]}', "needs 'test'"),
+        ('{"train": ["p0"], "test": []}', "lists no test platoons"),
+        ('{"train": ["p0"], "test": ["p0.csv"]}', "p0 is listed twice"),
+    ],
+)
+def test_bad_split_file_is_one_line(tmp_path, text, message):
+    path = tmp_path / "s.json"
+    if text is not None:
+        path.write_text(text)
+    with pytest.raises(DataError, match=message) as err:
+        read_split_file(path)
+    assert "\n" not in str(err.value) and "s.json" in str(err.value)
+
+
+def test_split_by_file_carves_validation_from_training_groups():
+    platoons = _chain(30)  # 15 groups of two platoons
+    listed = {
+        "train": [f"p{k}" for k in range(20)],
+        "test": [f"p{k}" for k in range(20, 26)],
+    }
+    report = LoadReport("test")
+    split = split_by_file(platoons, listed, val_fraction=0.2, seed=4, report=report)
+    ids = {name: [p.platoon_id for p in items] for name, items in split.items()}
+    assert ids["test"] == listed["test"]
+    assert sorted(ids["train"] + ids["val"], key=lambda s: int(s[1:])) == listed["train"]
+    assert len(ids["val"]) == 4 and len(ids["train"]) == 16  # 2 of the 10 groups
+    for k in range(0, 20, 2):  # groups stay whole
+        assert (f"p{k}" in ids["val"]) == (f"p{k + 1}" in ids["val"])
+    assert report.lines()[0] == (
+        "4 platoons dropped: in neither the train nor the test list of data.split.path"
+    )
+    again = split_by_file(platoons, listed, val_fraction=0.2, seed=4)
+    assert [p.platoon_id for p in again["val"]] == ids["val"]
+    other = split_by_file(platoons, listed, val_fraction=0.2, seed=5)
+    assert [p.platoon_id for p in other["test"]] == ids["test"]
+
+
+def test_split_by_file_refuses_unknown_names_leakage_and_empty_validation():
+    platoons = _chain(6)
+    with pytest.raises(DataError, match="test platoon p9 is not in the data"):
+        split_by_file(platoons, {"train": ["p0"], "test": ["p9", "p8"]})
+    with pytest.raises(DataError, match="vehicle v3 is in both"):  # p2 and p3 share v3
+        split_by_file(platoons, {"train": ["p0", "p1", "p2"], "test": ["p3"]})
+    with pytest.raises(DataError, match="split val is empty"):  # one group only
+        split_by_file(platoons, {"train": ["p0", "p1"], "test": ["p4"]})
+    with pytest.raises(DataError, match=r"val_fraction must be in \(0, 1\)"):
+        split_by_file(platoons, {"train": ["p0", "p2"], "test": ["p4"]}, val_fraction=1.0)
+
+
+@pytest.mark.realdata
+def test_shipped_peer_split_follows_its_rule(data_root):
+    folder = require_folder(data_root, "ngsim-i80-platoons")
+    files = sorted(folder.glob("*.csv"), key=lambda f: f.name)
+    assert len(files) == 75
+    vehicles = {f.name: set(read_wide_platoon_file(f).vehicle_ids) for f in files}
+    test = [f.name for k, f in enumerate(files) if k % 5 == 0]
+    test_vehicles = set().union(*(vehicles[name] for name in test))
+    train = [
+        f.name for k, f in enumerate(files) if k % 5 != 0 and not vehicles[f.name] & test_vehicles
+    ]
+    shipped = json.loads(PEER_SPLIT.read_text())
+    assert shipped["dataset"] == "ngsim-i80-platoons"
+    assert (shipped["train"], shipped["test"]) == (train, test)
+    assert (len(train), len(test)) == (23, 15)
+    train_vehicles = set().union(*(vehicles[name] for name in train))
+    assert not train_vehicles & test_vehicles
