@@ -1,0 +1,32 @@
+# @package _global_
+# The peer comparison (PROTOCOL.md, "the peer split"): train on the 23 training platoons of
+# data/splits/ngsim-i80-platoons-peer.json (validation: 0.2 of them, whole vehicle groups),
+# test on its 15 test platoons, under the budget of experiment=paper.
+#   python train.py experiment=peer model=cpidlm seed=0
+#   python train.py -m experiment=peer model=cpidlm,pl_idm seed=0,1,2
+# Evaluation, follower speed RMSE pooled over steps 1..K, read at K = 10 and K = 20 (every
+# pair window of the test platoons, stride 1; the horizons' largest, 20, sets the windows):
+#   python evaluate.py runs_dir=<multirun folder> eval.setting=pair eval.split=test \
+#       eval.stride=1 eval.horizons=[1,5,10,20]
+# and with the leader's future predicted by the learned leader model, as the paper's public
+# code was measured:
+#   python evaluate.py runs_dir=<multirun folder> eval.setting=pair-predicted-leader \
+#       eval.leader_model=<leader run folder> eval.split=test eval.stride=1 \
+#       eval.horizons=[1,5,10,20]
+defaults:
+  - paper
+
+data:
+  split:
+    method: file
+    # a relative path is taken from the repository root (paths.root is the working
+    # directory, where outputs go; the split file ships with the repository)
+    path: data/splits/ngsim-i80-platoons-peer.json
+    val_fraction: 0.2     # of the listed training platoons, in whole vehicle groups
+    seed: 0
+    weight: steps
+    fractions: null       # of method groups (data=ngsim_i80_platoons); unused here
+
+hydra:
+  sweep:
+    dir: ${paths.root}/multirun/peer/${now:%Y-%m-%d_%H-%M-%S}
