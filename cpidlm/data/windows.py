@@ -9,10 +9,11 @@ operation. That keeps a million overlapping windows in a few tens of MB.
   ``(leader, follower)``. Pair samples train the models.
 - ``kind="platoon"``: one window per platoon and start step, all its vehicles. Platoon
   samples evaluate recursive platoon prediction.
-- ``kind="platoon-predicted-leader"``: the same windows as ``"platoon"``, but their batches
-  say that the front vehicle's future is not a given boundary: it must be predicted from
-  its own history (paper eq. 1) before a model sees the batch
-  (:meth:`WindowBatch.with_boundary`, as ``cpidlm.evaluation.evaluate`` does).
+- ``kind="platoon-predicted-leader"`` and ``kind="pair-predicted-leader"``: the same windows
+  as ``"platoon"`` and ``"pair"``, but their batches say that the front vehicle's future
+  is not a given boundary: it must be predicted from its own history (paper eq. 1) before
+  a model sees the batch (:meth:`WindowBatch.with_boundary`, as
+  ``cpidlm.evaluation.evaluate`` does with ``eval.leader_model``).
 
 What a model sees is :meth:`WindowBatch.model_input`: the history of every vehicle and the
 front vehicle's boundary; every other future step is NaN, so no model can read the true
@@ -34,10 +35,19 @@ from cpidlm.data.features import follower_features
 from cpidlm.data.platoon import FEATURES, Platoon
 from cpidlm.physics.rollout import PlatoonState
 
-WindowKind = Literal["pair", "platoon", "platoon-predicted-leader"]
-WINDOW_KINDS: tuple[str, ...] = ("pair", "platoon", "platoon-predicted-leader")
+WindowKind = Literal["pair", "platoon", "platoon-predicted-leader", "pair-predicted-leader"]
+WINDOW_KINDS: tuple[str, ...] = (
+    "pair",
+    "platoon",
+    "platoon-predicted-leader",
+    "pair-predicted-leader",
+)
 # kinds whose front-vehicle future must be predicted, not taken from the data
-PREDICTED_BOUNDARY_KINDS: frozenset[str] = frozenset({"platoon-predicted-leader"})
+PREDICTED_BOUNDARY_KINDS: frozenset[str] = frozenset(
+    {"platoon-predicted-leader", "pair-predicted-leader"}
+)
+# kinds with one window per follower and start step, vehicles (leader, follower)
+PAIR_KINDS: frozenset[str] = frozenset({"pair", "pair-predicted-leader"})
 
 
 @dataclass
@@ -55,7 +65,7 @@ class WindowBatch:
         boundary_given: True when the front vehicle's future in ``x, v, a`` is the
             boundary to predict against (the recorded one for ``pair`` and ``platoon``, or
             one set by :meth:`with_boundary`); False when it must be predicted from its
-            history first (``platoon-predicted-leader``).
+            history first (:data:`PREDICTED_BOUNDARY_KINDS`).
     """
 
     x: torch.Tensor
@@ -97,13 +107,13 @@ class WindowBatch:
         recorded future, or the one set by :meth:`with_boundary`.
 
         Raises:
-            ValueError: when the boundary is not given (``platoon-predicted-leader`` batches
-                before :meth:`with_boundary`), so a model cannot silently read it.
+            ValueError: when the boundary is not given (predicted-leader batches before
+                :meth:`with_boundary`), so a model cannot silently read it.
         """
         if not self.boundary_given:
             raise ValueError(
                 "this batch's front-vehicle future must be predicted from its history "
-                "(platoon-predicted-leader): call with_boundary() with a leader model's output"
+                "(a predicted-leader setting): call with_boundary() with a leader model's output"
             )
         p = self.history
         return self.x[:, 0, p:], self.v[:, 0, p:], self.a[:, 0, p:]
@@ -270,8 +280,9 @@ def make_windows(
         history: P, steps of history.
         future: F, steps to predict.
         stride: steps between window starts.
-        kind: ``"pair"`` (one window per follower), ``"platoon"`` (all vehicles) or
-            ``"platoon-predicted-leader"`` (the platoon windows, leader future to predict).
+        kind: ``"pair"`` (one window per follower), ``"platoon"`` (all vehicles),
+            ``"platoon-predicted-leader"`` or ``"pair-predicted-leader"`` (the platoon or
+            pair windows, the front vehicle's future to predict).
         short: platoons shorter than P + F steps are counted in ``n_short_platoons`` and
             give no window (``"skip"``), or raise :class:`DataError` (``"error"``).
 
@@ -316,8 +327,9 @@ def make_windows(
         if p.n_vehicles < 2:
             continue
         starts = np.arange(0, p.n_steps - span + 1, stride)
-        firsts = np.arange(p.n_vehicles - 1) if kind == "pair" else np.zeros(1, dtype=np.int64)
-        n = 2 if kind == "pair" else p.n_vehicles
+        pairs = kind in PAIR_KINDS
+        firsts = np.arange(p.n_vehicles - 1) if pairs else np.zeros(1, dtype=np.int64)
+        n = 2 if pairs else p.n_vehicles
         grid_first, grid_start = np.meshgrid(firsts, starts, indexing="ij")
         w_platoon.append(np.full(grid_start.size, k))
         w_first.append(grid_first.ravel())

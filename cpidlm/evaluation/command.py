@@ -5,8 +5,10 @@
    runs must share the step, the history length and, on their own data, the data
    fingerprint and the saved split; they are evaluated on the same windows.
 2. Windows of ``eval.split`` in ``eval.setting`` (``pair``, ``platoon``,
-   ``platoon-predicted-leader``), optionally only one regime (``eval.regime``), every
-   ``eval.stride`` steps, future = the largest horizon.
+   ``platoon-predicted-leader``, ``pair-predicted-leader``; the last two predict the front
+   vehicle's future with ``eval.leader_model``: a kinematic extrapolation, or a learned
+   leader model's run folder from ``python -m cpidlm.training.leader``), optionally only
+   one regime (``eval.regime``), every ``eval.stride`` steps, future = the largest horizon.
 3. Every model, plus the constant-speed and constant-acceleration reference rows: tables
    of pooled / final-step RMSE and MAPE by horizon, by platoon position, per step, by
    regime and by speed bin; runs that share a model name give mean ± std over seeds.
@@ -46,6 +48,7 @@ from cpidlm.evaluation.evaluate import (
     Evaluation,
     evaluate_model,
     leader_errors,
+    pooled_leader_rmse,
     predict_windows,
     regime_grouping,
     speed_bin_grouping,
@@ -292,6 +295,7 @@ def run_evaluation(cfg: DictConfig) -> dict[str, list[dict[str, dict[int, float]
             OmegaConf.to_container(spec, resolve=True) if isinstance(spec, DictConfig) else spec,
             dt,
         )
+        leader.check_data(data.fingerprint, data_name)
     bins = SpeedBins.from_edges(ev.speed_bins.edges)
     groupings = [regime_grouping(codes), speed_bin_grouping(bins)]
 
@@ -334,17 +338,11 @@ def run_evaluation(cfg: DictConfig) -> dict[str, list[dict[str, dict[int, float]
             tables[f"{grouping}_{metric}"] = grouped_table(grouped, metric, hs, grouping)
     if leader is not None:
         errs = leader_errors(leader, windows)
-        cum = np.cumsum(errs["count"])
         row = {
-            f"speed h={h}": np.sqrt(np.cumsum(errs["speed_sse"])[h - 1] / cum[h - 1])
-            for h in horizons
+            f"{what} h={h}": value
+            for what in ("speed", "position")
+            for h, value in pooled_leader_rmse(errs, horizons, what).items()
         }
-        row.update(
-            {
-                f"position h={h}": np.sqrt(np.cumsum(errs["position_sse"])[h - 1] / cum[h - 1])
-                for h in horizons
-            }
-        )
         tables["leader_model_rmse"] = Table(mean=_frame({leader.name: row}, "leader model"))
     tables["runs"] = Table(
         mean=_frame(
@@ -377,7 +375,9 @@ def run_evaluation(cfg: DictConfig) -> dict[str, list[dict[str, dict[int, float]
             "protocol": "PROTOCOL.md",
             "setting": ev.setting,
             "split": ev.split,
-            "leader model (eq. 1)": leader.name if leader is not None else "none (recorded)",
+            "leader model (eq. 1)": (
+                leader.describe() if leader is not None else "none (recorded)"
+            ),
             "windows": f"{len(windows)} (stride {ev.stride}, P = {data.history}, F = {future})",
             "regime selection": ev.regime,
             "regime rule": rule.describe(),

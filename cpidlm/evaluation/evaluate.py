@@ -2,7 +2,8 @@
 
 A model only ever sees :func:`model_input`: every vehicle's history and the front
 vehicle's boundary, the recorded one (``pair``, ``platoon``) or the one a leader model
-predicts from the leader's own history (``platoon-predicted-leader``, paper eq. 1). All
+predicts from the leader's own history (``platoon-predicted-leader``,
+``pair-predicted-leader``; paper eq. 1). All
 other future steps are NaN in what the model receives; the truth the errors are measured
 against comes from the untouched batch.
 """
@@ -34,12 +35,13 @@ def model_input(batch: WindowBatch, leader: LeaderModel | None = None) -> Window
     :meth:`~cpidlm.data.windows.WindowBatch.model_input`).
 
     Raises:
-        ValueError: for ``platoon-predicted-leader`` batches without a leader model.
+        ValueError: for predicted-leader batches (``platoon-predicted-leader``,
+            ``pair-predicted-leader``) without a leader model.
     """
     if leader is not None:
         return batch.with_boundary(*leader(batch))
     if not batch.boundary_given:
-        raise ValueError("platoon-predicted-leader windows need a leader model (eval.leader_model)")
+        raise ValueError("predicted-leader windows need a leader model (eval.leader_model)")
     return batch.model_input()
 
 
@@ -104,7 +106,7 @@ def evaluate_model(
 
     Args:
         model: the predictor; it sees :func:`model_input` only.
-        windows: the windows; ``platoon-predicted-leader`` ones need ``leader``.
+        windows: the windows; predicted-leader ones need ``leader``.
         leader: predicts the front vehicle's future from its history (replaces the
             recorded boundary); None keeps the recorded one.
         groupings: extra splits of the same errors (regimes, speed bins).
@@ -178,6 +180,21 @@ def leader_errors(
         position_sse += ((x - batch.x[:, 0, p:]).double() ** 2).sum(0).numpy()
         count += len(index)
     return {"speed_sse": speed_sse, "position_sse": position_sse, "count": count}
+
+
+def pooled_leader_rmse(
+    errors: dict[str, np.ndarray], horizons: Sequence[int], what: str = "speed"
+) -> dict[int, float]:
+    """RMSE pooled over steps 1..h of :func:`leader_errors` output, ``{h: value}``.
+
+    Args:
+        errors: :func:`leader_errors` sums, each (F,).
+        horizons: steps h (1 <= h <= F).
+        what: ``"speed"`` (m/s) or ``"position"`` (m).
+    """
+    sse = np.cumsum(errors[f"{what}_sse"])
+    count = np.cumsum(errors["count"])
+    return {int(h): float(np.sqrt(sse[h - 1] / count[h - 1])) for h in horizons}
 
 
 @torch.inference_mode()

@@ -3,7 +3,10 @@
 - :class:`ConstantSpeed`, :class:`ConstantAcceleration`: the reference rows of every table
   (followers keep their speed, or their last measured acceleration).
 - :class:`LeaderModel` and its two kinematic extrapolations: the platoon leader's future
-  from its own history (paper eq. 1) for the ``platoon-predicted-leader`` setting. The
+  from its own history (paper eq. 1) for the ``platoon-predicted-leader`` and
+  ``pair-predicted-leader`` settings. The learned one (a liquid network,
+  :class:`cpidlm.models.leader.LearnedLeader`) is trained by ``python -m
+  cpidlm.training.leader``; :func:`build_leader_model` loads it from its run folder. The
   paper leaves f_1 open. Holding the last acceleration is the default
   (``eval.leader_model``): on the validation splits of ``ngsim_i80_platoons`` and
   ``synthetic`` it predicts the leader's speed better than constant speed at every
@@ -15,6 +18,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 import torch
@@ -83,8 +87,8 @@ def hold_acceleration(
 
 class LeaderModel(ABC):
     """Predicts the platoon leader's future from its own history: ``X_n(t:t+F) =
-    f_1(X_n(t-P:t))`` (paper eq. 1), the boundary of the ``platoon-predicted-leader``
-    setting (PROTOCOL.md).
+    f_1(X_n(t-P:t))`` (paper eq. 1), the boundary of the ``platoon-predicted-leader`` and
+    ``pair-predicted-leader`` settings (PROTOCOL.md).
 
     :meth:`__call__` hands :meth:`predict` a copy of the batch whose future steps are NaN
     (:meth:`~cpidlm.data.windows.WindowBatch.history_only`), so a leader model cannot read
@@ -106,6 +110,15 @@ class LeaderModel(ABC):
         p = hist.history
         x, v, a = self.predict(hist.x[:, 0, :p], hist.v[:, 0, :p], hist.a[:, 0, :p], hist.future)
         return x, v, a
+
+    def describe(self) -> str:
+        """What the tables' provenance says about this leader model."""
+        return self.name
+
+    def check_data(self, fingerprint: str, data_name: str) -> None:
+        """Called with the evaluated data's fingerprint; models trained on data (the learned
+        one) warn when it is not the data they were trained on."""
+        return None
 
     @abstractmethod
     def predict(
@@ -139,20 +152,28 @@ LEADER_MODELS: dict[str, type[LeaderModel]] = {
 
 
 def build_leader_model(spec: str | Mapping[str, Any], dt: float) -> LeaderModel:
-    """The leader model named by ``eval.leader_model``: a name of :data:`LEADER_MODELS`, or a
-    mapping with a ``_target_`` building a :class:`LeaderModel` (called with ``dt``).
+    """The leader model named by ``eval.leader_model``: a name of :data:`LEADER_MODELS`, the
+    run folder of a learned leader model (``python -m cpidlm.training.leader``) or its
+    ``leader.pt``, or a mapping with a ``_target_`` building a :class:`LeaderModel` (called
+    with ``dt``).
 
     Raises:
-        DataError: for an unknown name or a target that is not a :class:`LeaderModel`.
+        DataError: for an unknown name, a path without a leader model, a learned model of
+            another step than ``dt``, or a target that is not a :class:`LeaderModel`.
     """
     if isinstance(spec, str):
-        if spec not in LEADER_MODELS:
-            raise DataError(
-                "eval.leader_model",
-                f"unknown leader model {spec!r}; choose one of {sorted(LEADER_MODELS)} or give "
-                "a _target_ building a cpidlm.models.reference.LeaderModel",
-            )
-        return LEADER_MODELS[spec](dt=dt)
+        if spec in LEADER_MODELS:
+            return LEADER_MODELS[spec](dt=dt)
+        if "/" in spec or spec.endswith(".pt") or Path(spec).exists():
+            from cpidlm.models.leader import load_learned_leader
+
+            return load_learned_leader(spec, dt=dt)
+        raise DataError(
+            "eval.leader_model",
+            f"unknown leader model {spec!r}; choose one of {sorted(LEADER_MODELS)}, give the "
+            "run folder of python -m cpidlm.training.leader, or a _target_ building a "
+            "cpidlm.models.reference.LeaderModel",
+        )
     from hydra.utils import instantiate
 
     model = instantiate(dict(spec), _partial_=True, _convert_="all")(dt=dt)

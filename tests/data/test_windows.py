@@ -92,3 +92,21 @@ def test_short_platoons_are_counted_or_refused():
     assert ws.n_short_platoons == 1 and set(ws.window_platoon) == {0}
     with pytest.raises(DataError, match="short.*shorter than P \\+ F = 100"):
         make_windows(platoons, 50, 50, 5, short="error")
+
+
+def test_pair_predicted_leader_windows_are_the_pair_windows_without_a_given_boundary():
+    from cpidlm.data.windows import PREDICTED_BOUNDARY_KINDS, WINDOW_KINDS
+
+    assert "pair-predicted-leader" in WINDOW_KINDS
+    assert "pair-predicted-leader" in PREDICTED_BOUNDARY_KINDS
+    pair = make_windows(_platoons(), history=50, future=30, stride=5, kind="pair")
+    pred = make_windows(_platoons(), history=50, future=30, stride=5, kind="pair-predicted-leader")
+    assert len(pred) == len(pair) and set(pred.window_n) == {2}
+    for name in ("window_platoon", "window_first", "window_n", "window_start"):
+        np.testing.assert_array_equal(getattr(pair, name), getattr(pred, name))
+    a, b = pair.gather(np.arange(len(pair))), pred.gather(np.arange(len(pred)))
+    torch.testing.assert_close(a.v, b.v, rtol=0, atol=0)
+    torch.testing.assert_close(a.x, b.x, rtol=0, atol=0)
+    assert a.boundary_given and not b.boundary_given
+    with pytest.raises(ValueError, match="predicted from its history"):
+        b.leader_future()

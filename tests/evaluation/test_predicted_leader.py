@@ -151,3 +151,42 @@ def test_leader_model_config():
         build_leader_model("kalman", 0.1)
     with pytest.raises(DataError, match="LeaderModel"):
         build_leader_model({"_target_": "cpidlm.models.reference.ConstantSpeed"}, 0.1)
+
+
+def test_pair_predicted_leader_predicts_the_front_vehicle_from_its_history_only():
+    """pair-predicted-leader: the leader of each pair comes from the leader model; the model
+    never sees the leader's true future (NaN there gives the same finite prediction)."""
+    pair = make_windows(_platoons(accel=0.3), 50, 30, 10, kind="pair")
+    pred = make_windows(_platoons(accel=0.3), 50, 30, 10, kind="pair-predicted-leader")
+    model = _learned_model()
+    leader = ConstantAccelerationLeader()
+    batch = pred.gather(np.arange(len(pred)))
+    with pytest.raises(ValueError, match="leader model"):
+        model_input(batch)
+    poisoned = batch.history_only()  # every future step NaN, the leader's included
+    poisoned.boundary_given = False
+    with torch.no_grad():
+        clean = model(model_input(batch, leader))
+        dirty = model(model_input(poisoned, leader))
+    assert torch.isfinite(dirty.speed).all() and torch.isfinite(dirty.gap).all()
+    torch.testing.assert_close(clean.speed, dirty.speed, rtol=0, atol=0)
+    # the leader boundary the model saw is the extrapolation, not the recording
+    seen = model_input(batch, leader)
+    x, v, _ = leader(batch)
+    torch.testing.assert_close(seen.v[:, 0, batch.history :], v)
+    # same errors as pair windows when the recorded leader is exactly what the model predicts
+    # (constant acceleration platoons), different with constant speed
+    a = evaluate_model(model, pair).overall.summary([30])["speed_rmse"][30]
+    b = evaluate_model(model, pred, leader=leader).overall.summary([30])["speed_rmse"][30]
+    c = evaluate_model(model, pred, leader=ConstantSpeedLeader()).overall.summary([30])
+    assert np.isclose(a, b, rtol=1e-4, atol=1e-6) and not np.isclose(
+        a, c["speed_rmse"][30], rtol=1e-3
+    )
+
+
+def test_leader_model_path_errors_are_one_line_data_errors(tmp_path):
+    with pytest.raises(DataError, match=r"eval.leader_model.*no leader.pt at .*training.leader"):
+        build_leader_model(str(tmp_path / "no_such_run"), 0.1)
+    (tmp_path / "leader.pt").write_text("not a checkpoint")
+    with pytest.raises(DataError, match="eval.leader_model"):
+        build_leader_model(str(tmp_path), 0.1)
