@@ -28,6 +28,7 @@ from torch import nn
 
 from cpidlm.data.errors import DataError
 from cpidlm.models.reference import LeaderModel
+from cpidlm.nn.response import ResponseTime
 from cpidlm.nn.sequence import build_sequence_model
 from cpidlm.physics.rollout import euler_step, respond, response_alpha
 
@@ -48,6 +49,9 @@ class LeaderSettings:
             :class:`~cpidlm.nn.liquid.LiquidStack`).
         tau_min, tau_max: bounds of the learned response time constant, s.
         tau_init: its initial value, s (within the bounds).
+        per_window_tau: read tau from each window's history
+            (:class:`~cpidlm.nn.response.ResponseTime` ``per_driver``) instead of learning
+            one value.
     """
 
     hidden_size: int = 48
@@ -56,6 +60,7 @@ class LeaderSettings:
     tau_min: float = 0.1
     tau_max: float = 3.0
     tau_init: float = 0.5
+    per_window_tau: bool = False
 
     def __post_init__(self) -> None:
         if not 0 < self.tau_min < self.tau_init < self.tau_max:
@@ -84,7 +89,8 @@ class LearnedLeader(LeaderModel, nn.Module):
     ``(v, a)`` of step k - 1 (measured at k = 1, predicted after), and its top-layer output
     together with that input gives the commanded acceleration ``target_k`` (m/s^2). The
     applied acceleration is ``respond(a_{k-1}, target_k, alpha)`` with ``alpha =
-    response_alpha(tau, dt)``, ``tau = tau_min + (tau_max - tau_min) sigmoid(raw)``; then
+    response_alpha(tau, dt)``, ``tau`` in ``[tau_min, tau_max]`` from the project's bounded
+    :class:`~cpidlm.nn.response.ResponseTime`; then
     ``euler_step`` gives ``(x_k, v_k)``. The command head starts at zero weights (the
     command is the training mean acceleration) and tau at ``tau_init``.
 
@@ -117,16 +123,24 @@ class LearnedLeader(LeaderModel, nn.Module):
         self.command = nn.Linear(self.sequence.output_size + 2, 1)
         nn.init.zeros_(self.command.weight)
         nn.init.zeros_(self.command.bias)
-        share = (s.tau_init - s.tau_min) / (s.tau_max - s.tau_min)
-        self.tau_raw = nn.Parameter(torch.tensor(math.log(share / (1.0 - share))))
+        self.response = ResponseTime(
+            n_features=2,
+            low=s.tau_min,
+            high=s.tau_max,
+            init=s.tau_init,
+            per_driver=s.per_window_tau,
+        )
         self.register_buffer("input_mean", torch.tensor([norm.v_mean, norm.a_mean]))
         self.register_buffer("input_std", torch.tensor([norm.v_std, norm.a_std]))
 
-    def tau(self) -> torch.Tensor:
-        """The response time constant, s, 0-d, in (tau_min, tau_max)."""
-        s = self.settings
-        return s.tau_min + (s.tau_max - s.tau_min) * torch.sigmoid(self.tau_raw)
-
+    def tau(self, history: torch.Tensor | None = None) -> torch.Tensor:
+        """The response time constant, s, in (tau_min, tau_max): (B,) for a standardised
+        history (B, P, 2), else the learned global value (0-d; with ``per_window_tau``, the
+        value of a history at the training mean)."""
+        if history is None:
+            history = self.input_mean.new_zeros(1, 1, 2)
+            return self.response(history)[0]
+        return self.response(history)
     def _inputs(self, v: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
         """Standardised ``(v, a)``: (...,) each -> (..., 2)."""
         return (torch.stack([v, a], dim=-1) - self.input_mean) / self.input_std
@@ -148,9 +162,10 @@ class LearnedLeader(LeaderModel, nn.Module):
             raise ValueError(
                 f"the learned leader model needs P >= 2 history steps, got {x.shape[-1]}"
             )
-        state = self.sequence.encode(self._inputs(v[:, :-1], a[:, :-1]))
+        inputs = self._inputs(v, a)  # (B, P, 2)
+        state = self.sequence.encode(inputs[:, :-1])
         step = self.sequence.stepper()
-        alpha = response_alpha(self.tau(), self.dt)
+        alpha = response_alpha(self.tau(inputs), self.dt)  # (B,)
         a_std, a_mean = self.input_std[1], self.input_mean[1]
         x_k, v_k, a_k = x[:, -1], v[:, -1], a[:, -1]
         xs, vs, as_ = [], [], []
@@ -171,7 +186,7 @@ class LearnedLeader(LeaderModel, nn.Module):
         return (
             f"learned (liquid network, {p.get('source', 'not saved')}; trained on "
             f"{p.get('data_name', '?')}, data fingerprint {p.get('data_fingerprint', '?')}, "
-            f"tau {float(self.tau()):.2f} s)"
+            f"tau {float(self.tau().detach()):.2f} s)"
         )
 
     def check_data(self, fingerprint: str, data_name: str) -> None:

@@ -256,7 +256,7 @@ def train_leader(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
             "epoch": epoch,
             "train_loss": total / len(order),
             "val_score": score,
-            "tau_s": float(model.tau()),
+            "tau_s": float(model.tau().detach()),
             "seconds": time.perf_counter() - epoch_started,
         }
         history.append(record)
@@ -308,7 +308,7 @@ def train_leader(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
         "best_epoch": best_epoch,
         "best_val_score": best_score,
         "stopped_by_time_budget": budget_hit,
-        "tau_s": float(model.tau()),
+        "tau_s": float(model.tau().detach()),
         "val_speed_rmse": {
             name: {k: float(v) for k, v in row.items()} for name, row in table.iterrows()
         },
