@@ -1,6 +1,7 @@
 # python evaluate.py [run=<run folder>|latest] [runs=[<run>,<glob>,...]] [runs_dir=<folder>]
-#                    [eval.setting=pair|platoon|platoon-predicted-leader] [eval.regime=...]
-#                    [dataset=<data config>]
+#                    [eval.setting=pair|platoon|platoon-predicted-leader|pair-predicted-leader]
+#                    [eval.leader_model=constant_acceleration|constant_speed|<leader run folder>]
+#                    [eval.regime=...] [dataset=<data config>]
 defaults:
   - paths: default
   - eval: default

@@ -1,5 +1,7 @@
 # python evaluate.py eval.<key>=...  (PROTOCOL.md; cpidlm/evaluation/command.py)
-setting: pair        # pair | platoon | platoon-predicted-leader (PROTOCOL.md prediction settings)
+# pair | platoon | platoon-predicted-leader | pair-predicted-leader (PROTOCOL.md prediction
+# settings; the last two predict the front vehicle's future with leader_model below)
+setting: pair
 split: test
 # all | steady | oscillation: evaluate only the windows of one regime (rule below).
 # Table 3 analogue: eval.setting=platoon eval.regime=oscillation (on a held-out split/dataset)
@@ -9,9 +11,12 @@ stride: 5            # evaluation windows start every 5 steps
 batch_size: 1024
 reference_rows: true # constant speed and constant acceleration rows in every table
 out_dir: null        # default: <run, runs_dir or the runs' parent>/eval/<setting>-<split>[-<regime>]
-# platoon-predicted-leader only: f_1 of paper eq. 1, the leader's future from its own
-# history. constant_speed | constant_acceleration, or {_target_: ...} building a
-# cpidlm.models.reference.LeaderModel. The paper does not say what f_1 is. Of the two
+# platoon-predicted-leader and pair-predicted-leader only: f_1 of paper eq. 1, the leader's
+# future from its own history. constant_speed | constant_acceleration, the run folder (or
+# its leader.pt) of a learned leader model (python -m cpidlm.training.leader, a liquid
+# network; a warning is logged when it was trained on other data than the evaluated), or
+# {_target_: ...} building a cpidlm.models.reference.LeaderModel. The paper does not say
+# what f_1 is. Of the two
 # extrapolations from the leader's own history, holding its last acceleration predicts the
 # leader better on the validation splits (speed RMSE at h = 50: 1.081 versus 1.289 m/s
 # with constant speed on NGSIM I-80 platoons; 0.988 versus 2.579 m/s on the synthetic
