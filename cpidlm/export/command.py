@@ -194,7 +194,7 @@ def check_round_trip(seq: pd.DataFrame, summary: pd.DataFrame, paths: dict[str, 
         )
     back, _, _ = formats.read_parameter_json(paths["json"])
     pd.testing.assert_frame_equal(back, expected, check_exact=True)
-    cols = formats.summary_columns()
+    cols = formats.summary_columns(formats.has_response(summary))
     pd.testing.assert_frame_equal(
         formats.read_summary(paths["summary"])[cols], summary[cols], check_exact=True,
         check_dtype=False,
@@ -252,7 +252,7 @@ def run_export(cfg: DictConfig) -> dict[str, Any]:
           "", provenance_markdown(record), "", "## Files", ""]  # fmt: skip
     md += [f"- `{p.name}`" for p in paths.values()]
     md += ["", "## Per-driver medians (first 20 drivers)", ""]
-    med = summary[[f"{n}_median" for n in (*PARAM_NAMES, "k")]].head(20)
+    med = summary[[f"{n}_median" for n in formats.summarised(summary)]].head(20)
     md += [to_markdown(med), ""]
     if notes:
         md += ["## SUMO", "", *notes, ""]

@@ -4,9 +4,11 @@ One reader per format, each checking what it reads and raising
 :class:`~cpidlm.data.errors.DataError` naming the file and the problem:
 
 - sequence table (``parameters.csv`` / ``.parquet``): the long table of
-  :data:`~cpidlm.export.parameters.SEQUENCE_COLUMNS`;
+  :data:`~cpidlm.export.parameters.SEQUENCE_COLUMNS`, plus ``tau_response`` (s) for
+  sources with a driver response lag;
 - summary table (``summary.csv``): one row per driver, the median, quartiles and IQR of
-  each parameter and of k over the driver's rows (:func:`summarize`);
+  each parameter, of k and (when the sequences have it) of ``tau_response`` over the
+  driver's rows (:func:`summarize`);
 - JSON (``parameters.json``): both of the above plus the provenance, ``{"kind":
   "cpidlm_driver_parameters", "version": 1, ...}``.
 
@@ -26,21 +28,40 @@ import numpy as np
 import pandas as pd
 
 from cpidlm.data.errors import DataError
-from cpidlm.export.parameters import SEQUENCE_COLUMNS, VALUE_COLUMNS
+from cpidlm.export.parameters import (
+    RESPONSE_COLUMN,
+    SEQUENCE_COLUMNS,
+    VALUE_COLUMNS,
+    sequence_columns,
+)
 from cpidlm.physics.idm import PARAM_NAMES, PARAM_UNITS
 
 JSON_KIND = "cpidlm_driver_parameters"
 JSON_VERSION = 1
 SUMMARY_STATS: tuple[str, ...] = ("median", "q25", "q75", "iqr")
 SUMMARISED: tuple[str, ...] = (*PARAM_NAMES, "k")
-UNITS: dict[str, str] = {**PARAM_UNITS, "t": "s", "delta": "1", "k": "1"}
+"""Columns every summary table summarises; ``tau_response`` follows when present."""
+UNITS: dict[str, str] = {**PARAM_UNITS, "t": "s", "delta": "1", "k": "1", RESPONSE_COLUMN: "s"}
+
+
+def summarised(table: pd.DataFrame) -> tuple[str, ...]:
+    """The summarised columns of a sequence or summary table: :data:`SUMMARISED`, then
+    ``tau_response`` when the table has it (as a column or as ``tau_response_median``)."""
+    has = RESPONSE_COLUMN in table.columns or f"{RESPONSE_COLUMN}_median" in table.columns
+    return (*SUMMARISED, *((RESPONSE_COLUMN,) if has else ()))
+
+
+def _value_columns(df: pd.DataFrame) -> tuple[str, ...]:
+    return (*VALUE_COLUMNS, *((RESPONSE_COLUMN,) if RESPONSE_COLUMN in df.columns else ()))
 
 
 # -- checks -------------------------------------------------------------------------------
 def check_sequences(df: pd.DataFrame, where: object = "parameter table") -> pd.DataFrame:
-    """Validate a sequence table: columns, types, finite positive parameters, k in [0, 1].
+    """Validate a sequence table: columns, types, finite positive parameters (and
+    ``tau_response`` when present), k in [0, 1].
 
-    Returns the table with ``driver`` and ``platoon`` as strings and floats as float64.
+    Returns the table (its :func:`~cpidlm.export.parameters.sequence_columns`) with
+    ``driver`` and ``platoon`` as strings and floats as float64.
     """
     missing = [c for c in SEQUENCE_COLUMNS if c not in df.columns]
     if missing:
@@ -51,12 +72,12 @@ def check_sequences(df: pd.DataFrame, where: object = "parameter table") -> pd.D
         )
     if df.empty:
         raise DataError(where, "the parameter table has no rows")
-    out = df[list(SEQUENCE_COLUMNS)].copy()
+    out = df[sequence_columns(df)].copy()
     for col in ("driver", "platoon"):
         if out[col].isna().any():
             raise DataError(where, f"column {col!r} has empty values")
         out[col] = out[col].astype(str)
-    for col in ("t", *VALUE_COLUMNS):
+    for col in ("t", *_value_columns(df)):
         values = pd.to_numeric(out[col], errors="coerce")
         bad = ~np.isfinite(values.to_numpy(dtype=float))
         if bad.any():
@@ -67,7 +88,7 @@ def check_sequences(df: pd.DataFrame, where: object = "parameter table") -> pd.D
                 f"in data row {row + 1}: {df[col].iloc[row]!r})",
             )
         out[col] = values.astype(np.float64)
-    for col in (*PARAM_NAMES, "delta"):
+    for col in (*PARAM_NAMES, "delta", *([RESPONSE_COLUMN] if RESPONSE_COLUMN in out else [])):
         if (out[col] <= 0).any():
             row = int(np.flatnonzero(out[col].to_numpy() <= 0)[0])
             raise DataError(
@@ -116,8 +137,9 @@ def summarize(df: pd.DataFrame) -> pd.DataFrame:
 
     Returns:
         DataFrame indexed by ``driver`` with ``n`` (rows), ``platoons`` (``;``-joined),
-        ``t_start``, ``t_end`` (s), ``delta`` and, for each of ``v0, T, a_max, b, s0, k``,
-        ``<name>_median``, ``<name>_q25``, ``<name>_q75``, ``<name>_iqr``.
+        ``t_start``, ``t_end`` (s), ``delta`` and, for each of ``v0, T, a_max, b, s0, k``
+        (and ``tau_response``, s, when the table has it), ``<name>_median``,
+        ``<name>_q25``, ``<name>_q75``, ``<name>_iqr``.
     """
     df = check_sequences(df)
     groups = df.groupby("driver", sort=True)
@@ -130,7 +152,7 @@ def summarize(df: pd.DataFrame) -> pd.DataFrame:
             "delta": groups["delta"].median(),
         }
     )
-    for name in SUMMARISED:
+    for name in summarised(df):
         q = groups[name].quantile([0.25, 0.5, 0.75]).unstack()
         out[f"{name}_median"] = q[0.5]
         out[f"{name}_q25"] = q[0.25]
@@ -140,26 +162,35 @@ def summarize(df: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-def summary_columns() -> list[str]:
-    """Columns of a summary table (besides the ``driver`` index)."""
+def summary_columns(with_response: bool = False) -> list[str]:
+    """Columns of a summary table (besides the ``driver`` index); ``with_response``: of a
+    source with a driver response lag (``tau_response_*``)."""
     cols = ["n", "platoons", "t_start", "t_end", "delta"]
-    return cols + [f"{n}_{s}" for n in SUMMARISED for s in SUMMARY_STATS]
+    names = (*SUMMARISED, *((RESPONSE_COLUMN,) if with_response else ()))
+    return cols + [f"{n}_{s}" for n in names for s in SUMMARY_STATS]
+
+
+def has_response(table: pd.DataFrame) -> bool:
+    """Whether a sequence or summary table carries the driver response time."""
+    return len(summarised(table)) > len(SUMMARISED)
 
 
 def check_summary(df: pd.DataFrame, where: object = "summary table") -> pd.DataFrame:
-    missing = [c for c in summary_columns() if c not in df.columns]
+    missing = [c for c in summary_columns(has_response(df)) if c not in df.columns]
     if missing:
         raise DataError(where, f"missing column(s) {missing} of a driver summary table")
-    medians = df[[f"{n}_median" for n in PARAM_NAMES]].to_numpy(dtype=float)
+    positive = [n for n in summarised(df) if n != "k"]
+    medians = df[[f"{n}_median" for n in positive]].to_numpy(dtype=float)
     if not np.isfinite(medians).all() or (medians <= 0).any():
-        raise DataError(where, "parameter medians must be finite and positive")
+        raise DataError(where, f"medians of {positive} must be finite and positive")
     return df
 
 
 def write_summary(summary: pd.DataFrame, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    check_summary(summary, path)[summary_columns()].to_csv(path, index_label="driver")
+    cols = summary_columns(has_response(summary))
+    check_summary(summary, path)[cols].to_csv(path, index_label="driver")
     return path
 
 
@@ -204,10 +235,14 @@ def write_parameter_json(
                               "median": {"v0": ..}, "q25": {..}, "q75": {..}, "iqr": {..},
                               "sequence": {"platoon": [..], "t": [..], "v0": [..], ...,
                                            "k": [..]}}}}
+
+    Sources with a driver response lag add ``tau_response`` (s) to every statistic and to
+    the sequence (and to ``units``); others have no such key.
     """
     path = Path(path)
     seq = check_sequences(sequences, path)
     summary = summarize(seq)
+    names, values = summarised(seq), _value_columns(seq)
     drivers: dict[str, Any] = {}
     for driver, rows in seq.groupby("driver", sort=True):
         s = summary.loc[driver]
@@ -217,17 +252,17 @@ def write_parameter_json(
             "delta": float(s["delta"]),
         }
         for stat in SUMMARY_STATS:
-            entry[stat] = {n: _finite(float(s[f"{n}_{stat}"])) for n in SUMMARISED}
+            entry[stat] = {n: _finite(float(s[f"{n}_{stat}"])) for n in names}
         entry["sequence"] = {
             "platoon": rows["platoon"].tolist(),
-            **{c: [float(x) for x in rows[c]] for c in ("t", *VALUE_COLUMNS)},
+            **{c: [float(x) for x in rows[c]] for c in ("t", *values)},
         }
         drivers[str(driver)] = entry
     payload = {
         "kind": JSON_KIND,
         "version": JSON_VERSION,
         "parameter_names": list(PARAM_NAMES),
-        "units": {c: UNITS[c] for c in ("t", *VALUE_COLUMNS)},
+        "units": {c: UNITS[c] for c in ("t", *values)},
         "source": dict(source or {}),
         "drivers": drivers,
     }
@@ -263,9 +298,10 @@ def read_parameter_json(path: str | Path) -> tuple[pd.DataFrame, pd.DataFrame, d
     sequences = check_sequences(pd.concat(parts, ignore_index=True), path)
     sequences = sequences.sort_values(["driver", "t"], kind="stable").reset_index(drop=True)
     summary = summarize(sequences)
+    names = summarised(sequences)
     for driver, entry in drivers.items():
-        stored = np.array([entry.get("median", {}).get(n, np.nan) for n in SUMMARISED], float)
-        recomputed = summary.loc[driver, [f"{n}_median" for n in SUMMARISED]].to_numpy(float)
+        stored = np.array([entry.get("median", {}).get(n, np.nan) for n in names], float)
+        recomputed = summary.loc[driver, [f"{n}_median" for n in names]].to_numpy(float)
         if not np.allclose(stored, recomputed, rtol=1e-12, atol=0):
             raise DataError(path, f"driver {driver!r}: stored medians disagree with its sequence")
     return sequences, summary, dict(payload.get("source", {}))

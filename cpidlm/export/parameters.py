@@ -12,7 +12,15 @@ with one row per driver and time (:data:`SEQUENCE_COLUMNS`):
 - ``delta``: the IDM exponent (fixed, not learned);
 - ``k``: the weight of the data branch in the fused acceleration, ``k a_data + (1 - k)
   a_phys`` (0 for pure IDM sources: the calibrated IDM, the EKF, PL-IDM, ...). An IDM
-  with these parameters reproduces the model exactly only where ``k = 0``.
+  with these parameters reproduces the model exactly only where ``k = 0``;
+- ``tau_response`` (only for sources with a driver response lag, :data:`RESPONSE_COLUMN`):
+  the time constant of the first-order lag, s, through which the model's commanded
+  acceleration reaches the vehicle (``a_k = a_{k-1} + alpha (target_k - a_{k-1})``,
+  ``alpha = 1 - exp(-dt / tau)``, :mod:`cpidlm.physics.rollout`): the window's value, one
+  per follower and window. Sources without a lag (models with ``response: {kind:
+  instant}``, the EKF, a calibration file) have *no* such column rather than a column of
+  NaN: a missing column cannot be mistaken for a measured value, and such a driver applies
+  its commanded acceleration at once (``tau -> 0``).
 
 Sources: a trained model (:func:`parameter_sequences`: the parameters it emits at the first
 predicted step of each window), the constrained EKF run offline over each driver's
@@ -42,7 +50,16 @@ SEQUENCE_COLUMNS: tuple[str, ...] = ("driver", "platoon", "t", *PARAM_NAMES, "de
 """Columns of a parameter-sequence table, in order."""
 
 VALUE_COLUMNS: tuple[str, ...] = (*PARAM_NAMES, "delta", "k")
-"""The numeric columns of a sequence table (parameters, exponent, gate weight)."""
+"""The numeric columns every sequence table has (parameters, exponent, gate weight)."""
+
+RESPONSE_COLUMN = "tau_response"
+"""Optional last column: the driver response time constant, s (sources with a lag only)."""
+
+
+def sequence_columns(df: pd.DataFrame) -> list[str]:
+    """The columns of a sequence table in order: :data:`SEQUENCE_COLUMNS`, then
+    :data:`RESPONSE_COLUMN` when ``df`` has it."""
+    return [*SEQUENCE_COLUMNS, *([RESPONSE_COLUMN] if RESPONSE_COLUMN in df.columns else [])]
 
 
 def model_delta(model: Predictor) -> float:
@@ -75,7 +92,7 @@ def _finish(df: pd.DataFrame) -> pd.DataFrame:
     """Column order, sorted rows, one row per (driver, t): overlapping platoons of one
     dataset see the same driver behind the same vehicle at the same time, with the same
     history, so their rows are duplicates (the first platoon is kept)."""
-    df = df[list(SEQUENCE_COLUMNS)]
+    df = df[sequence_columns(df)]
     df = df.drop_duplicates(subset=["driver", "t"], keep="first")
     return df.sort_values(["driver", "t"], kind="stable").reset_index(drop=True)
 
@@ -92,21 +109,23 @@ def parameter_sequences(
 
     For each pair window (a follower and the vehicle ahead, P history steps, starting every
     ``stride`` steps) the model is run for one step; the row holds the parameters (and the
-    gate weight k) it uses at that first predicted step. The parameters depend on the
-    follower's recorded history only, so they are what the model believes about the driver
-    at time ``t``.
+    gate weight k) it uses at that first predicted step, and, for a model with a driver
+    response lag, the window's response time ``tau_response`` (s). The parameters depend on
+    the follower's recorded history only, so they are what the model believes about the
+    driver at time ``t``.
 
     Args:
         model: a predictor whose forward pass returns ``extras["idm_params"]`` (B, n-1, F, 5)
             (CPIDLM, the PL/PT/CPL/CPT-IDM family, the calibrated ``idm``) and optionally
-            ``extras["k"]`` (B, n-1, F).
+            ``extras["k"]`` (B, n-1, F) and ``extras["tau"]`` (B, n-1), s.
         data: the prepared dataset.
         split: ``train``, ``val`` or ``test``.
         stride: steps between window starts (10 = one row per second at dt = 0.1 s).
         batch_size: windows per forward pass.
 
     Returns:
-        DataFrame with :data:`SEQUENCE_COLUMNS`, sorted by driver and t.
+        DataFrame with :data:`SEQUENCE_COLUMNS` (plus :data:`RESPONSE_COLUMN` when the
+        model emits ``extras["tau"]``), sorted by driver and t.
 
     Raises:
         DataError: when the model emits no IDM parameters (a data-driven model such as
@@ -124,7 +143,7 @@ def parameter_sequences(
     windows = data.windows(split, 1, int(stride), kind="pair")
     times, platoons = _window_times(data, split, windows)
     model.eval()
-    params, ks, order = [], [], []
+    params, ks, taus, order = [], [], [], []
     for index in windows.batches(batch_size):
         order.append(index)
         pred = model(windows.gather(index))
@@ -138,6 +157,11 @@ def parameter_sequences(
         params.append(pred.extras["idm_params"][:, 0, 0].double().numpy())  # (B, 5)
         k = pred.extras.get("k")
         ks.append(k[:, 0, 0].double().numpy() if k is not None else np.full(len(index), fallback_k))
+        tau = pred.extras.get("tau")
+        if tau is not None:
+            taus.append(tau[:, 0].double().numpy())  # (B,), s
+    if taus and len(taus) != len(order):
+        raise DataError(model_name, "the model emitted the response time for some windows only")
     order = np.concatenate(order)
     values = np.concatenate(params)
     kvals = np.concatenate(ks)
@@ -154,6 +178,8 @@ def parameter_sequences(
             "k": kvals,
         }
     )
+    if taus:
+        df[RESPONSE_COLUMN] = np.concatenate(taus)
     return _finish(df)
 
 

@@ -150,3 +150,30 @@ def test_unknown_suffix_and_missing_file(tmp_path):
     bad.write_bytes(b"not parquet")
     with pytest.raises(DataError, match="cannot read"):
         formats.read_sequences(bad)
+
+
+def test_response_time_round_trips_through_every_format(tmp_path):
+    df = make_sequences(3, 5)
+    df["tau_response"] = np.linspace(0.2, 1.6, len(df))
+    for suffix in (".csv", ".parquet"):
+        back = formats.read_sequences(formats.write_sequences(df, tmp_path / f"p{suffix}"))
+        pd.testing.assert_frame_equal(back, df, check_exact=True)
+    summary = formats.summarize(df)
+    assert list(summary.columns) == formats.summary_columns(with_response=True)
+    first = df[df["driver"] == "set:0"]["tau_response"]
+    assert summary.loc["set:0", "tau_response_median"] == float(np.median(first))
+    assert summary.loc["set:0", "tau_response_iqr"] == pytest.approx(
+        float(np.quantile(first, 0.75) - np.quantile(first, 0.25))
+    )
+    back = formats.read_summary(formats.write_summary(summary, tmp_path / "s.csv"))
+    np.testing.assert_array_equal(back["tau_response_median"], summary["tau_response_median"])
+    path = formats.write_parameter_json(df, tmp_path / "p.json")
+    payload = json.loads(path.read_text())
+    assert payload["units"]["tau_response"] == "s"
+    assert payload["drivers"]["set:0"]["median"]["tau_response"] == float(np.median(first))
+    seq, _, _ = formats.read_parameter_json(path)
+    pd.testing.assert_frame_equal(seq, df, check_exact=True)
+    bad = df.copy()
+    bad.loc[2, "tau_response"] = 0.0
+    with pytest.raises(DataError, match="'tau_response' must be positive"):
+        formats.check_sequences(bad)

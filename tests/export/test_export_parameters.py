@@ -48,7 +48,7 @@ def _model(name, data):
 def test_learned_parameters_of_every_driver_and_window(data):
     model = _model("pl_idm", data)
     df = parameter_sequences(model, data, "test", stride=10)
-    assert tuple(df.columns) == SEQUENCE_COLUMNS
+    assert tuple(df.columns) == (*SEQUENCE_COLUMNS, "tau_response")  # a lag model
     test = data.splits["test"]
     drivers = {v for p in test for v in p.vehicle_ids[1:]}
     assert set(df["driver"]) == drivers
@@ -124,3 +124,44 @@ def test_driver_lengths(data):
     lengths = driver_lengths(data)
     assert set(lengths) == {v for s in data.splits.values() for p in s for v in p.vehicle_ids}
     assert all(v == 4.5 for v in lengths.values())
+
+
+def test_response_time_of_a_lag_model_per_window_and_in_the_summary(data):
+    from cpidlm.export import formats
+    from cpidlm.export.parameters import RESPONSE_COLUMN
+
+    model = _model("pl_idm", data)  # default response: a learned lag, tau_init 0.5 s
+    with torch.no_grad():  # a trained-like per-driver map: tau differs between windows
+        model.response.weight.copy_(torch.linspace(-1.0, 1.0, model.response.weight.numel()))
+    df = parameter_sequences(model, data, "test", stride=10)
+    assert tuple(df.columns) == (*SEQUENCE_COLUMNS, RESPONSE_COLUMN)
+    batch = data.windows("test", 1, 10, kind="pair")
+    with torch.no_grad():
+        pred = model(batch.gather(np.arange(len(batch.window_start))))
+    tau = pred.extras["tau"][:, 0].double().numpy()
+    assert ((tau >= 0.1) & (tau <= 3.0)).all() and np.ptp(tau) > 0.05
+    # every row holds its window's tau, in s (the set of values equals the model's)
+    np.testing.assert_allclose(np.sort(df[RESPONSE_COLUMN]), np.sort(tau), rtol=1e-6)
+    summary = formats.summarize(df)
+    for driver, rows in df.groupby("driver"):
+        assert summary.loc[driver, "tau_response_median"] == pytest.approx(
+            float(np.median(rows[RESPONSE_COLUMN]))
+        )
+    assert formats.UNITS[RESPONSE_COLUMN] == "s"
+
+
+def test_no_response_column_without_a_lag(data):
+    from cpidlm.export import formats
+    from cpidlm.export.parameters import RESPONSE_COLUMN
+
+    cfg = OmegaConf.to_container(OmegaConf.load(MODEL_DIR / "pl_idm.yaml"))
+    cfg["net"]["response"] = {"kind": "instant"}
+    torch.manual_seed(0)
+    instant = build_model(cfg, dt=0.1, normalizer=data.normalizer)
+    df = parameter_sequences(instant, data, "test", stride=10)
+    assert tuple(df.columns) == SEQUENCE_COLUMNS  # no lag: no column (not NaN)
+    summary = formats.summarize(df)
+    assert not any(c.startswith(RESPONSE_COLUMN) for c in summary.columns)
+    assert list(summary.columns) == formats.summary_columns()
+    ekf = ekf_parameter_sequences(data, "test", interval=0.5, stride=10)
+    assert RESPONSE_COLUMN not in ekf.columns
