@@ -16,7 +16,7 @@ train:
   max_train_windows: 0
   max_val_windows: 0  # all 2270 validation windows
   patience: 3
-  gap_weight: 0.1
+  gap_weight: 1.0     # horizon-balanced objective (configs/train/default.yaml)
   grad_clip: 1.0
 
 hydra:

@@ -16,3 +16,5 @@ net:
   data_branch: {kind: liquid, hidden_size: 64, layers: 2, dt: 0.1}
   fusion: gate
   gate: {hidden_size: 16, k_max: 0.4}
+  # each branch's own rollout is trained too, so the gate fuses two usable predictors
+  branch_loss: {physics: 0.3, data: 0.3}

@@ -6,8 +6,22 @@ weight_decay: 0.0
 future: 50
 train_stride: 5
 eval_stride: 5
-speed_weight: 1.0   # loss = speed_weight MSE(speed) + gap_weight MSE(gap) over the horizon
-gap_weight: 0.1
+# loss = speed_weight * speed term + gap_weight * gap term; each term weighs the per-step
+# MSEs as train.objective says (below), and so does the validation score that picks the
+# best checkpoint and drives early stopping
+speed_weight: 1.0
+gap_weight: 1.0     # both terms are relative to the reference model: equal weights
+objective:
+  # horizon_balanced: the mean over `horizons` of the pooled MSE over steps 1..h divided by
+  # the `reference` model's pooled MSE over 1..h on the training windows, so every protocol
+  # horizon counts the same (a model as good as constant acceleration everywhere scores 1
+  # per quantity). mean: the plain mean over all steps, in which steps 1-5 of 50 weigh
+  # 0.25 % of the squared error and the short horizons are lost
+  # (cpidlm/training/objective.py).
+  kind: horizon_balanced
+  horizons: [1, 5, 10, 20, 30, 50]
+  reference: constant_acceleration   # constant_acceleration | constant_speed
+  reference_windows: 4096            # training windows the reference errors come from
 grad_clip: 1.0
 patience: 3
 max_train_windows: 12000

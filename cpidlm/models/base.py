@@ -20,7 +20,7 @@ from torch import nn
 
 from cpidlm.data.platoon import FEATURES
 from cpidlm.data.windows import Normalizer, WindowBatch
-from cpidlm.physics.rollout import AccelerationFn, Trajectory, rollout
+from cpidlm.physics.rollout import AccelerationFn, Trajectory, response_alpha, rollout
 
 if TYPE_CHECKING:  # the data module imports nothing from models; avoid a cycle at run time
     from cpidlm.data.datamodule import PreparedData
@@ -34,7 +34,8 @@ class Prediction:
         trajectory: positions, speeds, accelerations of all vehicles, (B, n, F); row 0 is
             the front vehicle's boundary.
         extras: model-specific outputs per follower and step, e.g. ``"idm_params"``
-            (B, n - 1, F, 5) or ``"k"`` (B, n - 1, F).
+            (B, n - 1, F, 5) or ``"k"`` (B, n - 1, F), and per follower, e.g. ``"tau"``
+            (B, n - 1), the driver response time (s) of the rollout.
     """
 
     trajectory: Trajectory
@@ -96,12 +97,25 @@ class Predictor(nn.Module, ABC):
     ) -> tuple[AccelerationFn, dict[str, list | torch.Tensor]]:
         """Encode the history and return the per-step acceleration callback, plus a dict
         of extras: lists the callback fills with per-step tensors (B, n - 1, ...), stacked
-        on axis 2, or tensors known before the rollout, already (B, n - 1, F, ...)."""
+        on axis 2, or tensors known before the rollout, already (B, n - 1, F, ...). An
+        extra ``"tau"`` (B, n - 1), s, makes the callback's accelerations commands that
+        reach each follower through the driver response of the rollout (see
+        :mod:`cpidlm.physics.rollout`); without it they are applied at once."""
 
     def forward(self, batch: WindowBatch) -> Prediction:
-        accel_fn, extras = self.acceleration_fn(batch)
+        return self.roll(batch, *self.acceleration_fn(batch))
+
+    def roll(
+        self, batch: WindowBatch, accel_fn: AccelerationFn, extras: dict[str, list | torch.Tensor]
+    ) -> Prediction:
+        """The closed-loop rollout of ``batch`` driven by ``accel_fn`` (see
+        :meth:`acceleration_fn`), with the per-step extras stacked."""
+        tau = extras.get("tau")
+        alpha = response_alpha(tau, self.dt) if isinstance(tau, torch.Tensor) else None
         leader_x, leader_v, leader_a = batch.leader_future()
-        traj = rollout(accel_fn, batch.initial_state(), leader_x, leader_v, leader_a, self.dt)
+        traj = rollout(
+            accel_fn, batch.initial_state(), leader_x, leader_v, leader_a, self.dt, alpha
+        )
         stacked = {
             k: v if isinstance(v, torch.Tensor) else torch.stack(v, dim=2)
             for k, v in extras.items()

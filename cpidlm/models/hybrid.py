@@ -42,6 +42,7 @@ from cpidlm.data.windows import Normalizer, WindowBatch
 from cpidlm.models.base import Prediction, Predictor
 from cpidlm.nn.gate import AdaptiveGate, fuse
 from cpidlm.nn.parameter_network import ParameterNetwork
+from cpidlm.nn.response import RESPONSE_KINDS, ResponseTime
 from cpidlm.nn.sequence import build_sequence_model
 from cpidlm.physics.idm import PARAM_NAMES, IDMBounds, IDMTerms, idm_acceleration, idm_terms
 from cpidlm.physics.rollout import AccelerationFn, PlatoonState
@@ -49,6 +50,7 @@ from cpidlm.physics.scalars import scalar_like
 
 log = logging.getLogger(__name__)
 FUSIONS = ("physics", "data", "gate", "fixed")
+BRANCHES = ("fused", "physics", "data")
 N_FEATURES = len(FEATURES)
 
 
@@ -108,6 +110,13 @@ class HybridPredictor(Predictor):
             parameters, fitted in :meth:`setup`).
         causal_seed: seed of the random / permuted causal matrices.
         delta: IDM exponent.
+        response: the driver response (:mod:`cpidlm.nn.response`): ``{"kind": "lag",
+            "tau_low": 0.1, "tau_high": 3.0, "tau_init": 0.5, "per_driver": True}`` (the
+            default) or ``{"kind": "instant"}`` (the paper's form). A model with nothing
+            else to train (the calibrated IDM) keeps tau at ``tau_init``.
+        branch_loss: ``{"physics": w, "data": w}``: auxiliary training objectives, each
+            branch's own rollout scored like the fused one, so each branch alone is a
+            usable predictor (fused models only).
         dt, normalizer: see :class:`~cpidlm.models.base.Predictor`.
     """
 
@@ -123,6 +132,8 @@ class HybridPredictor(Predictor):
         physics_loss_weight: float = 0.0,
         causal_seed: int = 0,
         delta: float = 4.0,
+        response: dict | None = None,
+        branch_loss: dict | None = None,
         dt: float = 0.1,
         normalizer: Normalizer | None = None,
     ) -> None:
@@ -165,6 +176,15 @@ class HybridPredictor(Predictor):
         self.needs_training = any(
             p.requires_grad for p in self.parameters()
         )  # the calibrated IDM has none
+        self.response = build_response(response, learn=self.needs_training)
+        self.branch = "fused"
+        self.branch_loss = {str(k): float(v) for k, v in (branch_loss or {}).items() if v}
+        bad = sorted(set(self.branch_loss) - {"physics", "data"})
+        if bad or (self.branch_loss and self.fusion not in ("gate", "fixed")):
+            raise ValueError(
+                f"model.net.branch_loss: weights for 'physics' and 'data' of a fused model "
+                f"(gate or fixed fusion); got {self.branch_loss} with fusion={self.fusion!r}"
+            )
 
     # -- setup on the training split ------------------------------------------------------
     @property
@@ -189,9 +209,42 @@ class HybridPredictor(Predictor):
             self.param_net.cgat.set_causal_matrix(torch.as_tensor(matrix, dtype=torch.float32))
 
     # -- prediction -----------------------------------------------------------------------
+    @property
+    def branches(self) -> tuple[str, ...]:
+        """What :attr:`branch` can be: ``fused``, and ``physics`` / ``data`` alone when the
+        model fuses both branches."""
+        if self.fusion in ("gate", "fixed"):
+            return BRANCHES
+        return ("fused",)
+
+    def set_branch(self, branch: str) -> None:
+        """Predict with ``branch`` alone (``physics``: k = 0, ``data``: k = 1) or the fused
+        model (``fused``, the default); the same weights either way."""
+        if branch not in self.branches:
+            raise ValueError(
+                f"branch {branch!r}: this model ({self.fusion} fusion) has {list(self.branches)}"
+            )
+        self.branch = branch
+
+    def forward(
+        self, batch: WindowBatch, branches: tuple[str, ...] | None = None
+    ) -> Prediction | dict[str, Prediction]:
+        """The prediction of :attr:`branch`; with ``branches``, ``{branch: Prediction}``, one
+        rollout per branch from one encoding of the history (the training loss of the
+        branch-alone objectives; a keyword of ``forward`` so DDP sees the call)."""
+        context = self._encode(batch)
+        if branches is None:
+            return self.roll(batch, *self._acceleration_fn(context, self.branch))
+        return {b: self.roll(batch, *self._acceleration_fn(context, b)) for b in branches}
+
     def acceleration_fn(
         self, batch: WindowBatch
     ) -> tuple[AccelerationFn, dict[str, list | torch.Tensor]]:
+        return self._acceleration_fn(self._encode(batch), self.branch)
+
+    def _encode(self, batch: WindowBatch) -> dict[str, Any]:
+        """Everything the rollout needs from the history: normalised history, learned IDM
+        parameters (B, m, F, 5), recurrent states, response time tau (B, m)."""
         hist = self.normalise(batch.history_features())  # (B, m, P, 5)
         b, m, p, _ = hist.shape
         n_future = batch.future
@@ -204,15 +257,28 @@ class HybridPredictor(Predictor):
                     f"the parameter network emits {learned.shape[2]} steps; the batch asks for "
                     f"{n_future} (raise model.net.physics.future)"
                 )
-        data_state = self.data_branch.encode(flat_hist) if self.data_branch is not None else None
-        gate_state = self.gate.encode(flat_hist) if self.gate is not None else None
-        extras: dict[str, list | torch.Tensor] = {
-            "k": [],
-            "idm_params": [],
-            "a_phys": [],
-            "a_data": [],
+        return {
+            "shape": (b, m),
+            "future": n_future,
+            "learned": learned,
+            "data_state": (
+                self.data_branch.encode(flat_hist) if self.data_branch is not None else None
+            ),
+            "gate_state": self.gate.encode(flat_hist) if self.gate is not None else None,
+            "tau": self.response(flat_hist).view(b, m) if self.response is not None else None,
         }
-        need_phys = self.fusion != "data" or self.physics_loss_weight > 0
+
+    def _acceleration_fn(
+        self, context: dict[str, Any], branch: str
+    ) -> tuple[AccelerationFn, dict[str, list | torch.Tensor]]:
+        b, m = context["shape"]
+        n_future, learned = context["future"], context["learned"]
+        data_state, gate_state = context["data_state"], context["gate_state"]
+        fusion = {"fused": self.fusion, "physics": "physics", "data": "data"}[branch]
+        extras: dict[str, list | torch.Tensor] = {"k": [], "a_phys": [], "a_data": []}
+        if context["tau"] is not None:
+            extras["tau"] = context["tau"]
+        need_phys = fusion != "data" or self.physics_loss_weight > 0
         step_terms: list[IDMTerms] = []
         if need_phys:
             # every step's IDM parameters are known before the rollout: unpack them once
@@ -226,10 +292,14 @@ class HybridPredictor(Predictor):
             extras["idm_params"] = params
         # what each step uses, looked up once: at batch 1, attribute lookups and module
         # calls per step cost as much as the arithmetic
-        fusion, delta = self.fusion, self.delta
+        delta = self.delta
         mean, std = self.feature_mean, self.feature_std
-        data_step = self.data_branch.stepper((b, m)) if self.data_branch is not None else None
-        gate_step = self.gate.stepper((b, m)) if self.gate is not None else None
+        use_data = fusion != "physics" or self.physics_loss_weight > 0
+        data_step = (
+            self.data_branch.stepper((b, m)) if use_data and self.data_branch is not None else None
+        )
+        use_gate = fusion == "gate"
+        gate_step = self.gate.stepper((b, m)) if use_gate else None
         fixed_k = self.fixed_k.expand(b, m) if fusion == "fixed" else None
         a_phys_list, a_data_list, k_list = extras["a_phys"], extras["a_data"], extras["k"]
         need_x = data_step is not None or gate_step is not None
@@ -282,6 +352,29 @@ class HybridPredictor(Predictor):
                 best_k, best_score = float(k), score
         self.fixed_k.fill_(best_k)
         return {"fixed_k": best_k, "val_score": best_score}
+
+
+def build_response(cfg: dict | None, learn: bool = True) -> ResponseTime | None:
+    """The :class:`~cpidlm.nn.response.ResponseTime` of ``model.net.response`` (None for
+    ``kind: instant``); ``learn=False`` freezes tau at ``tau_init``."""
+    cfg = dict(cfg or {})
+    kind = cfg.pop("kind", "lag")
+    if kind not in RESPONSE_KINDS:
+        raise ValueError(f"model.net.response.kind must be one of {RESPONSE_KINDS}, got {kind!r}")
+    if kind == "instant":
+        return None
+    unknown = sorted(set(cfg) - {"tau_low", "tau_high", "tau_init", "per_driver"})
+    if unknown:
+        raise ValueError(f"model.net.response: unknown keys {unknown}")
+    module = ResponseTime(
+        N_FEATURES,
+        low=cfg.get("tau_low", 0.1),
+        high=cfg.get("tau_high", 3.0),
+        init=cfg.get("tau_init", 0.5),
+        per_driver=bool(cfg.get("per_driver", True)) and learn,
+    )
+    module.requires_grad_(learn)
+    return module
 
 
 def _cache_file(run_dir: Path, name: str) -> Path:

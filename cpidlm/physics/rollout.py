@@ -5,6 +5,15 @@ every future step all followers advance together: follower ``i`` reads the *pred
 state of vehicle ``i - 1`` at the current step (a pair is a platoon of two). What
 produces each follower's acceleration is a callback, so the IDM, a neural network or a
 gated fusion of both share the same integration and the same safety rules.
+
+**Driver response.** A driver's acceleration cannot jump: what a model commands (the
+*target*) reaches the vehicle through a first-order lag with time constant ``tau``
+(reaction and actuation together), ``a_k = a_{k-1} + alpha (target_k - a_{k-1})`` with
+``alpha = 1 - exp(-dt / tau)`` (the exact discretisation of ``tau da/dt = target - a``
+under a zero-order hold), starting from the vehicle's *measured* acceleration at the
+prediction time. So every prediction starts from the measured speed, position and
+acceleration and is continuous in acceleration. ``alpha = 1`` (``response=None``) is the
+instantaneous form of the paper: the commanded acceleration is applied at once.
 """
 
 from __future__ import annotations
@@ -43,6 +52,31 @@ def euler_step(
     v_next = (v + a_dt).clamp(min=0.0)
     x_next = x + v * scalar_like(dt, v) + a_dt * scalar_like(0.5 * dt, a_dt)  # + a dt^2 / 2
     return x_next, v_next, a_applied
+
+
+def response_alpha(tau: torch.Tensor, dt: float) -> torch.Tensor:
+    """Per-step weight of the first-order driver response, ``1 - exp(-dt / tau)``, in (0, 1).
+
+    Args:
+        tau: response time constant, s, > 0, any shape.
+        dt: step, s.
+    """
+    return -torch.expm1(-dt / tau)
+
+
+def respond(a_prev: torch.Tensor, target: torch.Tensor, alpha: torch.Tensor | None) -> torch.Tensor:
+    """One step of the driver response: ``a_prev + alpha (target - a_prev)``.
+
+    Args:
+        a_prev: acceleration applied over the previous step (at the first step, the
+            measured one), m/s^2, (B, m).
+        target: the acceleration a model commands, m/s^2, (B, m).
+        alpha: :func:`response_alpha`, broadcastable to (B, m); None: instantaneous
+            (``target`` itself).
+    """
+    if alpha is None:
+        return target
+    return torch.lerp(a_prev, target, alpha)
 
 
 @dataclass
@@ -99,17 +133,22 @@ def rollout(
     leader_v: torch.Tensor,
     leader_a: torch.Tensor,
     dt: float,
+    response: torch.Tensor | None = None,
 ) -> Trajectory:
     """Roll a platoon forward closed-loop for F steps.
 
     Args:
-        accel_fn: follower accelerations from the current state, see :data:`AccelerationFn`.
-        initial: state of every vehicle at the last history step t, tensors (B, n).
+        accel_fn: the followers' commanded (target) accelerations from the current state,
+            see :data:`AccelerationFn`.
+        initial: state of every vehicle at the last history step t, tensors (B, n); its
+            followers' ``a`` is the measured acceleration the driver response starts from.
         leader_x, leader_v, leader_a: the leader's boundary trajectory at t+1..t+F, (B, F).
         dt: step, s.
+        response: ``alpha`` of the driver response (:func:`response_alpha`), broadcastable
+            to (B, n - 1); None applies the commanded acceleration at once.
 
     Returns:
-        :class:`Trajectory` of shape (B, n, F).
+        :class:`Trajectory` of shape (B, n, F); ``a`` holds the accelerations applied.
     """
     state = initial
     xs, vs, as_ = [], [], []
@@ -117,9 +156,9 @@ def rollout(
     # followers' state is carried over from the last step rather than sliced out again
     columns = [side.split(1, dim=1) for side in (leader_x, leader_v, leader_a)]
     leader = zip(*columns, strict=True)
-    x_f, v_f = initial.x[:, 1:], initial.v[:, 1:]
+    x_f, v_f, a_f = initial.x[:, 1:], initial.v[:, 1:], initial.a[:, 1:]
     for step, (lx, lv, la) in enumerate(leader):
-        accel = accel_fn(step, state)
+        accel = respond(a_f, accel_fn(step, state), response)
         x_f, v_f, a_f = euler_step(x_f, v_f, accel, dt)
         x = torch.cat([lx, x_f], dim=1)
         v = torch.cat([lv, v_f], dim=1)

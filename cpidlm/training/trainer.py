@@ -1,10 +1,14 @@
 """The training loop shared by every trainable predictor.
 
-Loss: ``speed_weight`` times the mean squared speed error plus ``gap_weight`` times the
-mean squared gap error over all followers and the first h future steps (h = the training
-horizon, ``future``, or the curriculum's horizon of the epoch), both from the
-closed-loop rollout (the model never sees the follower's true future). Early stopping
-and the best checkpoint use the validation split only.
+Loss: ``speed_weight`` times the speed term plus ``gap_weight`` times the gap term, each
+a weighted sum of per-step mean squared errors over all followers and the first h future
+steps (h = the training horizon, ``future``, or the curriculum's horizon of the epoch),
+from the closed-loop rollout (the model never sees the follower's true future). The
+per-step weights are those of ``train.objective`` (:mod:`cpidlm.training.objective`; by
+default every protocol horizon weighs the same, relative to constant acceleration).
+Fused models add their branch-alone rollouts, scored the same way, with the weights of
+``model.net.branch_loss``. Early stopping and the best checkpoint use the same weighted
+score on the validation split only.
 
 Two checkpoints live in the run folder, both written atomically:
 
@@ -42,9 +46,10 @@ from cpidlm.data.errors import DataError
 from cpidlm.data.windows import WindowBatch, WindowSet
 from cpidlm.evaluation.evaluate import evaluate_predictor
 from cpidlm.evaluation.metrics import ErrorAccumulator
-from cpidlm.models.base import Predictor
+from cpidlm.models.base import Prediction, Predictor
 from cpidlm.physics.idm import PARAM_NAMES
 from cpidlm.training.distributed import DistContext, all_reduce_errors, shard_batch
+from cpidlm.training.objective import Objective, StepWeights
 
 log = logging.getLogger(__name__)
 
@@ -106,6 +111,8 @@ class TrainConfig:
         deterministic: ``torch.use_deterministic_algorithms`` (set by ``train.py``).
         histograms: log histograms of the IDM parameters and gate k on validation.
         curriculum: see :class:`Curriculum`.
+        objective: per-step weights of loss and validation score, see
+            :class:`~cpidlm.training.objective.Objective`.
         init_from: a run folder whose best weights start this run (fine-tuning; read by
             ``train.py``).
     """
@@ -128,11 +135,14 @@ class TrainConfig:
     deterministic: bool = True
     histograms: bool = True
     curriculum: Curriculum = field(default_factory=Curriculum)
+    objective: Objective = field(default_factory=Objective)
     init_from: str | None = None
 
     def __post_init__(self) -> None:
         if isinstance(self.curriculum, dict):
             self.curriculum = Curriculum(**self.curriculum)
+        if isinstance(self.objective, dict):
+            self.objective = Objective(**self.objective)
         for key in ("epochs", "batch_size", "future"):
             if int(getattr(self, key)) < 1:
                 raise DataError(f"train.{key}", f"must be >= 1, got {getattr(self, key)}")
@@ -236,24 +246,44 @@ def loss_fn(
     gap_weight: float,
     speed_weight: float = 1.0,
     forward: torch.nn.Module | None = None,
+    weights: StepWeights | None = None,
 ) -> tuple[torch.Tensor, dict[str, float]]:
     """Training loss of a batch and its parts (floats).
 
     Args:
-        model: the predictor (its ``extra_loss`` is added).
+        model: the predictor (its ``extra_loss`` is added, and its branch-alone rollouts
+            when it has ``branch_loss`` weights).
         batch: windows; the loss covers all of its future steps.
-        gap_weight, speed_weight: weights of the mean squared gap (m^2) and speed
-            ((m/s)^2) errors.
+        gap_weight, speed_weight: weights of the gap (m^2) and speed ((m/s)^2) terms.
         forward: the module to call for the prediction (the DDP wrapper of ``model``
             under ``torchrun``); ``model`` itself by default.
+        weights: per-step weights (:mod:`cpidlm.training.objective`); None: the plain mean
+            over steps.
     """
+    if weights is None:
+        flat = np.full(batch.future, 1.0 / batch.future)
+        weights = StepWeights({"speed": flat, "gap": flat}, {})
+    call = forward if forward is not None else model
     # the model sees histories and the front vehicle's future only (followers' futures NaN)
-    pred = (forward if forward is not None else model)(batch.model_input())
+    model_in = batch.model_input()
+    branch_loss: dict[str, float] = getattr(model, "branch_loss", {})
+    if branch_loss:
+        preds = call(model_in, branches=("fused", *branch_loss))
+        pred = preds["fused"]
+    else:
+        pred = call(model_in)
     true_v, true_gap = batch.future_truth()
-    mse_v = torch.mean((pred.speed - true_v) ** 2)
-    mse_gap = torch.mean((pred.gap - true_gap) ** 2)
-    loss = speed_weight * mse_v + gap_weight * mse_gap
-    parts = {"mse_speed": mse_v.item(), "mse_gap": mse_gap.item()}
+    true = {"speed": true_v, "gap": true_gap}
+    q_weights = {"speed": speed_weight, "gap": gap_weight}
+
+    def score(p: Prediction) -> tuple[torch.Tensor, dict[str, float]]:
+        return weights.loss({"speed": p.speed, "gap": p.gap}, true, q_weights)
+
+    loss, parts = score(pred)
+    for branch, w in branch_loss.items():
+        branch_term, branch_parts = score(preds[branch])
+        loss = loss + w * branch_term
+        parts[f"branch_{branch}"] = branch_term.item()
     extra = model.extra_loss(batch, pred)
     if extra is not None:
         loss = loss + extra
@@ -268,10 +298,14 @@ def train_step(
     cfg: TrainConfig,
     forward: torch.nn.Module | None = None,
     weight: float = 1.0,
+    weights: StepWeights | None = None,
 ) -> tuple[float, dict[str, float]]:
     """One optimiser step on ``batch``; ``weight`` scales the loss (a rank's share of the
-    global batch under DDP). Returns the unscaled loss and its parts."""
-    loss, parts = loss_fn(model, batch, cfg.gap_weight, cfg.speed_weight, forward=forward)
+    global batch under DDP); ``weights`` are the objective's per-step weights. Returns the
+    unscaled loss and its parts."""
+    loss, parts = loss_fn(
+        model, batch, cfg.gap_weight, cfg.speed_weight, forward=forward, weights=weights
+    )
     optimiser.zero_grad(set_to_none=True)
     (loss * weight if weight != 1.0 else loss).backward()
     if cfg.grad_clip:
@@ -401,6 +435,8 @@ def fit(
         run_dir.mkdir(parents=True, exist_ok=True)
     train_windows = data.windows("train", cfg.future, cfg.train_stride)
     val_windows = data.windows("val", cfg.future, cfg.eval_stride)
+    step_weights = cfg.objective.step_weights(train_windows, cfg.future)
+    quantity_weights = {"speed": cfg.speed_weight, "gap": cfg.gap_weight}
     val_shard = _validation_shard(val_windows, cfg.max_val_windows, ctx) if ctx.enabled else None
     optimiser = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     best_path, last_path = run_dir / BEST, run_dir / LAST
@@ -484,7 +520,13 @@ def fit(
                 t0 = time.perf_counter()
                 batch = truncate(windows.gather(share), horizon)
                 loss, parts = train_step(
-                    model, batch, optimiser, cfg, forward=forward, weight=weight
+                    model,
+                    batch,
+                    optimiser,
+                    cfg,
+                    forward=forward,
+                    weight=weight,
+                    weights=step_weights,
                 )
                 state.step_time_s += time.perf_counter() - t0
                 state.steps += 1
@@ -516,7 +558,7 @@ def fit(
             acc = validate(model, val_windows, cfg.max_val_windows, ctx, val_shard)
             summary = acc.summary(horizons)
             val_v, val_gap = summary["speed_rmse"][cfg.future], summary["gap_rmse"][cfg.future]
-            score = cfg.speed_weight * val_v**2 + cfg.gap_weight * val_gap**2
+            score = step_weights.score(acc, quantity_weights)
             lr = float(optimiser.param_groups[0]["lr"])
             record = {
                 "epoch": epoch,
@@ -526,6 +568,7 @@ def fit(
                 "train_mse_gap": float(means.get("mse_gap", math.nan)),
                 "val_speed_rmse": val_v,
                 "val_gap_rmse": val_gap,
+                "val_score": score,
                 "val_rmse_by_horizon": {
                     q: {f"h{h}": summary[f"{q}_rmse"][h] for h in horizons}
                     for q in ("speed", "gap")
@@ -596,6 +639,11 @@ def fit(
         "step_windows_per_s": state.seen / max(state.step_time_s, 1e-9),
         "optimiser_steps": state.steps,
         "time_budget_s": cfg.time_budget_s,
+        "objective": {
+            "kind": cfg.objective.kind,
+            "reference_rmse": step_weights.reference_rmse,
+            "best_val_score": state.best,
+        },
         "world_size": ctx.world_size,
         "seed": seed,
         "checkpoint": str(best_path),

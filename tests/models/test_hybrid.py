@@ -61,7 +61,7 @@ def test_model_builds_runs_and_steps(name, tiny):
         else:
             assert "k" not in pred.extras
     if not model.needs_training:
-        assert name == "idm" and not list(model.parameters())
+        assert name == "idm" and not any(p.requires_grad for p in model.parameters())
         return
     optimiser = torch.optim.Adam(model.parameters(), lr=1e-2)
     before = [p.detach().clone() for p in model.parameters()]
