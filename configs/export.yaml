@@ -35,6 +35,10 @@ export:
       n_fitted: 100          # vTypes sampled into the fitted vTypeDistribution
       seed: 0
       ballistic: true        # the check's position update (--step-method.ballistic), as our rollout
+      # driver response time tau (s, models with a response lag): action_step = vType
+      # actionStepLength of equal mean delay (round(2/alpha - 1) steps, alpha = 1 - exp(-dt/tau))
+      # plus <param key="cpidlm.tau_response">; param = the param only (cpidlm/export/sumo.py)
+      response: action_step
     load_check: true         # let SUMO load drivers.rou.xml and report warnings (needs SUMO)
     check:
       enabled: false         # drive recorded platoons in SUMO with the vTypes, compare with our rollout

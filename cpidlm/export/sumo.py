@@ -26,18 +26,53 @@ floor, 9 m/s^2), ``stepping`` (SUMO's IDM integrates ``round(step / stepping)`` 
 sub-steps with the leader speed frozen; ``stepping`` = 0.1 s gives one sub-step at the
 0.1 s step of our rollout) and ``collisionMinGapFactor="0"`` (SUMO's IDM counts a gap
 below half of minGap as a collision by default; ours only an overlap). The gate weight k
-of CPIDLM has no SUMO counterpart: the vTypes are the physics branch alone. The action
-step length is left at its default (the simulation step), as the check needs.
+of CPIDLM has no SUMO counterpart: the vTypes are the physics branch alone.
+
+**Driver response.** Our models pass the commanded acceleration through a first-order lag
+``a_k = a_{k-1} + alpha (target_k - a_{k-1})``, ``alpha = 1 - exp(-dt / tau)``
+(:mod:`cpidlm.physics.rollout`). SUMO's IDM has no lag; its vType attribute
+``actionStepLength`` L is the interval between a driver's decisions, and with the
+ballistic update SUMO holds the acceleration decided at an action point for the next L
+(a zero-order hold; L is a multiple of the step, SUMO rounds other values *down* with a
+warning, and L = step is SUMO's default and our instantaneous form). The export maps tau
+to L by equal *mean delay*, counted in steps of dt beyond the instantaneous response:
+
+- the lag's response to a change is geometric, weights ``alpha (1 - alpha)^j``: mean delay
+  ``(1 - alpha) / alpha`` steps (about ``tau / dt - 1/2``);
+- a hold of ``n`` steps reacts to a change at a uniformly random step after ``0 .. n-1``
+  steps: mean delay ``(n - 1) / 2`` steps (the familiar ``L / 2`` of a sample-and-hold);
+- equal means give ``n = 2 / alpha - 1`` (about ``2 tau / dt``), rounded to the nearest
+  integer >= 1: ``actionStepLength = n dt`` (:func:`action_step_length`; tau = 0.5 s at
+  dt = 0.1 s gives 1.0 s, tau = 0.1 s gives 0.2 s, tau -> 0 gives the step).
+
+This is an approximation: the lag responds smoothly and at once, partly; the hold not at
+all for up to L, then fully. They agree in mean delay (so in the low-frequency phase lag
+``exp(-i w tau)`` that drives platoon stability) but not in shape, and the rounding moves
+the mean delay by up to dt / 2 (``tau_response_mapped`` in :func:`read_route_file`
+gives the tau the rounded L stands for). The exact tau is always kept as a child
+``<param key="cpidlm.tau_response" value="..."/>`` (s), so nothing is lost. A vType gets
+``actionStepLength`` only when its driver has a tau (sources with a response lag) and
+``SumoSettings.response`` is ``"action_step"``; ``"param"`` writes the param only (SUMO
+then responds at once). The fitted distribution's vTypes get the median tau of the
+drivers. SUMO's EIDM (``carFollowModel="EIDM"``, ``treaction``, ``taccmax``, ...) has
+reaction-time parameters too, but it is a different model (estimation errors, drive-off
+and jerk limits that must all be switched off, and a reaction time implemented through
+its own action points), which our IDM rollout does not reproduce: the export stays with
+``carFollowModel="IDM"``, the model the check verifies.
 
 **Check.** :func:`simulate_in_sumo` builds a straight single-lane road with
 ``netconvert`` from plain node/edge files, drives the leader with its recorded speeds
 through TraCI (speed mode 0: no safety or acceleration checks), inserts the followers at
 their recorded positions and speeds with the exported vTypes, and records their
 trajectories. :func:`sumo_check` compares them with the project's rollout
-(:func:`cpidlm.physics.rollout.simulate_followers`) driven by the same constant parameters
-behind the same leader. SUMO runs with ``--step-method.ballistic`` (position update
-``x += (v + v') / 2 dt``, as our rollout); SUMO's default Euler update ``x += v' dt`` is
-reported beside it to show the effect of the integration scheme.
+(:func:`cpidlm.physics.rollout.rollout` with the IDM of :mod:`cpidlm.physics.idm`) driven by
+the same constant parameters behind the same leader, with each follower's acceleration
+held over its ``actionStepLength`` as SUMO does (a check of the file, not of the lag
+approximation); with a tau in the file it also reports SUMO against our first-order lag
+(``speed_rmse_lag``), the size of the approximation. SUMO runs with
+``--step-method.ballistic`` (position update ``x += (v + v') / 2 dt``, as our rollout);
+SUMO's default Euler update ``x += v' dt`` is reported beside it to show the effect of the
+integration scheme.
 """
 
 from __future__ import annotations
@@ -60,8 +95,16 @@ import torch
 
 from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
+from cpidlm.export.parameters import RESPONSE_COLUMN
 from cpidlm.physics.idm import DEFAULT_SAFETY, PARAM_NAMES, IDMBounds, IDMSafety
-from cpidlm.physics.rollout import simulate_followers
+from cpidlm.physics.rollout import (
+    AccelerationFn,
+    PlatoonState,
+    idm_accel_fn,
+    response_alpha,
+    rollout,
+    simulate_followers,
+)
 
 INSTALL_HINT = (
     "install SUMO with `pip install eclipse-sumo traci` (or `pip install -e .[sumo]`), "
@@ -77,6 +120,9 @@ VTYPE_OF_PARAM = {
     "v0": "desiredMaxSpeed",
 }
 """SUMO vType attribute of each IDM parameter."""
+TAU_PARAM = "cpidlm.tau_response"
+"""Key of the vType ``param`` holding the exact driver response time, s."""
+RESPONSE_MAPPINGS: tuple[str, ...] = ("action_step", "param")
 
 
 @dataclass(frozen=True)
@@ -93,6 +139,9 @@ class SumoSettings:
         n_fitted: vTypes sampled into the fitted distribution.
         seed: of those samples.
         ballistic: position update of the check (``--step-method.ballistic``).
+        response: how a driver's response time tau becomes SUMO: ``"action_step"``
+            (``actionStepLength`` of equal mean delay, :func:`action_step_length`, plus
+            the exact param) or ``"param"`` (the param only).
     """
 
     step_length: float = 0.1
@@ -104,6 +153,39 @@ class SumoSettings:
     n_fitted: int = 100
     seed: int = 0
     ballistic: bool = True
+    response: str = "action_step"
+
+    def __post_init__(self) -> None:
+        if self.response not in RESPONSE_MAPPINGS:
+            raise DataError(
+                "export.sumo.settings.response",
+                f"must be one of {RESPONSE_MAPPINGS}, got {self.response!r}",
+            )
+
+
+def action_step_steps(tau: float, step_length: float) -> int:
+    """Steps n of the hold with the mean delay of a first-order lag with time constant tau:
+    ``round(2 / alpha - 1)``, at least 1, ``alpha = 1 - exp(-step / tau)`` (module
+    docstring)."""
+    if not (np.isfinite(tau) and tau > 0):
+        raise DataError("sumo", f"response time tau must be positive and finite, got {tau} s")
+    alpha = float(response_alpha(torch.tensor(float(tau), dtype=torch.float64), step_length))
+    return max(1, round(2.0 / alpha - 1.0))
+
+
+def action_step_length(tau: float, step_length: float) -> float:
+    """SUMO ``actionStepLength`` (s) of a driver response time ``tau`` (s): a multiple of
+    ``step_length`` with the lag's mean delay (:func:`action_step_steps`)."""
+    return round(action_step_steps(tau, step_length) * step_length, 9)
+
+
+def mapped_tau(action_step: float, step_length: float) -> float:
+    """The tau (s) whose lag has the mean delay of a hold of ``action_step`` s: the inverse
+    of :func:`action_step_length` before rounding (``alpha = 2 / (n + 1)``); 0 for n = 1."""
+    n = round(action_step / step_length)
+    if n <= 1:
+        return 0.0
+    return float(-step_length / np.log1p(-2.0 / (n + 1)))
 
 
 def _num(value: float) -> str:
@@ -129,12 +211,20 @@ def sumo_ids(drivers: Sequence[str]) -> dict[str, str]:
 
 
 def vtype_attributes(
-    params: np.ndarray, delta: float, length: float, settings: SumoSettings
+    params: np.ndarray,
+    delta: float,
+    length: float,
+    settings: SumoSettings,
+    tau_response: float | None = None,
 ) -> dict[str, str]:
-    """vType attributes of one IDM parameter set (5,) (see the module table)."""
+    """vType attributes of one IDM parameter set (5,) (see the module table), and of the
+    driver's response time ``tau_response`` (s; None: no lag) as ``actionStepLength``."""
     p = dict(zip(PARAM_NAMES, np.asarray(params, dtype=float), strict=True))
     if p["v0"] > settings.max_speed:
         raise DataError("sumo", f"v0 {p['v0']} m/s exceeds export.sumo.max_speed")
+    response: dict[str, str] = {}
+    if tau_response is not None and settings.response == "action_step":
+        response["actionStepLength"] = _num(action_step_length(tau_response, settings.step_length))
     return {
         "carFollowModel": "IDM",
         "vClass": settings.vclass,
@@ -147,7 +237,13 @@ def vtype_attributes(
         "stepping": _num(settings.step_length),
         "emergencyDecel": _num(max(settings.emergency_decel, p["b"])),
         "collisionMinGapFactor": _num(settings.collision_min_gap_factor),
+        **response,
     }
+
+
+def _add_response_param(vtype: ET.Element, tau_response: float | None) -> None:
+    if tau_response is not None:
+        ET.SubElement(vtype, "param", {"key": TAU_PARAM, "value": _num(tau_response)})
 
 
 def fit_distribution(medians: np.ndarray, bounds: IDMBounds | None = None) -> dict[str, Any]:
@@ -193,7 +289,8 @@ def write_route_file(
     """Write the SUMO route file of a driver summary (:func:`cpidlm.export.formats.summarize`).
 
     Args:
-        summary: one row per driver with ``<param>_median`` columns and ``delta``.
+        summary: one row per driver with ``<param>_median`` columns and ``delta``, and
+            ``tau_response_median`` (s) for a source with a driver response lag.
         path: the ``.rou.xml`` file.
         lengths: vehicle length (m) per driver, or one for all.
         settings: see :class:`SumoSettings`.
@@ -208,6 +305,10 @@ def write_route_file(
     ids = sumo_ids(drivers)
     medians = summary[[f"{n}_median" for n in PARAM_NAMES]].to_numpy(dtype=float)
     deltas = summary["delta"].to_numpy(dtype=float)
+    tau_col = f"{RESPONSE_COLUMN}_median"
+    taus: list[float | None] = (
+        [float(t) for t in summary[tau_col]] if tau_col in summary else [None] * len(drivers)
+    )
 
     def length_of(d: str) -> float:
         if isinstance(lengths, Mapping):
@@ -234,9 +335,13 @@ def write_route_file(
         vt = ET.SubElement(
             root,
             "vType",
-            {"id": ids[d], **vtype_attributes(medians[i], deltas[i], length_of(d), settings)},
+            {
+                "id": ids[d],
+                **vtype_attributes(medians[i], deltas[i], length_of(d), settings, taus[i]),
+            },
         )
         ET.SubElement(vt, "param", {"key": "driver", "value": d})
+        _add_response_param(vt, taus[i])
         for key, value in (source or {}).items():
             ET.SubElement(vt, "param", {"key": f"source.{key}", "value": str(value)})
     ET.SubElement(
@@ -250,16 +355,20 @@ def write_route_file(
     typical_length = float(np.median([length_of(d) for d in drivers]))
     dist = ET.SubElement(root, "vTypeDistribution", {"id": FITTED_DISTRIBUTION})
     delta = float(np.median(deltas))
+    typical_tau = float(np.median(taus)) if taus and taus[0] is not None else None
+    if typical_tau is not None:
+        fit.update(tau_response_median=typical_tau)
     for j, params in enumerate(samples):
-        ET.SubElement(
+        vt = ET.SubElement(
             dist,
             "vType",
             {
                 "id": f"{FITTED_DISTRIBUTION}_{j:03d}",
                 "probability": "1",
-                **vtype_attributes(params, delta, typical_length, settings),
+                **vtype_attributes(params, delta, typical_length, settings, typical_tau),
             },
         )
+        _add_response_param(vt, typical_tau)
     ET.indent(root)
     path.parent.mkdir(parents=True, exist_ok=True)
     ET.ElementTree(root).write(path, encoding="UTF-8", xml_declaration=True)
@@ -278,6 +387,10 @@ def _vtype_row(el: ET.Element, where: Path) -> dict[str, Any]:
             row[name] = float(attrs[attr])
         row["delta"] = float(attrs.get("delta", 4.0))
         row["length"] = float(attrs.get("length", 5.0))
+        step = attrs.get("actionStepLength")
+        row["action_step_length"] = float(step) if step is not None else np.nan
+        tau = params.get(TAU_PARAM)
+        row["tau_response"] = float(tau) if tau is not None else np.nan
     except (KeyError, ValueError) as err:
         raise DataError(where, f"vType {attrs['id']!r}: missing or bad attribute ({err})") from err
     return row
@@ -288,8 +401,10 @@ def read_route_file(path: str | Path) -> tuple[pd.DataFrame, dict[str, list[str]
 
     Returns:
         ``(vtypes, distributions)``: a table with one row per vType (``id, driver, v0, T,
-        a_max, b, s0, delta, length``; the driver types first, then the fitted ones with
-        ``driver`` = their id) and ``{distribution id: [vType ids]}``.
+        a_max, b, s0, delta, length, action_step_length`` (s, NaN: SUMO's default, the
+        step), ``tau_response`` (s, the exact param, NaN: none); the driver types first,
+        then the fitted ones with ``driver`` = their id) and ``{distribution id: [vType
+        ids]}``.
     """
     path = Path(path)
     try:
@@ -544,6 +659,72 @@ def simulate_in_sumo(
     return SumoRun(x=x, v=v, offset=offset, follower_v0=v_start, warnings=_warnings(text), log=text)
 
 
+def _held(accel_fn: AccelerationFn, hold_steps: torch.Tensor) -> AccelerationFn:
+    """``accel_fn`` decided only every ``hold_steps`` (n-1,) steps per follower (steps 0, n,
+    2n, ... of the rollout) and held in between: SUMO's action points."""
+    held: list[torch.Tensor] = []
+
+    def accel(step: int, state: PlatoonState) -> torch.Tensor:
+        target = accel_fn(step, state)
+        if held:
+            target = torch.where(step % hold_steps == 0, target, held[0])
+        held[:] = [target]
+        return target
+
+    return accel
+
+
+def reference_followers(
+    params: np.ndarray,
+    leader_x: np.ndarray,
+    leader_v: np.ndarray,
+    follower_x0: np.ndarray,
+    follower_v0: np.ndarray,
+    length: np.ndarray,
+    dt: float,
+    delta: float = 4.0,
+    safety: IDMSafety = DEFAULT_SAFETY,
+    hold_steps: np.ndarray | None = None,
+    tau_response: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The project's IDM followers behind a leader (:func:`simulate_followers`), with a
+    driver response: the IDM acceleration held over ``hold_steps`` (n-1,) steps (SUMO's
+    ``actionStepLength``) or passed through the first-order lag of ``tau_response`` (n-1,)
+    s (the models' response, from zero acceleration at departure), not both.
+
+    Shapes as :func:`simulate_followers`, one platoon: params (n-1, 5), leader (T,),
+    follower state (n-1,), length (n,); returns ``(x, v)`` of the followers, (n-1, T).
+    """
+    if hold_steps is None and tau_response is None:
+        x, v = simulate_followers(
+            params[None], leader_x[None], leader_v[None], follower_x0[None],
+            follower_v0[None], length, dt, delta, safety,
+        )  # fmt: skip
+        return x[0], v[0]
+    if hold_steps is not None and tau_response is not None:
+        raise ValueError("pass hold_steps or tau_response, not both")
+    f64 = lambda a: torch.tensor(np.asarray(a, dtype=np.float64))  # noqa: E731 (a copy)
+    lx, lv = f64(leader_x)[None], f64(leader_v)[None]
+    x0, v0 = f64(follower_x0)[None], f64(follower_v0)[None]
+    initial = PlatoonState(
+        x=torch.cat([lx[:, :1], x0], dim=1),
+        v=torch.cat([lv[:, :1], v0], dim=1),
+        a=torch.zeros(1, x0.shape[1] + 1, dtype=torch.float64),
+        length=f64(length).broadcast_to((1, x0.shape[1] + 1)),
+    )
+    accel = idm_accel_fn(f64(params)[None], delta=delta, safety=safety)
+    alpha = None
+    if hold_steps is not None:
+        accel = _held(accel, torch.as_tensor(np.asarray(hold_steps, dtype=np.int64)))
+    else:
+        alpha = response_alpha(f64(tau_response)[None], dt)
+    with torch.inference_mode():
+        traj = rollout(accel, initial, lx[:, 1:], lv[:, 1:], torch.zeros_like(lx[:, 1:]), dt, alpha)
+    x = torch.cat([x0[..., None], traj.x[:, 1:]], dim=-1)
+    v = torch.cat([v0[..., None], traj.v[:, 1:]], dim=-1)
+    return x[0].numpy(), v[0].numpy()
+
+
 def sumo_check(
     platoons: Sequence[Platoon],
     route_file: str | Path,
@@ -555,7 +736,7 @@ def sumo_check(
     """SUMO versus the project's rollout, same vTypes, same leader, for each platoon.
 
     Each follower uses the vType of its driver in ``route_file``; the project's rollout
-    (:func:`~cpidlm.physics.rollout.simulate_followers`) gets the same parameters, read
+    (:func:`reference_followers`) gets the same parameters and action step lengths, read
     back from the file, and SUMO's leader trajectory as the boundary. A follower whose
     recorded speed at departure exceeds its v0 departs at v0 in both (SUMO refuses a
     departure above the desired speed).
@@ -566,7 +747,9 @@ def sumo_check(
         leader vs its recording), ``leader_position_rmse`` (m, SUMO's leader, integrated
         from the recorded speeds, vs its recorded positions), ``clipped_departures``,
         ``warnings`` and, with ``compare_euler``, ``speed_rmse_euler`` (SUMO's default
-        Euler position update against our ballistic rollout).
+        Euler position update against our ballistic rollout) and, when the file has the
+        drivers' response times, ``speed_rmse_lag`` (m/s, SUMO with the action steps
+        against our rollout with the first-order lag of those tau: the approximation).
     """
     settings = settings or SumoSettings()
     vtypes, _ = read_route_file(route_file)
@@ -582,6 +765,10 @@ def sumo_check(
         if not np.allclose(vt["delta"], delta):
             raise DataError(route_file, "followers of one platoon with different delta")
         v_start = np.minimum(p.v[1:, 0], params[:, PARAM_NAMES.index("v0")])
+        step = vt["action_step_length"].fillna(settings.step_length).to_numpy(dtype=float)
+        hold = np.rint(step / settings.step_length).astype(int)
+        hold_steps = hold if (hold > 1).any() else None
+        taus = vt["tau_response"].to_numpy(dtype=float)
         runs = {}
         schemes = [settings.ballistic] + ([False] if compare_euler and settings.ballistic else [])
         for ballistic in schemes:
@@ -591,21 +778,12 @@ def sumo_check(
             )
         row: dict[str, Any] = {"followers": p.n_vehicles - 1, "steps": p.n_steps}
         for ballistic, run in runs.items():
-            ours_x, ours_v = simulate_followers(
-                params[None],
-                run.x[:1],
-                run.v[:1],
-                run.x[None, 1:, 0],
-                run.v[None, 1:, 0],
-                p.length,
-                p.dt,
-                delta,
-                safety,
-            )
-            e_v = run.v[1:] - ours_v[0]
+            followers = (params, run.x[0], run.v[0], run.x[1:, 0], run.v[1:, 0], p.length, p.dt)
+            ours_x, ours_v = reference_followers(*followers, delta, safety, hold_steps=hold_steps)
+            e_v = run.v[1:] - ours_v
             if ballistic == settings.ballistic:
                 gap_sumo = run.x[:-1] - run.x[1:] - p.length[:-1, None]
-                x_all = np.concatenate([run.x[:1], ours_x[0]])
+                x_all = np.concatenate([run.x[:1], ours_x])
                 gap_ours = x_all[:-1] - x_all[1:] - p.length[:-1, None]
                 row.update(
                     speed_rmse=float(np.sqrt(np.mean(e_v**2))),
@@ -618,6 +796,9 @@ def sumo_check(
                     clipped_departures=int((v_start < p.v[1:, 0]).sum()),
                     warnings=len(run.warnings),
                 )
+                if np.isfinite(taus).all():
+                    _, lag_v = reference_followers(*followers, delta, safety, tau_response=taus)
+                    row["speed_rmse_lag"] = float(np.sqrt(np.mean((run.v[1:] - lag_v) ** 2)))
             else:
                 row["speed_rmse_euler"] = float(np.sqrt(np.mean(e_v**2)))
         rows[p.platoon_id] = row

@@ -176,3 +176,75 @@ def test_sumo_matches_our_rollout_on_ngsim_pairs(tmp_path, data_root):
     assert len(table) == 6
     assert (table["speed_rmse"] < 0.1).all() and (table["warnings"] == 0).all()
     assert (table["leader_speed_max_abs"] < 1e-9).all()
+
+
+def test_response_time_maps_to_an_action_step_of_equal_mean_delay():
+    # n = round(2 / alpha - 1) steps, alpha = 1 - exp(-dt / tau)
+    assert sumo.action_step_length(0.5, DT) == 1.0  # 2 / 0.18127 - 1 = 10.03
+    assert sumo.action_step_length(0.1, DT) == 0.2  # 2 / 0.63212 - 1 = 2.16
+    assert sumo.action_step_length(3.0, DT) == 6.0
+    assert sumo.action_step_length(0.01, DT) == DT  # (almost) instantaneous: SUMO's default
+    for tau in (0.3, 0.8, 1.7):  # the mean delays agree to within half a step
+        n = sumo.action_step_steps(tau, DT)
+        alpha = 1 - np.exp(-DT / tau)
+        assert abs((n - 1) / 2 - (1 - alpha) / alpha) <= 0.5 + 1e-9
+        assert abs(sumo.mapped_tau(n * DT, DT) - tau) < DT
+    with pytest.raises(DataError, match="tau must be positive"):
+        sumo.action_step_length(0.0, DT)
+
+
+def _lag_route(tmp_path, params, taus, platoon, settings=None):
+    rows = [
+        {"driver": d, "platoon": "syn", "t": 0.0, **dict(zip(PARAM_NAMES, p, strict=True)),
+         "delta": 4.0, "k": 0.0, "tau_response": tau}
+        for d, p, tau in zip(platoon.vehicle_ids[1:], params, taus, strict=True)
+    ]  # fmt: skip
+    summary = formats.summarize(formats.check_sequences(pd.DataFrame(rows)))
+    return sumo.write_route_file(summary, tmp_path / "d.rou.xml", 4.5, settings)[0]
+
+
+@pytest.mark.slow
+def test_route_file_of_a_lag_model_has_action_steps_and_exact_tau_and_sumo_runs_it(tmp_path):
+    params = np.array([[14.0, 1.2, 1.1, 1.8, 2.5], [18.0, 1.6, 0.9, 2.4, 1.5]])
+    taus = np.array([0.5, 0.23456789])
+    platoon = idm_platoon(params)
+    route = _lag_route(tmp_path, params, taus, platoon)
+    text = route.read_text()
+    first = re.search(r'<vType id="d_syn:1"[^>]*>', text).group(0)
+    assert 'carFollowModel="IDM"' in first and 'actionStepLength="1.0"' in first
+    # tau 0.2346 s: alpha = 0.3468, 2 / alpha - 1 = 4.77 -> 5 steps
+    assert re.search(r'<vType id="d_syn:2"[^>]*actionStepLength="0.5"', text)
+    assert '<param key="cpidlm.tau_response" value="0.23456789" />' in text
+    vtypes, dists = sumo.read_route_file(route)
+    drivers = vtypes[vtypes["id"].isin(dists[sumo.DRIVER_DISTRIBUTION])]
+    np.testing.assert_array_equal(drivers["tau_response"], taus)  # exact, in s
+    np.testing.assert_array_equal(drivers["action_step_length"], [1.0, 0.5])
+    fitted = vtypes[vtypes["id"].isin(dists[sumo.FITTED_DISTRIBUTION])]
+    assert (fitted["tau_response"] == np.median(taus)).all()
+    assert sumo.load_check(route, tmp_path / "load") == []  # valid, multiples of the step
+    table = sumo.sumo_check([platoon], route, tmp_path / "check", compare_euler=False)
+    row = table.iloc[0]
+    # SUMO holds each follower's IDM acceleration over its action step, as our held rollout
+    assert row["speed_rmse"] < 1e-3 and row["warnings"] == 0
+    # against the models' first-order lag the hold is an approximation, but a close one
+    assert 1e-3 < row["speed_rmse_lag"] < 0.3
+    run = sumo.simulate_in_sumo(platoon, route, ["d_syn:1", "d_syn:2"], tmp_path / "run")
+    accel = np.diff(run.v[1:], axis=1)[:, :20] / DT
+    np.testing.assert_allclose(accel[0, :10], accel[0, 0], atol=1e-9)  # held for 10 steps
+    assert abs(accel[0, 10] - accel[0, 9]) > 1e-6
+    np.testing.assert_allclose(accel[1, 5:10], accel[1, 5], atol=1e-9)  # and for 5
+
+
+def test_param_only_mapping_and_no_response_without_tau(tmp_path):
+    params = np.array([[14.0, 1.2, 1.1, 1.8, 2.5]])
+    platoon = idm_platoon(params, steps=20)
+    route = _lag_route(tmp_path, params, [0.5], platoon, sumo.SumoSettings(response="param"))
+    text = route.read_text()
+    assert "actionStepLength" not in text and 'key="cpidlm.tau_response" value="0.5"' in text
+    plain, _ = sumo.write_route_file(
+        formats.summarize(make_sequences(2, 3)), tmp_path / "plain.rou.xml", 4.5
+    )
+    assert "actionStepLength" not in plain.read_text()
+    assert "cpidlm.tau_response" not in plain.read_text()
+    with pytest.raises(DataError, match="must be one of"):
+        sumo.SumoSettings(response="EIDM")
