@@ -10,6 +10,9 @@ horizons: [1, 5, 10, 15, 20, 25, 30, 50]
 stride: 5            # evaluation windows start every 5 steps
 batch_size: 1024
 reference_rows: true # constant speed and constant acceleration rows in every table
+# extra rows of fused models (gate or fixed fusion) predicting with one branch alone, the
+# same weights: physics (k = 0) and/or data (k = 1), e.g. eval.branches=[physics,data]
+branches: []
 out_dir: null        # default: <run, runs_dir or the runs' parent>/eval/<setting>-<split>[-<regime>]
 # platoon-predicted-leader and pair-predicted-leader only: f_1 of paper eq. 1, the leader's
 # future from its own history. constant_speed | constant_acceleration, the run folder (or

@@ -73,6 +73,7 @@ from cpidlm.evaluation.tables import (
     write_tables,
 )
 from cpidlm.models.base import Predictor
+from cpidlm.models.hybrid import BRANCHES, branch_view
 from cpidlm.models.reference import (
     ConstantAcceleration,
     ConstantSpeed,
@@ -247,9 +248,19 @@ def default_out_dir(cfg: DictConfig, runs: Sequence[LoadedRun], label: str) -> P
 # -- evaluation -------------------------------------------------------------------------
 
 
+def _branches(ev: DictConfig) -> list[str]:
+    """The branch-alone rows ``eval.branches`` asks for (``fused`` is the model's own row)."""
+    branches = [str(b) for b in (ev.get("branches") or [])]
+    bad = sorted(set(branches) - set(BRANCHES))
+    if bad:
+        raise DataError("eval.branches", f"unknown {bad}; choose from {list(BRANCHES)}")
+    return [b for b in branches if b != "fused"]
+
+
 def _check_settings(ev: DictConfig) -> list[int]:
     if ev.setting not in WINDOW_KINDS:
         raise DataError("eval.setting", f"must be one of {list(WINDOW_KINDS)}, got {ev.setting!r}")
+    _branches(ev)
     if ev.regime not in ("all", *REGIMES):
         raise DataError("eval.regime", f"must be all, steady or oscillation, got {ev.regime!r}")
     horizons = sorted({int(h) for h in ev.horizons})
@@ -302,6 +313,10 @@ def run_evaluation(cfg: DictConfig) -> dict[str, list[dict[str, dict[int, float]
     models: dict[str, list[Predictor]] = {}
     for r in runs:
         models.setdefault(r.name, []).append(r.model)
+    for name, members in list(models.items()):  # eval.branches: branch-alone rows
+        for branch in _branches(ev):
+            if branch in getattr(members[0], "branches", ()):
+                models[f"{name} ({branch} branch)"] = [branch_view(m, branch) for m in members]
     if ev.reference_rows:
         for ref in (ConstantSpeed(dt=dt), ConstantAcceleration(dt=dt)):
             models.setdefault(ref.name, [ref])

@@ -25,6 +25,7 @@ parameters with CGAT); cpidlm, cpidlm_t, cpidlm_l, cpidlm_a (both branches fused
 
 from __future__ import annotations
 
+import copy
 import json
 import logging
 from collections.abc import Callable
@@ -352,6 +353,14 @@ class HybridPredictor(Predictor):
                 best_k, best_score = float(k), score
         self.fixed_k.fill_(best_k)
         return {"fixed_k": best_k, "val_score": best_score}
+
+
+def branch_view(model: HybridPredictor, branch: str) -> HybridPredictor:
+    """``model`` predicting with ``branch`` alone (see :meth:`HybridPredictor.set_branch`),
+    sharing its weights; ``model`` itself is unchanged."""
+    view = copy.copy(model)  # a new module object over the same parameters and buffers
+    view.set_branch(branch)
+    return view
 
 
 def build_response(cfg: dict | None, learn: bool = True) -> ResponseTime | None:

@@ -44,6 +44,7 @@ from cpidlm.evaluation.evaluate import leader_errors, pooled_leader_rmse
 from cpidlm.evaluation.tables import git_revision, to_markdown
 from cpidlm.models.leader import CHECKPOINT_NAME, LeaderNormalization, LeaderSettings, LearnedLeader
 from cpidlm.models.reference import ConstantAccelerationLeader, ConstantSpeedLeader, LeaderModel
+from cpidlm.training.objective import balanced_step_weights
 
 log = logging.getLogger("cpidlm")
 
@@ -87,13 +88,8 @@ def horizon_weights(
         horizons: steps h, 1 <= h <= F.
         what: ``"speed"`` or ``"position"``.
     """
-    future = len(reference["count"])
-    pooled = pooled_leader_rmse(reference, horizons, what)
-    weights = np.zeros(future)
-    for h in horizons:
-        mse = max(pooled[h] ** 2, 1e-12)
-        weights[:h] += 1.0 / (len(horizons) * h * mse)
-    return weights
+    sse = reference[f"{what}_sse"] / np.maximum(reference["count"], 1)  # per-step MSE
+    return balanced_step_weights(sse, horizons)
 
 
 class LeaderObjective:

@@ -74,14 +74,10 @@ class Objective:
             return StepWeights({q: flat for q in QUANTITIES}, {})
         horizons = [h for h in self.horizons if h <= future] or [future]
         ref_mse = reference_step_mse(windows, self.reference, future, self.reference_windows)
-        weights, pooled_ref = {}, {}
+        weights = {q: balanced_step_weights(ref_mse[q], horizons) for q in QUANTITIES}
+        pooled_ref = {}
         for q in QUANTITIES:
-            pooled = np.cumsum(ref_mse[q]) / np.arange(1, future + 1)  # pooled MSE over 1..h
-            floor = 1e-12 + 1e-9 * pooled[-1]  # a perfect reference at step 1 stays finite
-            w = np.zeros(future)
-            for h in horizons:
-                w[:h] += 1.0 / (h * max(pooled[h - 1], floor))
-            weights[q] = w / len(horizons)
+            pooled = np.cumsum(ref_mse[q]) / np.arange(1, future + 1)
             pooled_ref[q] = {h: float(np.sqrt(pooled[h - 1])) for h in horizons}
         log.info(
             "objective: horizons %s, normalised by %s (training RMSE speed %s m/s, gap %s m)",
@@ -91,6 +87,24 @@ class Objective:
             {h: round(v, 4) for h, v in pooled_ref["gap"].items()},
         )
         return StepWeights(weights, pooled_ref)
+
+
+def balanced_step_weights(reference_step_mse: np.ndarray, horizons: Sequence[int]) -> np.ndarray:
+    """Per-step weights w (F,) with ``sum_k w_k MSE_k`` = the mean over ``horizons`` of the
+    pooled MSE over steps 1..h divided by the reference's pooled MSE over 1..h.
+
+    Args:
+        reference_step_mse: the reference model's MSE at each step 1..F, (F,).
+        horizons: steps h, 1 <= h <= F.
+    """
+    step_mse = np.asarray(reference_step_mse, dtype=float)
+    future = len(step_mse)
+    pooled = np.cumsum(step_mse) / np.arange(1, future + 1)  # pooled MSE over 1..h
+    floor = 1e-12 + 1e-9 * pooled[-1]  # a perfect reference at step 1 stays finite
+    weights = np.zeros(future)
+    for h in horizons:
+        weights[:h] += 1.0 / (h * max(pooled[h - 1], floor))
+    return weights / len(horizons)
 
 
 @dataclass

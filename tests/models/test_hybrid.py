@@ -10,7 +10,7 @@ from omegaconf import OmegaConf
 
 from cpidlm.data.synthetic import generate_platoons
 from cpidlm.data.windows import Normalizer, make_windows
-from cpidlm.models.hybrid import HybridPredictor
+from cpidlm.models.hybrid import HybridPredictor, branch_view
 from cpidlm.physics.idm import IDMBounds
 from cpidlm.training.runs import build_model
 from cpidlm.training.trainer import loss_fn
@@ -135,3 +135,92 @@ def test_setup_sets_the_causal_prior_from_the_training_split(tmp_path):
     assert (priors["sam"] > 0).any()  # SAM found edges on this seed
     assert not np.allclose(priors["permuted"], priors["sam"])
     assert not np.allclose(priors["random"], priors["sam"])
+
+
+def _cpidlm(norm, **overrides):
+    cfg = OmegaConf.to_container(OmegaConf.load(MODEL_DIR / "cpidlm.yaml"))
+    cfg["net"].update(overrides)
+    torch.manual_seed(0)
+    return build_model(cfg, dt=0.1, normalizer=norm)
+
+
+def test_branches_alone_are_the_gate_at_its_ends(tiny):
+    norm, pair_batch, _ = tiny
+    model = _cpidlm(norm)
+    assert model.branches == ("fused", "physics", "data")
+    fused = model(pair_batch)
+    preds = model(pair_batch, branches=("fused", "physics", "data"))
+    assert torch.equal(preds["fused"].speed, fused.speed)
+    physics, data = preds["physics"], preds["data"]
+    assert "k" not in physics.extras and "a_data" not in physics.extras
+    # physics alone: the fused model with k = 0, i.e. the learned IDM through the same lag
+    assert torch.allclose(physics.trajectory.a[:, 1:], _idm_through_lag(model, pair_batch))
+    assert not torch.allclose(physics.speed, fused.speed)
+    assert not torch.allclose(data.speed, fused.speed)
+    view = branch_view(model, "data")
+    assert torch.equal(view(pair_batch).speed, data.speed) and model.branch == "fused"
+    with pytest.raises(ValueError, match="branch"):
+        build_model(
+            OmegaConf.to_container(OmegaConf.load(MODEL_DIR / "lstm.yaml")), 0.1, norm
+        ).set_branch("physics")
+
+
+def _idm_through_lag(model, batch):
+    """The physics branch written out: learned IDM accelerations, the first-order lag."""
+    from cpidlm.physics.idm import idm_acceleration, idm_terms
+    from cpidlm.physics.rollout import euler_step, respond, response_alpha
+
+    hist = model.normalise(batch.history_features())
+    b, m, p, _ = hist.shape
+    params = model.param_net(hist.reshape(b * m, p, 5)).view(b, m, -1, 5)
+    alpha = response_alpha(model.response(hist.reshape(b * m, p, 5)).view(b, m), 0.1)
+    state = batch.initial_state()
+    x, v, a = state.x[:, 1:], state.v[:, 1:], state.a[:, 1:]
+    out = []
+    for k in range(batch.future):
+        lead_x, lead_v = batch.x[:, :1, 50 + k - 1], batch.v[:, :1, 50 + k - 1]
+        if k == 0:
+            lead_x, lead_v = state.x[:, :1], state.v[:, :1]
+        gap = lead_x - x - batch.length[:, :1]
+        target = idm_acceleration(v, lead_v, gap, idm_terms(params[:, :, k]), 4.0)
+        x, v, a = euler_step(x, v, respond(a, target, alpha), 0.1)
+        out.append(a)
+    return torch.stack(out, dim=-1)
+
+
+def test_branch_losses_are_added_and_train_both_branches(tiny):
+    norm, pair_batch, _ = tiny
+    model = _cpidlm(norm)
+    loss, parts = loss_fn(model, pair_batch, gap_weight=1.0)
+    assert {"branch_physics", "branch_data"} <= set(parts)
+    plain = _cpidlm(norm, branch_loss={})
+    plain.load_state_dict(model.state_dict())
+    plain_loss, plain_parts = loss_fn(plain, pair_batch, gap_weight=1.0)
+    expected = plain_loss + 0.3 * parts["branch_physics"] + 0.3 * parts["branch_data"]
+    assert loss.item() == pytest.approx(expected.item(), rel=1e-5)
+    with pytest.raises(ValueError, match="branch_loss"):
+        _cpidlm(norm, branch_loss={"gate": 1.0})
+
+
+def test_lag_starts_from_the_measured_acceleration_and_instant_does_not(tiny):
+    norm, pair_batch, _ = tiny
+    lagged = _cpidlm(norm, response={"kind": "lag", "tau_init": 2.9})
+    instant = _cpidlm(norm, response={"kind": "instant"})
+    measured = pair_batch.a[:, 1:, pair_batch.history - 1]
+    a_lag = lagged(pair_batch).trajectory.a[:, 1:, 0]
+    a_instant = instant(pair_batch).trajectory.a[:, 1:, 0]
+    assert "tau" in lagged(pair_batch).extras and "tau" not in instant(pair_batch).extras
+    # tau = 2.9 s: alpha = 0.034, so the first step stays within 4 % of the command's pull
+    assert (a_lag - measured).abs().max() < 0.04 * (a_instant - measured).abs().max() + 1e-6
+    assert (a_instant - measured).abs().max() > 0.05
+    with pytest.raises(ValueError, match="response"):
+        _cpidlm(norm, response={"kind": "delay"})
+
+
+def test_a_model_without_weights_keeps_tau_fixed(tiny):
+    norm, pair_batch, _ = tiny
+    cfg = OmegaConf.to_container(OmegaConf.load(MODEL_DIR / "idm.yaml"))
+    model = build_model(cfg, dt=0.1, normalizer=norm)
+    assert not model.needs_training
+    tau = model(pair_batch).extras["tau"]
+    assert torch.allclose(tau, torch.full_like(tau, 0.5), atol=1e-6)

@@ -132,3 +132,73 @@ def test_numpy_front_end_matches_the_torch_rollout():
 def test_wrong_param_shape_is_rejected():
     with pytest.raises(ValueError, match="IDM params must have shape"):
         idm_accel_fn(torch.zeros(2, 4))
+
+
+# -- driver response (first-order lag) ----------------------------------------------------
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from cpidlm.physics.rollout import respond, response_alpha  # noqa: E402
+
+
+def _constant_target(value: float):
+    def accel(step, state):
+        return torch.full_like(state.v[:, 1:], value)
+
+    return accel
+
+
+def test_response_starts_from_the_measured_acceleration_and_converges_to_the_target():
+    initial, lx, lv, la = _scenario(batch=1, n=2, steps=60)
+    initial.a[:, 1] = -1.0  # measured acceleration of the follower
+    tau = torch.tensor([[0.8]], dtype=torch.float64)
+    alpha = response_alpha(tau, DT)
+    traj = rollout(_constant_target(0.5), initial, lx, lv, la, DT, alpha)
+    a = traj.a[0, 1]
+    expected_first = -1.0 + float(alpha) * (0.5 - (-1.0))
+    assert a[0].item() == pytest.approx(expected_first, abs=1e-12)
+    # a_k - target decays by exp(-dt / tau) per step: the exact first-order response
+    gaps = (a - 0.5).abs()
+    assert torch.allclose(gaps[1:] / gaps[:-1], torch.full_like(gaps[1:], np.exp(-DT / 0.8)))
+    instant = rollout(_constant_target(0.5), initial, lx, lv, la, DT, None)
+    assert torch.allclose(instant.a[0, 1], torch.full((60,), 0.5, dtype=torch.float64))
+
+
+def test_response_alpha_is_the_exact_discretisation():
+    tau = torch.tensor([0.1, 0.5, 3.0], dtype=torch.float64)
+    assert torch.allclose(response_alpha(tau, 0.1), 1 - torch.exp(-0.1 / tau))
+    assert ((response_alpha(tau, 0.1) > 0) & (response_alpha(tau, 0.1) < 1)).all()
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    a_prev=st.floats(-8, 8),
+    target=st.floats(-8, 8),
+    tau=st.floats(0.05, 10.0),
+)
+def test_response_lies_between_previous_and_target(a_prev, target, tau):
+    alpha = response_alpha(torch.tensor(tau, dtype=torch.float64), DT)
+    out = respond(
+        torch.tensor(a_prev, dtype=torch.float64), torch.tensor(target, dtype=torch.float64), alpha
+    )
+    lo, hi = min(a_prev, target), max(a_prev, target)
+    assert lo - 1e-12 <= out.item() <= hi + 1e-12
+    # a larger tau responds less in one step
+    slower = respond(
+        torch.tensor(a_prev, dtype=torch.float64),
+        torch.tensor(target, dtype=torch.float64),
+        response_alpha(torch.tensor(2 * tau, dtype=torch.float64), DT),
+    )
+    assert abs(slower.item() - a_prev) <= abs(out.item() - a_prev) + 1e-12
+
+
+def test_gradcheck_through_the_response_time():
+    initial, lx, lv, la = _scenario(batch=1, n=3, steps=20)
+    params = params_tensor(30.0, 1.5, 1.0, 2.0, 2.0, dtype=torch.float64)
+
+    def final_speeds(tau):
+        traj = rollout(idm_accel_fn(params), initial, lx, lv, la, DT, response_alpha(tau, DT))
+        return traj.v[:, 1:, -1]
+
+    tau = torch.tensor([[0.4, 1.2]], dtype=torch.float64, requires_grad=True)
+    assert torch.autograd.gradcheck(final_speeds, (tau,))
