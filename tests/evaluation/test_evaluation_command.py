@@ -211,3 +211,36 @@ def test_evaluating_on_another_dataset_uses_that_datasets_split(trained, tmp_pat
         timeout=600,
     )
     assert bad.returncode == 2 and "no such data config" in bad.stderr
+
+
+def test_branch_rows_of_a_fused_model(tmp_path):
+    """eval.branches adds each branch alone, from the same weights, beside the fused row."""
+    run, cache = tmp_path / "fused", tmp_path / "cache"
+    out = subprocess.run(
+        [
+            sys.executable,
+            "train.py",
+            "experiment=smoke",
+            "model=cpidlm",
+            "model.net.physics.causal=null",  # no SAM: seconds, not minutes
+            f"paths.cache={cache}",
+            f"hydra.run.dir={run}",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    overrides = [f"run={run}", "eval.setting=platoon", "eval.figures.enabled=false"]
+    summary = run_evaluation(
+        _cfg(cache, [*overrides, "eval.branches=[physics,data]", f"eval.out_dir={tmp_path / 'b'}"])
+    )
+    names = {"cpidlm", "cpidlm (physics branch)", "cpidlm (data branch)"}
+    assert names | REFERENCES == set(summary)
+    speeds = {n: summary[n][0]["speed_rmse"][20] for n in names}
+    assert len(set(speeds.values())) == 3  # three different predictors
+    plain = run_evaluation(_cfg(cache, [*overrides, f"eval.out_dir={tmp_path / 'p'}"]))
+    assert plain["cpidlm"][0]["speed_rmse"][20] == pytest.approx(speeds["cpidlm"], rel=1e-12)
+    with pytest.raises(DataError, match="eval.branches"):
+        run_evaluation(_cfg(cache, [*overrides, "eval.branches=[liquid]"]))
