@@ -2,6 +2,8 @@
 epochs: 12
 batch_size: 256
 lr: 2.0e-3
+lr_decay: none        # none | cosine: from lr at the first epoch to lr_min_fraction * lr at the last
+lr_min_fraction: 0.05
 weight_decay: 0.0
 future: 50
 train_stride: 5

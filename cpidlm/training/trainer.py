@@ -93,7 +93,9 @@ class TrainConfig:
     Attributes:
         epochs: passes over the (possibly subsampled) training windows.
         batch_size: windows per optimiser step (the global batch under ``torchrun``).
-        lr: Adam learning rate.
+        lr: Adam learning rate (of the first epoch with ``lr_decay``).
+        lr_decay: ``none`` or ``cosine`` (see :func:`epoch_lr`).
+        lr_min_fraction: the last epoch's learning rate over ``lr`` with ``cosine``.
         weight_decay: Adam weight decay.
         future: F, training horizon, steps (validation is always at F).
         train_stride, eval_stride: steps between window starts in training and validation.
@@ -120,6 +122,8 @@ class TrainConfig:
     epochs: int = 10
     batch_size: int = 256
     lr: float = 1e-3
+    lr_decay: str = "none"
+    lr_min_fraction: float = 0.05
     weight_decay: float = 0.0
     future: int = 50
     train_stride: int = 5
@@ -146,6 +150,8 @@ class TrainConfig:
         for key in ("epochs", "batch_size", "future"):
             if int(getattr(self, key)) < 1:
                 raise DataError(f"train.{key}", f"must be >= 1, got {getattr(self, key)}")
+        if self.lr_decay not in ("none", "cosine"):
+            raise DataError("train.lr_decay", f"must be none or cosine, got {self.lr_decay!r}")
         if self.checkpoint_every < 0 or self.time_budget_s < 0:
             raise DataError("train", "checkpoint_every and time_budget_s must be >= 0 (0: off)")
 
@@ -209,6 +215,16 @@ def save_checkpoint(path: Path, payload: dict[str, Any]) -> None:
             os.close(fd)
     except OSError:
         pass
+
+
+def epoch_lr(cfg: TrainConfig, epoch: int) -> float:
+    """The learning rate of ``epoch`` (0-based): ``train.lr`` throughout (``lr_decay: none``)
+    or a cosine from ``lr`` at epoch 0 down to ``lr_min_fraction * lr`` at the last epoch."""
+    if cfg.lr_decay == "none" or cfg.epochs <= 1:
+        return cfg.lr
+    frac = min(epoch, cfg.epochs - 1) / (cfg.epochs - 1)
+    low = cfg.lr_min_fraction * cfg.lr
+    return low + 0.5 * (cfg.lr - low) * (1.0 + math.cos(math.pi * frac))
 
 
 def derived_seed(seed: int, epoch: int, purpose: int) -> int:
@@ -505,6 +521,8 @@ def fit(
         while not state.finished and state.epoch < cfg.epochs:
             epoch = state.epoch
             horizon = cfg.curriculum.horizon(epoch, cfg.future)
+            for group in optimiser.param_groups:  # a function of the epoch: resumes exactly
+                group["lr"] = epoch_lr(cfg, epoch)
             windows = epoch_windows(train_windows, cfg.max_train_windows, seed, epoch)
             batches = epoch_batches(windows, cfg.batch_size, seed, epoch)
             model.train()
