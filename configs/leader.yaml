@@ -19,7 +19,7 @@ leader:
   horizons: [1, 5, 10, 20, 30, 50]  # the loss and the selection score balance these
   stride: 2                         # steps between training window starts
   val_stride: 5                     # steps between validation window starts
-  epochs: 8
+  epochs: 24                        # chosen on the peer split's validation: 0.842 at 8, 0.804 at 24
   batch_size: 256
   lr: 2.0e-3
   grad_clip: 1.0
@@ -27,7 +27,7 @@ leader:
   # term is the mean over horizons of the pooled MSE over steps 1..h divided by constant
   # acceleration's on the same split (1: as good as constant acceleration)
   position_weight: 0.1
-  patience: 3               # epochs without a better validation score before stopping
+  patience: 5               # epochs without a better validation score before stopping
   time_budget_s: 900        # stop training after this many seconds (then select and save)
   max_train_windows: null   # a seeded subsample of the training windows per epoch (null: all)
   max_val_windows: null     # the first validation windows only (null: all)

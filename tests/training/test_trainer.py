@@ -13,6 +13,7 @@ import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from cpidlm.data.datamodule import prepare_data
+from cpidlm.data.errors import DataError
 from cpidlm.physics.idm import PARAM_NAMES
 from cpidlm.training import trainer
 from cpidlm.training.distributed import DistContext, shard_batch
@@ -256,3 +257,17 @@ def test_validation_shards_cover_what_one_process_evaluates(data):
     assert not keys(parts[0]) & keys(parts[1])
     first = val.subset(np.arange(len(val)) < 20)  # one process takes the first 20 in order
     assert keys(parts[0]) | keys(parts[1]) == keys(first)
+
+
+def test_cosine_learning_rate_falls_from_lr_to_its_floor():
+    from cpidlm.training.trainer import TrainConfig, epoch_lr
+
+    cfg = TrainConfig(epochs=5, lr=1e-3, lr_decay="cosine", lr_min_fraction=0.1)
+    lrs = [epoch_lr(cfg, e) for e in range(5)]
+    assert lrs[0] == pytest.approx(1e-3) and lrs[-1] == pytest.approx(1e-4)
+    assert lrs[2] == pytest.approx(0.55e-3)
+    assert all(a > b for a, b in zip(lrs[:-1], lrs[1:], strict=True))
+    flat = TrainConfig(epochs=5, lr=1e-3)
+    assert [epoch_lr(flat, e) for e in range(5)] == [1e-3] * 5
+    with pytest.raises(DataError, match="train.lr_decay"):
+        TrainConfig(lr_decay="step")
