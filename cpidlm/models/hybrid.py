@@ -52,6 +52,7 @@ from cpidlm.physics.scalars import scalar_like
 log = logging.getLogger(__name__)
 FUSIONS = ("physics", "data", "gate", "fixed")
 BRANCHES = ("fused", "physics", "data")
+A_INDEX = FEATURES.index("a")
 N_FEATURES = len(FEATURES)
 
 
@@ -60,12 +61,22 @@ class DataBranch(nn.Module):
 
     The head reads the sequence model's output joined to the current features, so the
     branch reacts to the present state even when its recurrent state is slow (liquid).
+    With ``leader_acceleration`` the inputs are the five car-following variables and the
+    vehicle ahead's acceleration (standardised with the statistics of ``a``): (N, 6).
     """
 
-    def __init__(self, kind: str = "lstm", max_accel: float = 5.0, **kwargs) -> None:
+    def __init__(
+        self,
+        kind: str = "lstm",
+        max_accel: float = 5.0,
+        leader_acceleration: bool = False,
+        **kwargs,
+    ) -> None:
         super().__init__()
-        self.sequence = build_sequence_model(kind, N_FEATURES, **kwargs)
-        self.head = nn.Linear(self.sequence.output_size + N_FEATURES, 1)
+        self.leader_acceleration = bool(leader_acceleration)
+        n_inputs = N_FEATURES + int(self.leader_acceleration)
+        self.sequence = build_sequence_model(kind, n_inputs, **kwargs)
+        self.head = nn.Linear(self.sequence.output_size + n_inputs, 1)
         self.max_accel = float(max_accel)
 
     def encode(self, history: torch.Tensor):
@@ -263,11 +274,25 @@ class HybridPredictor(Predictor):
             "future": n_future,
             "learned": learned,
             "data_state": (
-                self.data_branch.encode(flat_hist) if self.data_branch is not None else None
+                self.data_branch.encode(self._data_inputs(flat_hist, batch.a[:, :-1, :p]))
+                if self.data_branch is not None
+                else None
             ),
             "gate_state": self.gate.encode(flat_hist) if self.gate is not None else None,
             "tau": self.response(flat_hist).view(b, m) if self.response is not None else None,
         }
+
+    def _data_inputs(self, features: torch.Tensor, a_lead: torch.Tensor) -> torch.Tensor:
+        """The data branch's inputs: standardised features (N, [P,] 5), joined with the
+        vehicle ahead's acceleration ``a_lead`` ((B, m[, P]), m/s^2) when the branch reads
+        it."""
+        if not self.data_branch.leader_acceleration:
+            return features
+        i = A_INDEX
+        lead = ((a_lead - self.feature_mean[i]) / self.feature_std[i]).reshape(
+            *features.shape[:-1], 1
+        )
+        return torch.cat([features, lead], dim=-1)
 
     def _acceleration_fn(
         self, context: dict[str, Any], branch: str
@@ -304,6 +329,7 @@ class HybridPredictor(Predictor):
         fixed_k = self.fixed_k.expand(b, m) if fusion == "fixed" else None
         a_phys_list, a_data_list, k_list = extras["a_phys"], extras["a_data"], extras["k"]
         need_x = data_step is not None or gate_step is not None
+        lead_accel = self.data_branch is not None and self.data_branch.leader_acceleration
 
         def accel(step: int, state: PlatoonState) -> torch.Tensor:
             nonlocal data_state, gate_state
@@ -315,7 +341,8 @@ class HybridPredictor(Predictor):
                 a_phys = idm_acceleration(v, v_lead, gap, step_terms[step], delta)
                 a_phys_list.append(a_phys)
             if data_step is not None:
-                a_data, data_state = data_step(x_now, data_state)  # (B, m)
+                x_data = self._data_inputs(x_now, state.a[:, :-1]) if lead_accel else x_now
+                a_data, data_state = data_step(x_data, data_state)  # (B, m)
                 a_data_list.append(a_data)
             if fusion == "physics":
                 return a_phys

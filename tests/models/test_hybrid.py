@@ -224,3 +224,24 @@ def test_a_model_without_weights_keeps_tau_fixed(tiny):
     assert not model.needs_training
     tau = model(pair_batch).extras["tau"]
     assert torch.allclose(tau, torch.full_like(tau, 0.5), atol=1e-6)
+
+
+def test_data_branch_reads_the_acceleration_ahead_causally(tiny):
+    norm, _, platoon_batch = tiny
+    model = _cpidlm(
+        norm, data_branch={"kind": "liquid", "hidden_size": 16, "leader_acceleration": True}
+    )
+    assert model.data_branch.leader_acceleration
+    base = platoon_batch.model_input()
+    bumped = platoon_batch.model_input()
+    p = platoon_batch.history
+    bumped.a[:, 0, p + 5 :] += 2.0  # the leader's boundary acceleration from step 6 on
+    a0 = model(base, branches=("data",))["data"].trajectory.a[:, 1]
+    a1 = model(bumped, branches=("data",))["data"].trajectory.a[:, 1]
+    # the first follower reads the leader's applied acceleration of the step before
+    assert torch.equal(a0[:, :6], a1[:, :6])
+    assert (a0[:, 6:] - a1[:, 6:]).abs().max() > 1e-4
+    without = _cpidlm(norm, data_branch={"kind": "liquid", "hidden_size": 16})
+    w0 = without(base, branches=("data",))["data"].trajectory.a[:, 1]
+    w1 = without(bumped, branches=("data",))["data"].trajectory.a[:, 1]
+    assert torch.equal(w0[:, :7], w1[:, :7])  # only through the leader's speed, a step later
