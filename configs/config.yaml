@@ -22,8 +22,9 @@ data:
 
 hydra:
   run:
-    # the resumed run's folder with resume=..., a new timestamped one otherwise
-    dir: ${cpidlm_run_dir:${resume},'${paths.runs}/${now:%Y-%m-%d_%H-%M-%S}_${data.name}_${model.name}'}
+    # the resumed run's folder with resume=..., a new timestamped one otherwise (to the
+    # microsecond: runs started in the same second must not share a folder)
+    dir: ${cpidlm_run_dir:${resume},'${paths.runs}/${now:%Y-%m-%d_%H-%M-%S-%f}_${data.name}_${model.name}'}
   output_subdir: ${cpidlm_output_subdir:${resume},${now:%Y-%m-%d_%H-%M-%S}}
   sweep:
     dir: ${paths.root}/multirun/${now:%Y-%m-%d_%H-%M-%S}

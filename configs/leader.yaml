@@ -41,7 +41,7 @@ leader:
 
 hydra:
   run:
-    dir: ${paths.root}/outputs/leaders/${now:%Y-%m-%d_%H-%M-%S}_${data.name}
+    dir: ${paths.root}/outputs/leaders/${now:%Y-%m-%d_%H-%M-%S-%f}_${data.name}
   job:
     name: leader        # the log file: <run folder>/leader.log
     chdir: false
