@@ -175,27 +175,44 @@ def provenance_block(eval_dir: Path) -> str:
 
 def validation_section(sec: Mapping[str, Any], parts: list[str]) -> str:
     """Best validation errors of single runs, from their train_summary.json (for variants
-    compared on validation only; the test split is not read for them)."""
+    compared on validation only; the test split is not read for them). Runs of the
+    horizon-balanced objective show speed RMSE at several horizons and their own score
+    (1 per quantity = constant acceleration); older runs speed² + gap_weight gap² at h = 50."""
     rows = []
+    horizons = [f"h{h}" for h in sec.get("horizons", [50])]
     for label, run in sec["validation_runs"].items():
         path = ROOT / run / "train_summary.json"
         if not path.exists():
-            rows.append([label, f"`{run}`", "not run yet", "", "", ""])
+            rows.append([label, f"`{run}`", "not run yet", *[""] * (len(horizons) + 2)])
             continue
         s = json.loads(path.read_text())
         best = s["history"][s["best_epoch"]]
-        v, g = best["val_speed_rmse"], best["val_gap_rmse"]
+        # summaries before per-horizon records hold the training horizon (50) alone
+        by_h = best.get("val_rmse_by_horizon", {}).get("speed") or {"h50": best["val_speed_rmse"]}
+        speeds = [f"{by_h[h]:.3f}" if h in by_h else "-" for h in horizons]
+        if "val_score" in best:
+            score = f"{best['val_score']:.3f}"
+        else:
+            v, g = best["val_speed_rmse"], best["val_gap_rmse"]
+            score = f"{v**2 + sec.get('gap_weight', 0.1) * g**2:.4f}"
         rows.append(
             [
                 label,
                 f"`{run}`",
-                f"{v:.3f}",
-                f"{g:.3f}",
-                f"{v**2 + sec.get('gap_weight', 0.1) * g**2:.4f}",
+                *speeds,
+                f"{best['val_gap_rmse']:.3f}",
+                score,
                 f"{s['epochs_run']} ({s['wall_time_s']:.0f} s)",
             ]
         )
-    header = ["variant", "run", "val speed RMSE", "val gap RMSE", "val score", "epochs (time)"]
+    header = [
+        "variant",
+        "run",
+        *[f"val speed RMSE {h.replace('h', 'h=')}" for h in horizons],
+        "val gap RMSE (training horizon)",
+        "val score",
+        "epochs (time)",
+    ]
     parts += [sec.get("about", ""), "", markdown_table(header, rows), ""]
     return "\n".join(parts)
 

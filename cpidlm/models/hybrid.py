@@ -63,6 +63,9 @@ class DataBranch(nn.Module):
     branch reacts to the present state even when its recurrent state is slow (liquid).
     With ``leader_acceleration`` the inputs are the five car-following variables and the
     vehicle ahead's acceleration (standardised with the statistics of ``a``): (N, 6).
+    ``output``: ``absolute`` (the acceleration itself) or ``residual`` (a change to the
+    follower's present acceleration, added by the predictor: holding the present
+    acceleration is then the branch's zero output).
     """
 
     def __init__(
@@ -70,9 +73,15 @@ class DataBranch(nn.Module):
         kind: str = "lstm",
         max_accel: float = 5.0,
         leader_acceleration: bool = False,
+        output: str = "absolute",
         **kwargs,
     ) -> None:
         super().__init__()
+        if output not in ("absolute", "residual"):
+            raise ValueError(
+                f"model.net.data_branch.output must be absolute or residual, got {output!r}"
+            )
+        self.residual = output == "residual"
         self.leader_acceleration = bool(leader_acceleration)
         n_inputs = N_FEATURES + int(self.leader_acceleration)
         self.sequence = build_sequence_model(kind, n_inputs, **kwargs)
@@ -330,6 +339,7 @@ class HybridPredictor(Predictor):
         a_phys_list, a_data_list, k_list = extras["a_phys"], extras["a_data"], extras["k"]
         need_x = data_step is not None or gate_step is not None
         lead_accel = self.data_branch is not None and self.data_branch.leader_acceleration
+        residual = self.data_branch is not None and self.data_branch.residual
 
         def accel(step: int, state: PlatoonState) -> torch.Tensor:
             nonlocal data_state, gate_state
@@ -343,6 +353,8 @@ class HybridPredictor(Predictor):
             if data_step is not None:
                 x_data = self._data_inputs(x_now, state.a[:, :-1]) if lead_accel else x_now
                 a_data, data_state = data_step(x_data, data_state)  # (B, m)
+                if residual:  # a change to the present acceleration
+                    a_data = a_data + feats[..., A_INDEX]
                 a_data_list.append(a_data)
             if fusion == "physics":
                 return a_phys

@@ -11,6 +11,7 @@ from omegaconf import OmegaConf
 from cpidlm.data.synthetic import generate_platoons
 from cpidlm.data.windows import Normalizer, make_windows
 from cpidlm.models.hybrid import HybridPredictor, branch_view
+from cpidlm.models.reference import ConstantAcceleration
 from cpidlm.physics.idm import IDMBounds
 from cpidlm.training.runs import build_model
 from cpidlm.training.trainer import loss_fn
@@ -245,3 +246,17 @@ def test_data_branch_reads_the_acceleration_ahead_causally(tiny):
     w0 = without(base, branches=("data",))["data"].trajectory.a[:, 1]
     w1 = without(bumped, branches=("data",))["data"].trajectory.a[:, 1]
     assert torch.equal(w0[:, :7], w1[:, :7])  # only through the leader's speed, a step later
+
+
+def test_residual_data_branch_with_zero_output_is_constant_acceleration(tiny):
+    norm, _, platoon_batch = tiny
+    branch = {"kind": "liquid", "hidden_size": 16, "output": "residual"}
+    model = _cpidlm(norm, data_branch=branch)
+    with torch.no_grad():
+        model.data_branch.head.weight.zero_()
+        model.data_branch.head.bias.zero_()
+    data_alone = model(platoon_batch, branches=("data",))["data"]
+    reference = ConstantAcceleration(dt=0.1)(platoon_batch)
+    assert torch.allclose(data_alone.trajectory.v, reference.trajectory.v, atol=1e-5)
+    with pytest.raises(ValueError, match="data_branch.output"):
+        _cpidlm(norm, data_branch={"kind": "liquid", "output": "delta"})
