@@ -1,7 +1,9 @@
 # @package _global_
 # The peer comparison (PROTOCOL.md, "the peer split"): train on the 23 training platoons of
 # data/splits/ngsim-i80-platoons-peer.json (validation: 0.2 of them, whole vehicle groups),
-# test on its 15 test platoons, under the budget of experiment=paper.
+# test on its 15 test platoons, under the budget of experiment=paper, with every training
+# window (stride 1: 13.2k windows per epoch; the peer's training split is a third of the
+# group split's, whose stride 2 gives 18.2k).
 #   python train.py experiment=peer model=cpidlm seed=0
 #   python train.py -m experiment=peer model=cpidlm,pl_idm seed=0,1,2
 # Evaluation, follower speed RMSE pooled over steps 1..K, read at K = 10 and K = 20 (every
@@ -15,6 +17,9 @@
 #       eval.horizons=[1,5,10,20]
 defaults:
   - paper
+
+train:
+  train_stride: 1
 
 data:
   split:
@@ -30,3 +35,4 @@ data:
 hydra:
   sweep:
     dir: ${paths.root}/multirun/peer/${now:%Y-%m-%d_%H-%M-%S}
+#   python -m cpidlm.training.leader experiment=peer     # the learned leader model

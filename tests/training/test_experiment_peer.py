@@ -33,7 +33,10 @@ def test_peer_experiment_splits_by_the_shipped_file_under_the_paper_budget(tmp_p
     assert (len(listed["train"]), len(listed["test"])) == (23, 15)
     assert json.loads(path.read_text())["dataset"] == "ngsim-i80-platoons"
     paper = _compose("experiment=paper", "model=cpidlm", hydra=True)
-    assert OmegaConf.to_container(cfg.train) == OmegaConf.to_container(paper.train)
+    # the paper budget, with every training window of the smaller training split
+    peer_train, paper_train = (OmegaConf.to_container(c.train) for c in (cfg, paper))
+    assert peer_train.pop("train_stride") == 1 and paper_train.pop("train_stride") == 2
+    assert peer_train == paper_train
     sweeps = [OmegaConf.to_container(c.hydra.sweep, resolve=False) for c in (cfg, paper)]
     assert sweeps[0]["subdir"] == sweeps[1]["subdir"]
     assert sweeps[0]["dir"].startswith("${paths.root}/multirun/peer/")
