@@ -134,3 +134,36 @@ def test_figures_of_the_same_name_are_kept_apart(tmp_path, monkeypatch):
     assert "![g run_b_graph.png](results/g_run_b_graph.png)" in text
     assert (tmp_path / "results" / "g_run_a_graph.png").read_bytes() == b"a"
     assert (tmp_path / "results" / "g_run_b_graph.png").read_bytes() == b"b"
+
+
+def test_validation_rows_of_the_horizon_balanced_objective(tmp_path):
+    run = tmp_path / "run_h"
+    run.mkdir()
+    record = {
+        "val_speed_rmse": 0.4,
+        "val_gap_rmse": 0.7,
+        "val_score": 0.7133,
+        "val_rmse_by_horizon": {"speed": {"h10": 0.0758, "h20": 0.1805, "h50": 0.4}},
+    }
+    (run / "train_summary.json").write_text(
+        json.dumps(
+            {"wall_time_s": 358.0, "epochs_run": 13, "best_epoch": 1, "history": [{}, record]}
+        )
+    )
+    cfg = {
+        "title": "T",
+        "intro": "i",
+        "sections": [
+            {
+                "id": "v",
+                "title": "Variants",
+                "horizons": [10, 20, 50],
+                "validation_runs": {"constant lr": str(run)},
+            }
+        ],
+    }
+    (tmp_path / "r.yaml").write_text(yaml.safe_dump(cfg))
+    out = main(["--config", str(tmp_path / "r.yaml"), "--out", str(tmp_path / "R.md")])
+    text = out.read_text()
+    assert "| val speed RMSE h=10 | val speed RMSE h=20 | val speed RMSE h=50 |" in text
+    assert f"| constant lr | `{run}` | 0.076 | 0.180 | 0.400 | 0.700 | 0.713 | 13 (358 s) |" in text
