@@ -8,22 +8,28 @@ intro: >-
   NGSIM I-80 platoons 60/20/20 by shared vehicles, seed 0; P = 50, dt = 0.1 s; test
   windows every 5 steps; RMSE pooled over steps 1..h and all predicted followers) on
   this 2-core CPU with one torch thread. Each model was trained with the budget of
-  `configs/experiment/paper.yaml` (8 epochs of 18.2k windows, batch 256, Adam 2e-3,
-  early stopping on validation with patience 3; model widths as in `configs/model/`,
-  e.g. CPIDLM: CGAT-LSTM 64 hidden units, liquid network 2 x 64, gate LSTM 16); the
-  training time of every run is listed with the tables. Mean +- sample standard deviation over training seeds where a
+  `configs/experiment/paper.yaml` (up to 20 epochs of 18.2k windows, batch 256, Adam 2e-3,
+  the horizon-balanced objective of `configs/train/default.yaml`, early stopping on its
+  validation score with patience 3; model widths as in `configs/model/`, e.g. CPIDLM:
+  CGAT-LSTM 64 hidden units, liquid network 2 x 64, gate LSTM 16), and every model
+  predicts through the driver response lag of the shared rollout; the training time of
+  every run is listed with the tables. Sections whose runs are not on disk at the
+  revision of this file say "not run yet" with their command: the models changed
+  (response lag, objective) and the tables are regenerated as their runs are redone. Mean +- sample standard deviation over training seeds where a
   model has several runs; one seed otherwise. The two reference rows need no training.
 # row order: CPIDLM, the paper's baselines, its ablations, then the reference rows
-model_order: [cpidlm, lstm, lnn, transformer, idm, pl_idm, pt_idm, pn_idm, pil_idm, pit_idm,
-  cpl_idm, cpt_idm, cpl_idm_r, cpl_idm_p, cpidlm_t, cpidlm_l, cpidlm_a, constant_speed,
+model_order: [cpidlm, "cpidlm (physics branch)", "cpidlm (data branch)", lstm, lnn, transformer, idm, pl_idm, pt_idm, pn_idm, pil_idm, pit_idm,
+  cpl_idm, cpt_idm, cpl_idm_r, cpl_idm_p, cpidlm_t, cpidlm_l, cpidlm_a, cpidlm_i, constant_speed,
   constant_acceleration]
 train_commands:
   - python train.py -m experiment=table2                         # 17 models, seed 0
-  - python train.py -m experiment=table2 model=<4 models> seed=1,2
+  - python train.py -m experiment=table2 model=cpidlm,lstm seed=1,2
+  - python train.py -m experiment=peer model=cpidlm seed=0 hydra.sweep.dir=multirun/peer
+  - python -m cpidlm.training.leader experiment=peer hydra.run.dir=outputs/leaders/peer
 sections:
   - id: table1
     title: "Table 1 analogue: `pair` setting, h = 1 (one step ahead)"
-    evaluate: python evaluate.py runs_dir=multirun/table2 eval.setting=pair
+    evaluate: python evaluate.py runs_dir=multirun/table2 eval.setting=pair eval.branches=[physics,data]
     eval_dir: multirun/table2/eval/pair-test
     tables: [speed_rmse, gap_rmse, speed_mape, gap_mape]
     columns: [h=1]
@@ -31,7 +37,7 @@ sections:
     training_times: true
   - id: table2
     title: "Table 2 analogue: `platoon` setting, h = 5 ... 50"
-    evaluate: python evaluate.py runs_dir=multirun/table2 eval.setting=platoon
+    evaluate: python evaluate.py runs_dir=multirun/table2 eval.setting=platoon eval.branches=[physics,data]
     eval_dir: multirun/table2/eval/platoon-test
     tables: [speed_rmse, gap_rmse]
     columns: [h=5, h=10, h=15, h=20, h=25, h=30, h=50]

@@ -57,7 +57,12 @@ def run_counts(eval_dir: Path) -> dict[str, int]:
     if not path.exists():
         return {}
     runs = pd.read_csv(path)
-    return runs.groupby("model").size().to_dict()
+    counts = runs.groupby("model").size().to_dict()
+    # a branch-alone row (eval.branches) comes from the runs of its model
+    for model, n in list(counts.items()):
+        for branch in ("physics", "data"):
+            counts[f"{model} ({branch} branch)"] = n
+    return counts
 
 
 ORDER: list[str] = []  # row order of every table (configs/results.yaml: model_order)
