@@ -13,6 +13,11 @@ net:
           # the adversarial SAM graph the published runs were trained with
           objective: adversarial, orientation: independent, gate_init: 0.0,
           gate_warmup: 0.1}
-  data_branch: {kind: lstm, hidden_size: 64, layers: 1}
+  # the data branch also reads the acceleration of the vehicle ahead, and outputs a change
+  # to the present acceleration (peer-split validation score 0.697 against 0.713 without)
+  data_branch: {kind: lstm, hidden_size: 64, layers: 1,
+                leader_acceleration: true, output: residual}
   fusion: gate
   gate: {hidden_size: 16, k_max: 0.4}
+  # each branch's own rollout is trained too, so the gate fuses two usable predictors
+  branch_loss: {physics: 0.3, data: 0.3}
