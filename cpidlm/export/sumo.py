@@ -102,8 +102,8 @@ from cpidlm.physics.rollout import (
     PlatoonState,
     idm_accel_fn,
     response_alpha,
-    rollout,
     simulate_followers,
+    simulate_platoon,
 )
 
 INSTALL_HINT = (
@@ -705,24 +705,20 @@ def reference_followers(
         raise ValueError("pass hold_steps or tau_response, not both")
     f64 = lambda a: torch.tensor(np.asarray(a, dtype=np.float64))  # noqa: E731 (a copy)
     lx, lv = f64(leader_x)[None], f64(leader_v)[None]
-    x0, v0 = f64(follower_x0)[None], f64(follower_v0)[None]
-    initial = PlatoonState(
-        x=torch.cat([lx[:, :1], x0], dim=1),
-        v=torch.cat([lv[:, :1], v0], dim=1),
-        a=torch.zeros(1, x0.shape[1] + 1, dtype=torch.float64),
-        length=f64(length).broadcast_to((1, x0.shape[1] + 1)),
-    )
-    accel = idm_accel_fn(f64(params)[None], delta=delta, safety=safety)
+    p = f64(params)[None]
+    accel = idm_accel_fn(p, delta=delta, safety=safety)
     alpha = None
     if hold_steps is not None:
         accel = _held(accel, torch.as_tensor(np.asarray(hold_steps, dtype=np.int64)))
     else:
         alpha = response_alpha(f64(tau_response)[None], dt)
+    n = len(np.asarray(follower_x0)) + 1
     with torch.inference_mode():
-        traj = rollout(accel, initial, lx[:, 1:], lv[:, 1:], torch.zeros_like(lx[:, 1:]), dt, alpha)
-    x = torch.cat([x0[..., None], traj.x[:, 1:]], dim=-1)
-    v = torch.cat([v0[..., None], traj.v[:, 1:]], dim=-1)
-    return x[0].numpy(), v[0].numpy()
+        traj = simulate_platoon(
+            p, lx, lv, torch.zeros_like(lx), f64(follower_x0)[None], f64(follower_v0)[None],
+            f64(length).broadcast_to((1, n)), dt, delta, safety, response=alpha, accel_fn=accel,
+        )  # fmt: skip
+    return traj.x[0, 1:].numpy(), traj.v[0, 1:].numpy()
 
 
 def sumo_check(

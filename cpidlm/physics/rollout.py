@@ -220,6 +220,8 @@ def simulate_platoon(
     dt: float,
     delta: float = 4.0,
     safety: IDMSafety = DEFAULT_SAFETY,
+    response: torch.Tensor | None = None,
+    accel_fn: AccelerationFn | None = None,
 ) -> Trajectory:
     """IDM followers driven closed-loop behind a whole recorded leader trajectory.
 
@@ -235,6 +237,10 @@ def simulate_platoon(
             front to back.
         length: vehicle lengths, m, (B, n) (leader first).
         dt: step, s.
+        response: ``alpha`` of the driver response (see :func:`rollout`), from zero
+            acceleration at step 0; None: instantaneous.
+        accel_fn: the followers' accelerations (default: the IDM with ``params``), e.g.
+            the IDM decided only at a simulator's action points.
 
     Returns:
         :class:`Trajectory` with x, v, a of shape (B, n, T); ``a[..., -1]`` repeats the last
@@ -248,12 +254,13 @@ def simulate_platoon(
         length=length,
     )
     traj = rollout(
-        idm_accel_fn(params, delta=delta, safety=safety),
+        accel_fn or idm_accel_fn(params, delta=delta, safety=safety),
         initial,
         leader_x[:, 1:],
         leader_v[:, 1:],
         leader_a[:, 1:],
         dt,
+        response,
     )
     # the acceleration applied over [k, k+1] belongs to sample k
     a_followers = torch.cat([traj.a[:, 1:], traj.a[:, 1:, -1:]], dim=-1)
