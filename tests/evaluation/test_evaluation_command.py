@@ -20,28 +20,32 @@ pytestmark = pytest.mark.slow
 REFERENCES = {"constant_speed", "constant_acceleration"}
 
 
+def _train_smoke(run_dir, cache, *overrides):
+    """``train.py experiment=smoke`` into ``run_dir``."""
+    out = subprocess.run(
+        [
+            sys.executable,
+            "train.py",
+            "experiment=smoke",
+            *overrides,
+            f"paths.cache={cache}",
+            f"hydra.run.dir={run_dir}",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+
+
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     """Two seeds of lstm and one of pl_idm (learned IDM parameters), smoke-sized."""
     root = tmp_path_factory.mktemp("evaluation_runs")
     runs, cache = root / "multirun", root / "cache"
     for name, model, seed in (("0_lstm", "lstm", 0), ("1_lstm", "lstm", 1), ("2_pl", "pl_idm", 0)):
-        out = subprocess.run(
-            [
-                sys.executable,
-                "train.py",
-                "experiment=smoke",
-                f"model={model}",
-                f"seed={seed}",
-                f"paths.cache={cache}",
-                f"hydra.run.dir={runs / name}",
-            ],
-            cwd=REPO,
-            capture_output=True,
-            text=True,
-            timeout=600,
-        )
-        assert out.returncode == 0, out.stderr[-2000:]
+        _train_smoke(runs / name, cache, f"model={model}", f"seed={seed}")
     return root, runs, cache
 
 
@@ -216,22 +220,8 @@ def test_evaluating_on_another_dataset_uses_that_datasets_split(trained, tmp_pat
 def test_branch_rows_of_a_fused_model(tmp_path):
     """eval.branches adds each branch alone, from the same weights, beside the fused row."""
     run, cache = tmp_path / "fused", tmp_path / "cache"
-    out = subprocess.run(
-        [
-            sys.executable,
-            "train.py",
-            "experiment=smoke",
-            "model=cpidlm",
-            "model.net.physics.causal=null",  # no SAM: seconds, not minutes
-            f"paths.cache={cache}",
-            f"hydra.run.dir={run}",
-        ],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert out.returncode == 0, out.stderr[-2000:]
+    # no causal prior: no SAM, so seconds rather than minutes
+    _train_smoke(run, cache, "model=cpidlm", "model.net.physics.causal=null")
     overrides = [f"run={run}", "eval.setting=platoon", "eval.figures.enabled=false"]
     summary = run_evaluation(
         _cfg(cache, [*overrides, "eval.branches=[physics,data]", f"eval.out_dir={tmp_path / 'b'}"])
