@@ -76,7 +76,9 @@ from cpidlm.models.base import Predictor
 from cpidlm.models.hybrid import BRANCHES, branch_view
 from cpidlm.models.reference import (
     ConstantAcceleration,
+    ConstantAccelerationLeader,
     ConstantSpeed,
+    ConstantSpeedLeader,
     LeaderModel,
     build_leader_model,
 )
@@ -352,13 +354,18 @@ def run_evaluation(cfg: DictConfig) -> dict[str, list[dict[str, dict[int, float]
         for metric in ("speed_rmse", "gap_rmse"):
             tables[f"{grouping}_{metric}"] = grouped_table(grouped, metric, hs, grouping)
     if leader is not None:
-        errs = leader_errors(leader, windows)
-        row = {
-            f"{what} h={h}": value
-            for what in ("speed", "position")
-            for h, value in pooled_leader_rmse(errs, horizons, what).items()
-        }
-        tables["leader_model_rmse"] = Table(mean=_frame({leader.name: row}, "leader model"))
+        # the leader model's own errors, beside the two extrapolations for reference
+        rows = {}
+        for model in (leader, ConstantSpeedLeader(dt=dt), ConstantAccelerationLeader(dt=dt)):
+            if model.name in rows:
+                continue
+            errs = leader_errors(model, windows)
+            rows[model.name] = {
+                f"{what} h={h}": value
+                for what in ("speed", "position")
+                for h, value in pooled_leader_rmse(errs, horizons, what).items()
+            }
+        tables["leader_model_rmse"] = Table(mean=_frame(rows, "leader model"))
     tables["runs"] = Table(
         mean=_frame(
             {
@@ -436,7 +443,10 @@ def _table_notes(future: int, horizons: Sequence[int]) -> dict[str, str]:
         "regime_gap_rmse": "m; n = follower-windows in the regime",
         "speed_bin_speed_rmse": "m/s; n = follower-windows whose speed at t is in the bin",
         "speed_bin_gap_rmse": "m; n = follower-windows whose speed at t is in the bin",
-        "leader_model_rmse": "the leader model's own speed (m/s) and position (m) RMSE",
+        "leader_model_rmse": (
+            "the leader model's own speed (m/s) and position (m) RMSE (first row), and the "
+            "two extrapolations from the leader's history for reference"
+        ),
     }
     for metric in ("speed_rmse", "gap_rmse", "speed_mape", "gap_mape"):
         notes[f"{metric}_by_position"] = (

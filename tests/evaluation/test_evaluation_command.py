@@ -182,7 +182,7 @@ def test_table3_and_predicted_leader_through_the_command_line(trained):
     out = run / "eval" / "platoon-predicted-leader-constant_acceleration-test"
     leader = pd.read_csv(out / "leader_model_rmse.csv", index_col=0)
     assert (
-        list(leader.index) == ["constant_acceleration"]
+        list(leader.index) == ["constant_acceleration", "constant_speed"]
         and leader.loc["constant_acceleration", "speed h=20"]
         > leader.loc["constant_acceleration", "speed h=5"]
     )

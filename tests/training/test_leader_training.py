@@ -167,7 +167,8 @@ def test_leader_command_and_evaluation_with_the_learned_leader(tmp_path):
         assert {"lstm", "constant_speed"} <= set(summary)
         out_dir = runs / "lstm" / "eval" / f"{setting}-learned-test"
         table = pd.read_csv(out_dir / "leader_model_rmse.csv", index_col=0)
-        assert list(table.index) == ["learned"] and np.isfinite(table.values).all()
+        assert list(table.index) == ["learned", "constant_speed", "constant_acceleration"]
+        assert np.isfinite(table.values).all()
         md = (out_dir / "tables.md").read_text()
         assert f"leader model (eq. 1): learned (liquid network, {leader_dir}" in md
     wrong = subprocess.run(
