@@ -43,6 +43,49 @@ sections:
     columns: [h=5, h=10, h=15, h=20, h=25, h=30, h=50]
     figures: [rmse_vs_horizon.png]
     compare: {model: cpidlm, metric: gap_rmse, columns: [h=20, h=25, h=30, h=50]}
+  - id: peer
+    title: "The peer comparison: follower speed RMSE (m/s) pooled over steps 1..K on every pair window (stride 1) of the peer split's 15 test platoons"
+    about: >-
+      Trained on the 23 training platoons of `data/splits/ngsim-i80-platoons-peer.json`
+      (validation: 0.2 of them by vehicle groups), `experiment=peer`. The CPIDLM paper's public
+      code, measured on the same windows with its own learned leader model, gave 0.072 at
+      K = 10 and 0.221 at K = 20 (its CGAT-LSTM-IDM branch alone 0.088, its liquid branch
+      alone 0.076 at K = 10); training it took 33-54 min on one CPU thread.
+    combine:
+      "true leader":
+        evaluate: python evaluate.py runs_dir=multirun/peer eval.setting=pair eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.out_dir=multirun/peer/eval/pair-test
+        eval_dir: multirun/peer/eval/pair-test
+      "learned leader":
+        evaluate: python evaluate.py runs_dir=multirun/peer eval.setting=pair-predicted-leader eval.leader_model=outputs/leaders/peer eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.out_dir=multirun/peer/eval/pair-predicted-leader-test
+        eval_dir: multirun/peer/eval/pair-predicted-leader-test
+    tables: [speed_rmse]
+    columns: [h=1, h=5, h=10, h=20]
+  - id: peer_leader
+    title: "The learned leader model (paper eq. 1) on the peer split's test platoons: the leader's own speed RMSE (m/s), pooled over steps 1..h"
+    evaluate: python evaluate.py runs_dir=multirun/peer eval.setting=pair-predicted-leader eval.leader_model=outputs/leaders/peer eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.out_dir=multirun/peer/eval/pair-predicted-leader-test
+    eval_dir: multirun/peer/eval/pair-predicted-leader-test
+    tables: [leader_model_rmse]
+    table_titles: {leader_model_rmse: "leader speed RMSE, m/s (learned: `python -m cpidlm.training.leader experiment=peer`)"}
+    columns: [speed h=1, speed h=5, speed h=10, speed h=20]
+  - id: accuracy_choices
+    title: "Choices made on the peer split's validation platoons (CPIDLM, seed 0; speed RMSE pooled over steps 1..h)"
+    about: >-
+      Score: the horizon-balanced objective on validation (mean over h = 1, 5, 10, 20, 30, 50
+      of pooled MSE / constant acceleration's, speed plus gap; lower is better; the F = 20 run
+      averages h = 1, 5, 10, 20 only, so its score is not comparable). The test platoons were
+      read only with the chosen configuration. The runs with and without the cosine decay
+      started in the same second and shared one run folder (since fixed: run folders are now
+      named to the microsecond); the folder holds the cosine run's checkpoint and summary, the
+      constant-rate run was repeated.
+    horizons: [1, 5, 10, 20, 50]
+    validation_runs:
+      "8 epochs, stride 2 (the earlier budget)": outputs/runs/2026-12-17_04-33-33_ngsim_i80_platoons_cpidlm
+      "20 epochs, stride 1, cosine learning rate": outputs/runs/2026-12-17_04-46-54_ngsim_i80_platoons_cpidlm
+      "20 epochs, stride 1, constant learning rate": outputs/runs/2026-12-17_04-57-05-171449_ngsim_i80_platoons_cpidlm
+      "cosine + acceleration ahead": outputs/runs/2026-12-17_04-53-02_ngsim_i80_platoons_cpidlm
+      "cosine + acceleration ahead + residual output": outputs/runs/2026-12-17_05-03-28-011013_ngsim_i80_platoons_cpidlm
+      "constant + acceleration ahead + residual output (chosen)": outputs/runs/2026-12-17_05-03-49-595448_ngsim_i80_platoons_cpidlm
+      "chosen, trained on F = 20 steps only": outputs/runs/2026-12-17_05-12-00-361310_ngsim_i80_platoons_cpidlm
   - id: table2_predicted_leader
     title: "`platoon-predicted-leader` setting (leader extrapolated from its history)"
     evaluate: python evaluate.py runs_dir=multirun/table2 eval.setting=platoon-predicted-leader

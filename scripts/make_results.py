@@ -258,6 +258,8 @@ def shown_figure(section_id: str, path: Path, label: str | None = None) -> list[
 
 def section(sec: Mapping[str, Any]) -> str:
     parts = [f"## {sec['title']}", ""]
+    if sec.get("about") and not {"validation_runs", "include"} & set(sec):  # these place it
+        parts += [sec["about"], ""]
     if "include" in sec:
         return included_section(sec, parts)
     if "validation_runs" in sec:
