@@ -43,7 +43,11 @@ to L by equal *mean delay*, counted in steps of dt beyond the instantaneous resp
   steps: mean delay ``(n - 1) / 2`` steps (the familiar ``L / 2`` of a sample-and-hold);
 - equal means give ``n = 2 / alpha - 1`` (about ``2 tau / dt``), rounded to the nearest
   integer >= 1: ``actionStepLength = n dt`` (:func:`action_step_length`; tau = 0.5 s at
-  dt = 0.1 s gives 1.0 s, tau = 0.1 s gives 0.2 s, tau -> 0 gives the step).
+  dt = 0.1 s gives 1.0 s, tau = 0.1 s gives 0.2 s, tau -> 0 gives the step);
+- capped at the driver's time headway T (rounded down to the step): SUMO warns that an
+  action step longer than the headway may lead to collisions, and uncapped exports of
+  NGSIM drivers (tau about 0.6 s, T 0.4-1.2 s) did collide in SUMO. A capped driver
+  reacts sooner in SUMO than in our rollout.
 
 This is an approximation: the lag responds smoothly and at once, partly; the hold not at
 all for up to L, then fully. They agree in mean delay (so in the low-frequency phase lag
@@ -173,10 +177,15 @@ def action_step_steps(tau: float, step_length: float) -> int:
     return max(1, round(2.0 / alpha - 1.0))
 
 
-def action_step_length(tau: float, step_length: float) -> float:
+def action_step_length(tau: float, step_length: float, headway: float | None = None) -> float:
     """SUMO ``actionStepLength`` (s) of a driver response time ``tau`` (s): a multiple of
-    ``step_length`` with the lag's mean delay (:func:`action_step_steps`)."""
-    return round(action_step_steps(tau, step_length) * step_length, 9)
+    ``step_length`` with the lag's mean delay (:func:`action_step_steps`), at most the
+    driver's time ``headway`` T (s) when given: SUMO warns that an action step longer than
+    the headway may lead to collisions, and its drivers then do collide."""
+    n = action_step_steps(tau, step_length)
+    if headway is not None:
+        n = max(1, min(n, int(np.floor(headway / step_length + 1e-9))))
+    return round(n * step_length, 9)
 
 
 def mapped_tau(action_step: float, step_length: float) -> float:
@@ -224,7 +233,9 @@ def vtype_attributes(
         raise DataError("sumo", f"v0 {p['v0']} m/s exceeds export.sumo.max_speed")
     response: dict[str, str] = {}
     if tau_response is not None and settings.response == "action_step":
-        response["actionStepLength"] = _num(action_step_length(tau_response, settings.step_length))
+        response["actionStepLength"] = _num(
+            action_step_length(tau_response, settings.step_length, headway=p["T"])
+        )
     return {
         "carFollowModel": "IDM",
         "vClass": settings.vclass,

@@ -193,6 +193,17 @@ def test_response_time_maps_to_an_action_step_of_equal_mean_delay():
         sumo.action_step_length(0.0, DT)
 
 
+def test_action_step_is_capped_at_the_time_headway():
+    # SUMO: an action step longer than the headway tau may lead to collisions
+    assert sumo.action_step_length(0.5, DT, headway=0.75) == 0.7
+    assert sumo.action_step_length(0.5, DT, headway=1.5) == 1.0  # below the cap: unchanged
+    assert sumo.action_step_length(0.5, DT, headway=0.05) == DT  # never below one step
+    attrs = sumo.vtype_attributes(
+        np.array([30.0, 0.6, 1.0, 2.0, 2.0]), 4.0, 4.5, sumo.SumoSettings(), tau_response=0.5
+    )
+    assert attrs["actionStepLength"] == "0.6" and attrs["tau"] == "0.6"
+
+
 def _lag_route(tmp_path, params, taus, platoon, settings=None):
     rows = [
         {"driver": d, "platoon": "syn", "t": 0.0, **dict(zip(PARAM_NAMES, p, strict=True)),
