@@ -86,6 +86,17 @@ sections:
       "cosine + acceleration ahead + residual output": outputs/runs/2026-12-17_05-03-28-011013_ngsim_i80_platoons_cpidlm
       "constant + acceleration ahead + residual output (chosen)": outputs/runs/2026-12-17_05-03-49-595448_ngsim_i80_platoons_cpidlm
       "chosen, trained on F = 20 steps only": outputs/runs/2026-12-17_05-12-00-361310_ngsim_i80_platoons_cpidlm
+      "chosen, gate bound k_max 1.0 (the gate sits at its bound 0.4)": outputs/runs/peer_cpidlm_kmax1_seed0
+  - id: objective_choice
+    title: "The training objective, chosen on the group split's validation platoons (LSTM, seed 0, `experiment=paper`; speed RMSE pooled over steps 1..h)"
+    about: >-
+      `horizon_balanced` (the default, `configs/train/default.yaml`) against the plain mean over
+      the 50 steps (`train.objective.kind=mean`), both selecting the best epoch with their own
+      score (so the score columns are not comparable with each other).
+    horizons: [1, 5, 10, 20, 30, 50]
+    validation_runs:
+      "horizon_balanced": multirun/table2/lstm_seed0
+      "mean over steps": outputs/runs/lstm_objective_mean_seed0
   - id: table2_predicted_leader
     title: "`platoon-predicted-leader` setting (leader extrapolated from its history)"
     evaluate: python evaluate.py runs_dir=multirun/table2 eval.setting=platoon-predicted-leader
