@@ -65,6 +65,7 @@ sections:
     evaluate: python evaluate.py runs_dir=multirun/peer eval.setting=pair-predicted-leader eval.leader_model=outputs/leaders/peer eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.out_dir=multirun/peer/eval/pair-predicted-leader-test
     eval_dir: multirun/peer/eval/pair-predicted-leader-test
     tables: [leader_model_rmse]
+    counts: false   # leader models, not training runs
     table_titles: {leader_model_rmse: "leader speed RMSE, m/s (learned: `python -m cpidlm.training.leader experiment=peer`)"}
     columns: [speed h=1, speed h=5, speed h=10, speed h=20]
   - id: accuracy_choices
@@ -142,16 +143,6 @@ sections:
     table_titles: {errors: "errors over the simulated part, all followers (speed m/s, gap and position m)"}
     columns: [speed_rmse, gap_rmse, position_rmse]
     figures: [platoon.png]
-  - id: attempts
-    title: "CPIDLM variants tried on validation (seed 0, h = 50; score = speed² + 0.1 gap², as for early stopping)"
-    about: >-
-      Two changes were tried to make CPIDLM beat the baselines; neither improves the
-      validation score by more than CPIDLM's own three seeds differ from each other
-      (their train_summary.json files), so their test errors were not computed.
-    validation_runs:
-      "CPIDLM, experiment=paper": multirun/table2/cpidlm_seed0
-      "gate bound k_max 1.0 (model.net.gate.k_max=1.0)": multirun/attempts/cpidlm_kmax1_seed0
-      "lr 1e-3, 12 epochs, patience 4": multirun/attempts/cpidlm_lr1e-3_e12_seed0
   - id: sam_ngsim
     title: "SAM causal graph of the NGSIM I-80 platoons' training split (the CGAT prior of the causal models)"
     about: >-

@@ -74,9 +74,11 @@ def ordered(models) -> list[str]:
     return [m for m in ORDER if m in models] + [m for m in models if m not in ORDER]
 
 
-def metric_table(eval_dir: Path, metric: str, columns: Sequence[str], digits: int = 3) -> str:
+def metric_table(
+    eval_dir: Path, metric: str, columns: Sequence[str], digits: int = 3, counts: bool = True
+) -> str:
     mean, std = read_table(eval_dir, metric)
-    counts = run_counts(eval_dir)
+    counts = run_counts(eval_dir) if counts else {}
     missing = [c for c in columns if c not in mean.columns]
     if missing:
         raise SystemExit(f"{eval_dir / (metric + '.csv')}: no columns {missing}")
@@ -278,7 +280,9 @@ def section(sec: Mapping[str, Any]) -> str:
         parts += [
             f"**{heading}**",
             "",
-            metric_table(eval_dir, metric, sec["columns"], sec.get("digits", 3)),
+            metric_table(
+                eval_dir, metric, sec["columns"], sec.get("digits", 3), sec.get("counts", True)
+            ),
             "",
         ]
     for fig in sec.get("figures", []):
