@@ -22,8 +22,9 @@ model_order: [cpidlm, "cpidlm (physics branch)", "cpidlm (data branch)", lstm, l
   cpl_idm, cpt_idm, cpl_idm_r, cpl_idm_p, cpidlm_t, cpidlm_l, cpidlm_a, cpidlm_i, constant_speed,
   constant_acceleration]
 train_commands:
-  - python train.py -m experiment=table2                         # 17 models, seed 0
-  - python train.py -m experiment=table2 model=cpidlm,lstm seed=1,2
+  - python train.py -m experiment=table2 model=cpidlm,lstm seed=0,1,2
+  - python train.py -m experiment=table2 model=cpidlm_i seed=0
+  - python train.py -m experiment=table2    # all 17 models, seed 0: not yet redone for this revision
   - python train.py -m experiment=peer model=cpidlm seed=0 hydra.sweep.dir=multirun/peer
   - python -m cpidlm.training.leader experiment=peer hydra.run.dir=outputs/leaders/peer
 sections:
