@@ -1,7 +1,7 @@
 """Time SAM on the NGSIM I-80 training split (no cache) and print the matrix.
 
-    CPIDLM_DATA=/work/shared/data python benchmarks/sam_ngsim.py
-    CPIDLM_DATA=/work/shared/data python benchmarks/sam_ngsim.py causal.nruns=4
+    CPIDLM_DATA=../shared/data python benchmarks/sam_ngsim.py
+    CPIDLM_DATA=../shared/data python benchmarks/sam_ngsim.py causal.nruns=4
 
 Arguments are Hydra overrides of ``configs/causal.yaml`` (default data:
 ``ngsim_i80_platoons``). Always recomputes, so the time is the time of a cold run; the

@@ -162,13 +162,13 @@ sections:
   - id: sam_recovery
     title: "SAM on known non-linear DAGs (2,000 samples per graph, 5-8 variables)"
     about: >-
-      Target of issue 4: mean recall >= 80 %, mean FDR <= 20 %. Settings were chosen on the
+      Target: mean recall >= 80 %, mean FDR <= 20 %. Settings were chosen on the
       tuning graphs (`dev`, `dev_extra`). `holdout` was fixed (revision 238613b) before any run
       on it and run once, with the final defaults; `test` had already judged two earlier
       candidates. First the default settings (residual objective, pairwise orientation,
       gates held for the first 30 % of the steps) on dev (run with the same settings as
       `--set` overrides before they became the defaults), dev_extra, holdout and test. Then
-      the adversarial SAM of the previous session (joint-noise generators, revision 23c9811),
+      the earlier adversarial SAM (joint-noise generators, revision 23c9811),
       then its additive-noise variant.
     command: python benchmarks/sam_recovery.py --graphs holdout
     include:

@@ -29,7 +29,7 @@ GRAPH_SETS: dict[str, tuple[tuple[int, int], ...]] = {
     "dev_extra": ((5, 7), (6, 8), (7, 9), (8, 10), (7, 11), (8, 12)),
     "test": ((5, 101), (6, 102), (7, 103), (8, 104), (7, 105), (8, 106)),
     # a fresh held-out set, fixed before any run on it: "test" was looked at by two
-    # candidate settings (session 3), so it no longer judges a setting chosen after them
+    # candidate settings (revision 23c9811), so it no longer judges a setting chosen after them
     "holdout": ((5, 201), (6, 202), (7, 203), (8, 204), (7, 205), (8, 206)),
 }
 N_SAMPLES = 2000

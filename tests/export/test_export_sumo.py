@@ -149,7 +149,7 @@ def test_sumo_reproduces_our_idm_rollout(tmp_path):
 @pytest.mark.slow
 @pytest.mark.realdata
 def test_sumo_matches_our_rollout_on_ngsim_pairs(tmp_path, data_root):
-    """The CI check of issue 7: EKF parameters of 6 NGSIM I-80 test pairs, exported as
+    """The CI check of the SUMO export: EKF parameters of 6 NGSIM I-80 test pairs, exported as
     vTypes; SUMO's followers against our rollout, speed RMSE < 0.1 m/s on each pair."""
     from hydra import compose, initialize_config_dir
 
