@@ -1,6 +1,6 @@
 paths:
   root: .
-  data_root: /work/shared/data
+  data_root: ../shared/data
   cache: ./data/cache
   runs: ./outputs/runs
   ngsim_root: ./data/raw
@@ -9,7 +9,7 @@ data:
   history: 50
   loader:
     _target_: cpidlm.data.readers.read_wide_platoons
-    path: /work/shared/data/ngsim-i80-platoons
+    path: ../shared/data/ngsim-i80-platoons
     vehicle_length: 4.5
     negative_gaps: trim
     min_steps: 100
@@ -61,6 +61,6 @@ causal:
   standardise: true
   num_threads: 1
 out_root: ./outputs/causal
-out_dir: results/causal/ngsim_sam_residual
+out_dir: outputs/sam/ngsim_sam_residual
 cache: true
 force: false
