@@ -131,6 +131,10 @@ class HybridPredictor(Predictor):
             parameters, fitted in :meth:`setup`).
         causal_seed: seed of the random / permuted causal matrices.
         delta: IDM exponent.
+        reaction_delay: the physics branch's perception delay, s (rounded to whole steps):
+            the IDM acceleration commanded at step k is computed from the state the driver
+            saw ``reaction_delay`` earlier (from the recorded history for the first steps).
+            0 (the default) is the paper's form.
         response: the driver response (:mod:`cpidlm.nn.response`): ``{"kind": "lag",
             "tau_low": 0.1, "tau_high": 3.0, "tau_init": 0.5, "per_driver": True}`` (the
             default) or ``{"kind": "instant"}`` (the paper's form). A model with nothing
@@ -153,12 +157,18 @@ class HybridPredictor(Predictor):
         physics_loss_weight: float = 0.0,
         causal_seed: int = 0,
         delta: float = 4.0,
+        reaction_delay: float = 0.0,
         response: dict | None = None,
         branch_loss: dict | None = None,
         dt: float = 0.1,
         normalizer: Normalizer | None = None,
     ) -> None:
         super().__init__(dt=dt, normalizer=normalizer)
+        if not 0.0 <= float(reaction_delay) <= 2.0:
+            raise ValueError(
+                f"model.net.reaction_delay must be in [0, 2] s, got {reaction_delay!r}"
+            )
+        self.delay_steps = int(round(float(reaction_delay) / float(dt)))
         if fusion not in FUSIONS:
             raise ValueError(f"model.net.fusion must be one of {FUSIONS}, got {fusion!r}")
         if fusion != "data" and physics is None:
@@ -282,6 +292,13 @@ class HybridPredictor(Predictor):
             "shape": (b, m),
             "future": n_future,
             "learned": learned,
+            # the last `delay_steps` recorded states before t, what a delayed driver still
+            # reacts to at the first future steps: (B, m, d, 5), oldest first
+            "seen": (
+                batch.history_features()[:, :, p - 1 - self.delay_steps : p - 1]
+                if self.delay_steps
+                else None
+            ),
             "data_state": (
                 self.data_branch.encode(self._data_inputs(flat_hist, batch.a[:, :-1, :p]))
                 if self.data_branch is not None
@@ -340,6 +357,10 @@ class HybridPredictor(Predictor):
         need_x = data_step is not None or gate_step is not None
         lead_accel = self.data_branch is not None and self.data_branch.leader_acceleration
         residual = self.data_branch is not None and self.data_branch.residual
+        # the states the driver perceived, oldest first; step k reads entry k (delay d)
+        seen: list[torch.Tensor] = (
+            list(context["seen"].unbind(2)) if context["seen"] is not None else []
+        )
 
         def accel(step: int, state: PlatoonState) -> torch.Tensor:
             nonlocal data_state, gate_state
@@ -347,7 +368,12 @@ class HybridPredictor(Predictor):
             x_now = ((feats - mean) / std).view(b * m, N_FEATURES) if need_x else None  # normalise
             a_phys = a_data = None
             if need_phys:
-                v_lead, v, _, gap, _ = feats.unbind(-1)  # FEATURES order
+                if seen:  # a reaction delay: the IDM reads the state of d steps ago
+                    seen.append(feats)
+                    perceived = seen[step]
+                else:
+                    perceived = feats
+                v_lead, v, _, gap, _ = perceived.unbind(-1)  # FEATURES order
                 a_phys = idm_acceleration(v, v_lead, gap, step_terms[step], delta)
                 a_phys_list.append(a_phys)
             if data_step is not None:

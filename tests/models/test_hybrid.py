@@ -12,7 +12,7 @@ from cpidlm.data.synthetic import generate_platoons
 from cpidlm.data.windows import Normalizer, make_windows
 from cpidlm.models.hybrid import HybridPredictor, branch_view
 from cpidlm.models.reference import ConstantAcceleration
-from cpidlm.physics.idm import IDMBounds
+from cpidlm.physics.idm import IDMBounds, idm_acceleration
 from cpidlm.training.runs import build_model
 from cpidlm.training.trainer import loss_fn
 
@@ -260,3 +260,35 @@ def test_residual_data_branch_with_zero_output_is_constant_acceleration(tiny):
     assert torch.allclose(data_alone.trajectory.v, reference.trajectory.v, atol=1e-5)
     with pytest.raises(ValueError, match="data_branch.output"):
         _cpidlm(norm, data_branch={"kind": "liquid", "output": "delta"})
+
+
+def test_reaction_delay_reads_the_recorded_history_then_the_prediction(tiny):
+    norm, _, platoon_batch = tiny
+    cfg = OmegaConf.to_container(OmegaConf.load(MODEL_DIR / "idm.yaml"))
+    cfg["net"]["response"] = {"kind": "instant"}
+    cfg["net"]["reaction_delay"] = 0.3  # 3 steps
+    delayed = build_model(cfg, dt=0.1, normalizer=norm)
+    assert delayed.delay_steps == 3
+    batch = platoon_batch.model_input()
+    pred = delayed(batch)
+    p = batch.history
+    hist = platoon_batch.history_features()  # (B, m, P, 5), FEATURES order
+    v_lead, v, _, gap, _ = hist[:, :, p - 4 : p - 1].unbind(-1)  # states at t-3, t-2, t-1
+    expected = idm_acceleration(v, v_lead, gap, delayed.calibrated_params, delayed.delta)
+    # the first three commands come from the recorded states d = 3 steps before each
+    assert torch.allclose(pred.extras["a_phys"][:, :, :3], expected, atol=1e-5)
+    # step 3 reacts to the state at t, step 5 to the predicted state at t + 2
+    v_lead, v, _, gap, _ = hist[:, :, p - 1].unbind(-1)
+    at_t = idm_acceleration(v, v_lead, gap, delayed.calibrated_params, delayed.delta)
+    assert torch.allclose(pred.extras["a_phys"][:, :, 3], at_t, atol=1e-5)
+    gap_pred = pred.trajectory.gap[:, :, 1]
+    v_pred, vl_pred = pred.trajectory.v[:, 1:, 1], pred.trajectory.v[:, :-1, 1]
+    at_2 = idm_acceleration(v_pred, vl_pred, gap_pred, delayed.calibrated_params, delayed.delta)
+    assert torch.allclose(pred.extras["a_phys"][:, :, 5], at_2, atol=1e-4)
+    # no delay: the first command reacts to the state at t itself
+    cfg["net"]["reaction_delay"] = 0.0
+    plain = build_model(cfg, dt=0.1, normalizer=norm)(batch)
+    assert torch.allclose(plain.extras["a_phys"][:, :, 0], at_t, atol=1e-5)
+    cfg["net"]["reaction_delay"] = -0.1
+    with pytest.raises(ValueError, match="reaction_delay"):
+        build_model(cfg, dt=0.1, normalizer=norm)
