@@ -42,11 +42,12 @@ from cpidlm.data.platoon import FEATURES
 from cpidlm.data.windows import Normalizer, WindowBatch
 from cpidlm.models.base import Prediction, Predictor
 from cpidlm.nn.gate import AdaptiveGate, fuse
+from cpidlm.nn.highway import LinearHighway
 from cpidlm.nn.parameter_network import ParameterNetwork
 from cpidlm.nn.response import RESPONSE_KINDS, ResponseTime
 from cpidlm.nn.sequence import build_sequence_model
 from cpidlm.physics.idm import PARAM_NAMES, IDMBounds, IDMTerms, idm_acceleration, idm_terms
-from cpidlm.physics.rollout import AccelerationFn, PlatoonState
+from cpidlm.physics.rollout import AccelerationFn, PlatoonState, response_alpha
 from cpidlm.physics.scalars import scalar_like
 
 log = logging.getLogger(__name__)
@@ -65,7 +66,10 @@ class DataBranch(nn.Module):
     vehicle ahead's acceleration (standardised with the statistics of ``a``): (N, 6).
     ``output``: ``absolute`` (the acceleration itself) or ``residual`` (a change to the
     follower's present acceleration, added by the predictor: holding the present
-    acceleration is then the branch's zero output).
+    acceleration is then the branch's zero output). ``highway``: ``{"history": L,
+    "future": F, "ridge": r, "stride": s}`` adds a :class:`~cpidlm.nn.highway.LinearHighway`
+    of the last L input steps to the command at every step, fitted by ridge least squares
+    on the training split in :meth:`HybridPredictor.setup` (the head then starts at zero).
     """
 
     def __init__(
@@ -74,6 +78,7 @@ class DataBranch(nn.Module):
         max_accel: float = 5.0,
         leader_acceleration: bool = False,
         output: str = "absolute",
+        highway: dict | None = None,
         **kwargs,
     ) -> None:
         super().__init__()
@@ -87,6 +92,17 @@ class DataBranch(nn.Module):
         self.sequence = build_sequence_model(kind, n_inputs, **kwargs)
         self.head = nn.Linear(self.sequence.output_size + n_inputs, 1)
         self.max_accel = float(max_accel)
+        self.highway: LinearHighway | None = None
+        self.highway_cfg = dict(highway or {})
+        if highway:
+            unknown = sorted(set(self.highway_cfg) - {"history", "future", "ridge", "stride"})
+            if unknown:
+                raise ValueError(f"model.net.data_branch.highway: unknown keys {unknown}")
+            self.highway = LinearHighway(
+                n_inputs,
+                history=int(self.highway_cfg.get("history", 50)),
+                future=int(self.highway_cfg.get("future", 50)),
+            )
 
     def encode(self, history: torch.Tensor):
         return self.sequence.encode(history)
@@ -238,6 +254,46 @@ class HybridPredictor(Predictor):
                 data, self.causal_kind, self.physics_cfg.get("sam", {}), self.causal_seed, run_dir
             )
             self.param_net.cgat.set_causal_matrix(torch.as_tensor(matrix, dtype=torch.float32))
+        if self.data_branch is not None and self.data_branch.highway is not None:
+            self.fit_highway(data)
+
+    @torch.no_grad()
+    def fit_highway(self, data: PreparedData) -> float:
+        """Fit the data branch's highway by ridge least squares on the training split's pair
+        windows: with the head at zero, the data branch alone then reproduces the recorded
+        follower speeds as well as a linear map of the history can (through the driver
+        response at its initial tau). Returns the fit's RMS residual, m/s^2."""
+        branch = self.data_branch
+        highway = branch.highway
+        cfg = branch.highway_cfg
+        windows = data.windows("train", highway.future, int(cfg.get("stride", 1)))
+        batch = windows.gather(np.arange(len(windows)))
+        p = batch.history
+        b, m = batch.x.shape[0], batch.n_vehicles - 1
+        flat = self.normalise(batch.history_features()).reshape(b * m, p, N_FEATURES)
+        inputs = self._data_inputs(flat, batch.a[:, :-1, :p])
+        # the accelerations the integrator must apply to reproduce the recorded speeds
+        speeds = batch.v[:, 1:, p - 1 :].reshape(b * m, -1)  # (N, F + 1)
+        applied = (speeds[:, 1:] - speeds[:, :-1]) / self.dt
+        prev = torch.cat([batch.a[:, 1:, p - 1].reshape(-1, 1), applied[:, :-1]], dim=1)
+        if self.response is not None:  # the command whose response is `applied`
+            alpha = response_alpha(self.response(flat), self.dt)[:, None]
+            command = prev + (applied - prev) / alpha
+        else:
+            command = applied
+        target = command - prev if branch.residual else command
+        rms = highway.fit(inputs, target, ridge=float(cfg.get("ridge", 1.0)))
+        branch.head.weight.zero_()  # the network starts from the linear forecast
+        branch.head.bias.zero_()
+        log.info(
+            "data branch highway: ridge fit on %d training windows (%d history steps, %d "
+            "future), RMS residual %.3f m/s^2",
+            len(windows),
+            highway.history,
+            highway.future,
+            rms,
+        )
+        return rms
 
     # -- prediction -----------------------------------------------------------------------
     @property
@@ -281,6 +337,11 @@ class HybridPredictor(Predictor):
         n_future = batch.future
         flat_hist = hist.reshape(b * m, p, N_FEATURES)
         learned = None
+        data_inputs = (
+            self._data_inputs(flat_hist, batch.a[:, :-1, :p])
+            if self.data_branch is not None
+            else None
+        )
         if self.param_net is not None:
             learned = self.param_net(flat_hist).view(b, m, -1, len(PARAM_NAMES))  # (B, m, F, 5)
             if learned.shape[2] < n_future:
@@ -300,8 +361,12 @@ class HybridPredictor(Predictor):
                 else None
             ),
             "data_state": (
-                self.data_branch.encode(self._data_inputs(flat_hist, batch.a[:, :-1, :p]))
-                if self.data_branch is not None
+                self.data_branch.encode(data_inputs) if self.data_branch is not None else None
+            ),
+            # the highway's forecast of every step, (B, m, F)
+            "highway": (
+                self.data_branch.highway(data_inputs).view(b, m, -1)
+                if self.data_branch is not None and self.data_branch.highway is not None
                 else None
             ),
             "gate_state": self.gate.encode(flat_hist) if self.gate is not None else None,
@@ -357,6 +422,15 @@ class HybridPredictor(Predictor):
         need_x = data_step is not None or gate_step is not None
         lead_accel = self.data_branch is not None and self.data_branch.leader_acceleration
         residual = self.data_branch is not None and self.data_branch.residual
+        highway: tuple[torch.Tensor, ...] = ()
+        if context["highway"] is not None:
+            if context["highway"].shape[-1] < n_future:
+                raise ValueError(
+                    f"the data branch's highway forecasts {context['highway'].shape[-1]} "
+                    f"steps; the batch asks for {n_future} (raise "
+                    "model.net.data_branch.highway.future)"
+                )
+            highway = context["highway"].unbind(2)
         # the states the driver perceived, oldest first; step k reads entry k (delay d)
         seen: list[torch.Tensor] = (
             list(context["seen"].unbind(2)) if context["seen"] is not None else []
@@ -381,6 +455,8 @@ class HybridPredictor(Predictor):
                 a_data, data_state = data_step(x_data, data_state)  # (B, m)
                 if residual:  # a change to the present acceleration
                     a_data = a_data + feats[..., A_INDEX]
+                if highway:
+                    a_data = a_data + highway[step]
                 a_data_list.append(a_data)
             if fusion == "physics":
                 return a_phys

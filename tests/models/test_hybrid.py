@@ -292,3 +292,68 @@ def test_reaction_delay_reads_the_recorded_history_then_the_prediction(tiny):
     cfg["net"]["reaction_delay"] = -0.1
     with pytest.raises(ValueError, match="reaction_delay"):
         build_model(cfg, dt=0.1, normalizer=norm)
+
+
+@pytest.mark.parametrize("response", [{"kind": "instant"}, {"kind": "lag"}])
+@pytest.mark.parametrize("output", ["residual", "absolute"])
+def test_fitted_highway_makes_the_data_branch_a_ridge_forecast(tmp_path, response, output):
+    """With the head at zero, the data branch alone is a ridge regression on the history of
+    the commands that reproduce the recorded speeds (solved here again in NumPy, with the
+    driver response inverted by hand), and it forecasts better than holding the present
+    acceleration."""
+    from cpidlm.data.datamodule import prepare_data
+
+    data = prepare_data(
+        {
+            "name": "tiny",
+            "history": 50,
+            "loader": {
+                "_target_": "cpidlm.data.synthetic.generate_platoons",
+                "n_platoons": 6,
+                "duration": 20.0,
+            },
+            "split": {"method": "groups", "seed": 0},
+        },  # fmt: skip
+        cache_root=tmp_path / "cache",
+    )
+    future, history, ridge, dt = 10, 20, 3.0, 0.1
+    cfg = OmegaConf.to_container(OmegaConf.load(MODEL_DIR / "lstm.yaml"))
+    cfg["net"]["data_branch"].update(
+        output=output,
+        leader_acceleration=True,
+        highway={"history": history, "future": future, "ridge": ridge},
+    )
+    cfg["net"]["response"] = response
+    torch.manual_seed(0)
+    model = build_model(cfg, dt=dt, normalizer=data.normalizer)
+    model.setup(data, tmp_path / "run")
+    assert float(model.data_branch.head.weight.detach().abs().max()) == 0.0
+    windows = data.windows("train", future, 1)
+    batch = windows.gather(np.arange(len(windows)))
+    with torch.no_grad():
+        speeds = model(batch).trajectory.v[:, 1].double().numpy()  # (N, F)
+    # the same forecast by hand: inputs, the commands that reproduce the recorded speeds
+    p, n = batch.history, len(batch.x)
+    feats = model.normalise(batch.history_features())[:, 0].double()  # (N, P, 5)
+    a_lead = (batch.a[:, 0, :p].double() - model.feature_mean[2]) / model.feature_std[2]
+    x = torch.cat([feats, a_lead[..., None]], dim=-1)[:, -history:].reshape(n, -1).numpy()
+    z = (x - x.mean(0)) / x.std(0, ddof=1)
+    v = batch.v[:, 1].double().numpy()
+    applied = np.diff(v[:, p - 1 :], axis=1) / dt  # (N, F)
+    prev = np.concatenate([batch.a[:, 1, p - 1 : p].double().numpy(), applied[:, :-1]], axis=1)
+    alpha = 1.0 if response["kind"] == "instant" else -np.expm1(-dt / 0.5)
+    command = prev + (applied - prev) / alpha
+    y = command - prev if output == "residual" else command
+    w = np.linalg.solve(z.T @ z + ridge * np.eye(z.shape[1]), z.T @ (y - y.mean(0)))
+    y_hat = z @ w + y.mean(0)
+    a, speed, expected = prev[:, 0], v[:, p - 1], []
+    for k in range(future):  # the rollout: command, response, Euler
+        command_k = a + y_hat[:, k] if output == "residual" else y_hat[:, k]
+        a = a + alpha * (command_k - a)
+        speed = speed + dt * a
+        expected.append(speed)
+    np.testing.assert_allclose(speeds, np.stack(expected, axis=1), atol=2e-3)
+    # a forecast: well below holding the present acceleration
+    hold = v[:, p - 1 : p] + dt * prev[:, :1] * np.arange(1, future + 1)
+    truth = v[:, p:]
+    assert np.sqrt(np.mean((speeds - truth) ** 2)) < 0.8 * np.sqrt(np.mean((hold - truth) ** 2))

@@ -1,0 +1,84 @@
+"""A linear autoregressive highway: the whole future from the recent history, in one map.
+
+Short-horizon car following is close to linear in the recent history: on the peer
+split's validation platoons a ridge regression of the follower's speed over the next
+1 s on the last 5 s of its car-following variables has a lower error than the trained
+sequence models. A data branch with a highway adds that linear forecast to its neural
+output at every step, the way LSTNet (Lai, Chang, Yang and Liu, "Modeling long- and
+short-term temporal patterns with deep neural networks", SIGIR 2018) adds an
+autoregressive component to its network. :meth:`LinearHighway.fit` sets the map by
+ridge least squares on the training split, so training starts from the best linear
+predictor and the network learns what is not linear.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+class LinearHighway(nn.Module):
+    """Shapes: inputs (N, P, d) standardised -> (N, F) one value per future step.
+
+    Args:
+        n_features: d, variables per history step.
+        history: L, how many of the last history steps the map reads (L <= P).
+        future: F, the longest horizon it forecasts.
+    """
+
+    def __init__(self, n_features: int, history: int, future: int) -> None:
+        super().__init__()
+        if history < 1 or future < 1:
+            raise ValueError(
+                f"model.net.data_branch.highway: history and future must be >= 1, got "
+                f"{history} and {future}"
+            )
+        self.history, self.future = int(history), int(future)
+        self.linear = nn.Linear(self.history * n_features, self.future)
+        nn.init.zeros_(self.linear.weight)  # no contribution until fitted or trained
+        nn.init.zeros_(self.linear.bias)
+
+    def _flat(self, inputs: torch.Tensor) -> torch.Tensor:
+        if inputs.shape[1] < self.history:
+            raise ValueError(
+                f"the highway reads {self.history} history steps; the history has "
+                f"{inputs.shape[1]} (lower model.net.data_branch.highway.history)"
+            )
+        return inputs[:, -self.history :].reshape(inputs.shape[0], -1)
+
+    def forward(self, inputs: torch.Tensor) -> torch.Tensor:
+        return self.linear(self._flat(inputs))
+
+    @torch.no_grad()
+    def fit(self, inputs: torch.Tensor, target: torch.Tensor, ridge: float = 1.0) -> float:
+        """Set the map by ridge least squares: ``target ~ forward(inputs)``.
+
+        Each input column is standardised for the fit, so ``ridge`` is the penalty in units
+        of one standardised column (comparable across variables and data sets); the
+        solution is mapped back to the raw inputs. Solved in float64.
+
+        Args:
+            inputs: (N, P, d) standardised history.
+            target: (N, F') with F' <= F: the values to forecast (the steps beyond F' keep
+                their current weights).
+            ridge: penalty, >= 0.
+
+        Returns:
+            The root mean squared residual of the fit on ``target``.
+        """
+        if ridge < 0:
+            raise ValueError(f"model.net.data_branch.highway.ridge must be >= 0, got {ridge}")
+        x = self._flat(inputs).double()
+        y = target.double()
+        n_out = y.shape[1]
+        mean, std = x.mean(0), x.std(0).clamp(min=1e-9)
+        z = (x - mean) / std
+        y_mean = y.mean(0)
+        gram = z.T @ z + ridge * torch.eye(z.shape[1], dtype=z.dtype)
+        w_std = torch.linalg.solve(gram, z.T @ (y - y_mean))  # (L d, F')
+        weight = (w_std / std[:, None]).T  # (F', L d) on the raw inputs
+        bias = y_mean - weight @ mean
+        self.linear.weight[:n_out] = weight.to(self.linear.weight.dtype)
+        self.linear.bias[:n_out] = bias.to(self.linear.bias.dtype)
+        residual = y - (x @ weight.T + bias)
+        return float(residual.pow(2).mean().sqrt())
