@@ -26,109 +26,30 @@ parameters with CGAT); cpidlm, cpidlm_t, cpidlm_l, cpidlm_a (both branches fused
 from __future__ import annotations
 
 import copy
-import json
 import logging
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
-from torch import nn
 
-from cpidlm.data.cache import fingerprint_config
 from cpidlm.data.datamodule import PreparedData
 from cpidlm.data.platoon import FEATURES
 from cpidlm.data.windows import Normalizer, WindowBatch
 from cpidlm.models.base import Prediction, Predictor
+from cpidlm.models.priors import calibrated_parameters, causal_matrix
+from cpidlm.nn.data_branch import DataBranch
 from cpidlm.nn.gate import AdaptiveGate, fuse
-from cpidlm.nn.highway import LinearHighway
 from cpidlm.nn.parameter_network import ParameterNetwork
 from cpidlm.nn.response import RESPONSE_KINDS, ResponseTime
-from cpidlm.nn.sequence import build_sequence_model
 from cpidlm.physics.idm import PARAM_NAMES, IDMBounds, IDMTerms, idm_acceleration, idm_terms
 from cpidlm.physics.rollout import AccelerationFn, PlatoonState, response_alpha
-from cpidlm.physics.scalars import scalar_like
 
 log = logging.getLogger(__name__)
 FUSIONS = ("physics", "data", "gate", "fixed")
 BRANCHES = ("fused", "physics", "data")
 A_INDEX = FEATURES.index("a")
 N_FEATURES = len(FEATURES)
-
-
-class DataBranch(nn.Module):
-    """Sequence model + head: acceleration (N,) at each step, ``max_accel tanh(.)``.
-
-    The head reads the sequence model's output joined to the current features, so the
-    branch reacts to the present state even when its recurrent state is slow (liquid).
-    With ``leader_acceleration`` the inputs are the five car-following variables and the
-    vehicle ahead's acceleration (standardised with the statistics of ``a``): (N, 6).
-    ``output``: ``absolute`` (the acceleration itself) or ``residual`` (a change to the
-    follower's present acceleration, added by the predictor: holding the present
-    acceleration is then the branch's zero output). ``highway``: ``{"history": L,
-    "future": F, "ridge": r, "stride": s}`` adds a :class:`~cpidlm.nn.highway.LinearHighway`
-    of the last L input steps to the command at every step, fitted by ridge least squares
-    on the training split in :meth:`HybridPredictor.setup` (the head then starts at zero).
-    """
-
-    def __init__(
-        self,
-        kind: str = "lstm",
-        max_accel: float = 5.0,
-        leader_acceleration: bool = False,
-        output: str = "absolute",
-        highway: dict | None = None,
-        **kwargs,
-    ) -> None:
-        super().__init__()
-        if output not in ("absolute", "residual"):
-            raise ValueError(
-                f"model.net.data_branch.output must be absolute or residual, got {output!r}"
-            )
-        self.residual = output == "residual"
-        self.leader_acceleration = bool(leader_acceleration)
-        n_inputs = N_FEATURES + int(self.leader_acceleration)
-        self.sequence = build_sequence_model(kind, n_inputs, **kwargs)
-        self.head = nn.Linear(self.sequence.output_size + n_inputs, 1)
-        self.max_accel = float(max_accel)
-        self.highway: LinearHighway | None = None
-        self.highway_cfg = dict(highway or {})
-        if highway:
-            unknown = sorted(set(self.highway_cfg) - {"history", "future", "ridge", "stride"})
-            if unknown:
-                raise ValueError(f"model.net.data_branch.highway: unknown keys {unknown}")
-            self.highway = LinearHighway(
-                n_inputs,
-                history=int(self.highway_cfg.get("history", 50)),
-                future=int(self.highway_cfg.get("future", 50)),
-            )
-
-    def encode(self, history: torch.Tensor):
-        return self.sequence.encode(history)
-
-    def stepper(
-        self, shape: tuple[int, ...] = (-1,)
-    ) -> Callable[[torch.Tensor, Any], tuple[torch.Tensor, Any]]:
-        """:meth:`step` with the weights looked up once, for every step of one rollout
-        (see :meth:`~cpidlm.nn.sequence.SequenceModel.stepper`); its accelerations come
-        shaped ``shape`` (e.g. (B, n - 1)) instead of (N,)."""
-        seq_step = self.sequence.stepper()
-        b, w_t = self.head.bias, self.head.weight.t()
-        max_accel = scalar_like(self.max_accel, w_t)  # cheaper op, the same values
-
-        def step(x: torch.Tensor, state):
-            out, state = seq_step(x, state)
-            # addmm(b, ., W^T) is what the head (F.linear) runs; its (N, 1) column is
-            # reshaped before the tanh, the same values with one op fewer per step
-            z = torch.addmm(b, torch.cat([out, x], dim=-1), w_t).view(shape)
-            return max_accel * torch.tanh(z), state
-
-        return step
-
-    def step(self, x: torch.Tensor, state):
-        """Acceleration (N,), m/s^2, from the current input (N, d) and the state."""
-        return self.stepper()(x, state)
 
 
 class HybridPredictor(Predictor):
@@ -525,72 +446,3 @@ def build_response(cfg: dict | None, learn: bool = True) -> ResponseTime | None:
     )
     module.requires_grad_(learn)
     return module
-
-
-def _cache_file(run_dir: Path, name: str) -> Path:
-    run_dir.mkdir(parents=True, exist_ok=True)
-    return run_dir / name
-
-
-def calibrated_parameters(data: PreparedData, cfg: dict[str, Any], run_dir: Path) -> np.ndarray:
-    """Global IDM parameters (5,) calibrated on the training split (DIRECT + SLSQP), cached
-    in the data cache by fingerprint and written to ``run_dir/idm_calibration.json``."""
-    from cpidlm.physics.calibration import calibrate_idm, prepare_calibration_data
-
-    key = fingerprint_config(cfg)[:12]
-    cache = data.cache_dir / f"idm_calibration-{key}.json" if data.cache_dir else None
-    if cache is not None and cache.exists():
-        doc = json.loads(cache.read_text())
-    else:
-        cal_data = prepare_calibration_data(data.splits["train"], **cfg.get("data", {}))
-        result = calibrate_idm(cal_data, **cfg.get("optimiser", {}))
-        doc = result.to_dict()
-        if cache is not None:
-            cache.write_text(json.dumps(doc, indent=1))
-    _cache_file(run_dir, "idm_calibration.json").write_text(json.dumps(doc, indent=1))
-    params = np.array([doc["params"][n] for n in PARAM_NAMES], dtype=float)
-    log.info(
-        "calibrated IDM on the training split: %s",
-        {n: round(float(v), 3) for n, v in zip(PARAM_NAMES, params, strict=True)},
-    )
-    return params
-
-
-def causal_matrix(
-    data: PreparedData, kind: str, sam_cfg: dict[str, Any], seed: int, run_dir: Path
-) -> np.ndarray:
-    """The causal prior of the CGAT layer, (5, 5), ``A[j, i]`` = edge j -> i.
-
-    ``sam``: SAM's edges on the training split (cached; strengths below the graph's
-    threshold set to 0); ``permuted``: that matrix with the variables relabelled by a
-    seeded permutation without fixed points (CPL-IDM-P); ``random``: SAM's edge strengths
-    placed on randomly chosen off-diagonal entries (CPL-IDM-R).
-    """
-    from cpidlm.causal.discover import causal_matrix_for
-
-    graph = causal_matrix_for(data, sam_cfg, data.cache_dir)
-    # the CGAT neighbourhood is the graph's edges: strengths below SAM's threshold are no edge
-    sam = np.where(graph.matrix >= graph.threshold, graph.matrix, 0.0)
-    rng = np.random.default_rng(seed)
-    n = sam.shape[0]
-    if kind == "sam":
-        out = sam
-    elif kind == "permuted":
-        while True:
-            perm = rng.permutation(n)
-            if (perm != np.arange(n)).all():
-                break
-        out = sam[np.ix_(perm, perm)]
-    elif kind == "random":
-        off = ~np.eye(n, dtype=bool)
-        values = sam[off]
-        out = np.zeros_like(sam)
-        out[off] = rng.permutation(values)
-    else:
-        raise ValueError(
-            f"model.net.physics.causal must be sam, random, permuted or null, got {kind!r}"
-        )
-    _cache_file(run_dir, f"causal_matrix_{kind}.json").write_text(
-        json.dumps({"features": list(FEATURES), "kind": kind, "matrix": out.tolist()}, indent=1)
-    )
-    return out

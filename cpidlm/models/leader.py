@@ -141,6 +141,7 @@ class LearnedLeader(LeaderModel, nn.Module):
             history = self.input_mean.new_zeros(1, 1, 2)
             return self.response(history)[0]
         return self.response(history)
+
     def _inputs(self, v: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
         """Standardised ``(v, a)``: (...,) each -> (..., 2)."""
         return (torch.stack([v, a], dim=-1) - self.input_mean) / self.input_std

@@ -1,0 +1,87 @@
+"""What a model takes from the training split before training: calibrated IDM parameters
+and the causal prior of the CGAT layer, both cached by the data's fingerprint."""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cpidlm.data.cache import fingerprint_config
+from cpidlm.data.datamodule import PreparedData
+from cpidlm.data.platoon import FEATURES
+from cpidlm.physics.idm import PARAM_NAMES
+
+log = logging.getLogger(__name__)
+
+
+def cache_file(run_dir: Path, name: str) -> Path:
+    run_dir.mkdir(parents=True, exist_ok=True)
+    return run_dir / name
+
+
+def calibrated_parameters(data: PreparedData, cfg: dict[str, Any], run_dir: Path) -> np.ndarray:
+    """Global IDM parameters (5,) calibrated on the training split (DIRECT + SLSQP), cached
+    in the data cache by fingerprint and written to ``run_dir/idm_calibration.json``."""
+    from cpidlm.physics.calibration import calibrate_idm, prepare_calibration_data
+
+    key = fingerprint_config(cfg)[:12]
+    cache = data.cache_dir / f"idm_calibration-{key}.json" if data.cache_dir else None
+    if cache is not None and cache.exists():
+        doc = json.loads(cache.read_text())
+    else:
+        cal_data = prepare_calibration_data(data.splits["train"], **cfg.get("data", {}))
+        result = calibrate_idm(cal_data, **cfg.get("optimiser", {}))
+        doc = result.to_dict()
+        if cache is not None:
+            cache.write_text(json.dumps(doc, indent=1))
+    cache_file(run_dir, "idm_calibration.json").write_text(json.dumps(doc, indent=1))
+    params = np.array([doc["params"][n] for n in PARAM_NAMES], dtype=float)
+    log.info(
+        "calibrated IDM on the training split: %s",
+        {n: round(float(v), 3) for n, v in zip(PARAM_NAMES, params, strict=True)},
+    )
+    return params
+
+
+def causal_matrix(
+    data: PreparedData, kind: str, sam_cfg: dict[str, Any], seed: int, run_dir: Path
+) -> np.ndarray:
+    """The causal prior of the CGAT layer, (5, 5), ``A[j, i]`` = edge j -> i.
+
+    ``sam``: SAM's edges on the training split (cached; strengths below the graph's
+    threshold set to 0); ``permuted``: that matrix with the variables relabelled by a
+    seeded permutation without fixed points (CPL-IDM-P); ``random``: SAM's edge strengths
+    placed on randomly chosen off-diagonal entries (CPL-IDM-R).
+    """
+    from cpidlm.causal.discover import causal_matrix_for
+
+    graph = causal_matrix_for(data, sam_cfg, data.cache_dir)
+    # the CGAT neighbourhood is the graph's edges: strengths below SAM's threshold are no edge
+    sam = np.where(graph.matrix >= graph.threshold, graph.matrix, 0.0)
+    rng = np.random.default_rng(seed)
+    n = sam.shape[0]
+    if kind == "sam":
+        out = sam
+    elif kind == "permuted":
+        while True:
+            perm = rng.permutation(n)
+            if (perm != np.arange(n)).all():
+                break
+        out = sam[np.ix_(perm, perm)]
+    elif kind == "random":
+        off = ~np.eye(n, dtype=bool)
+        values = sam[off]
+        out = np.zeros_like(sam)
+        out[off] = rng.permutation(values)
+    else:
+        raise ValueError(
+            f"model.net.physics.causal must be sam, random, permuted or null, got {kind!r}"
+        )
+    cache_file(run_dir, f"causal_matrix_{kind}.json").write_text(
+        json.dumps({"features": list(FEATURES), "kind": kind, "matrix": out.tolist()}, indent=1)
+    )
+    return out
