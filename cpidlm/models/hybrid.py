@@ -343,14 +343,9 @@ class HybridPredictor(Predictor):
         need_x = data_step is not None or gate_step is not None
         lead_accel = self.data_branch is not None and self.data_branch.leader_acceleration
         residual = self.data_branch is not None and self.data_branch.residual
+        # the highway forecasts its first `future` steps; the closed loop alone drives the rest
         highway: tuple[torch.Tensor, ...] = ()
         if context["highway"] is not None:
-            if context["highway"].shape[-1] < n_future:
-                raise ValueError(
-                    f"the data branch's highway forecasts {context['highway'].shape[-1]} "
-                    f"steps; the batch asks for {n_future} (raise "
-                    "model.net.data_branch.highway.future)"
-                )
             highway = context["highway"].unbind(2)
         # the states the driver perceived, oldest first; step k reads entry k (delay d)
         seen: list[torch.Tensor] = (
@@ -376,7 +371,7 @@ class HybridPredictor(Predictor):
                 a_data, data_state = data_step(x_data, data_state)  # (B, m)
                 if residual:  # a change to the present acceleration
                     a_data = a_data + feats[..., A_INDEX]
-                if highway:
+                if step < len(highway):
                     a_data = a_data + highway[step]
                 a_data_list.append(a_data)
             if fusion == "physics":

@@ -33,7 +33,8 @@ class DataBranch(nn.Module):
     follower's present acceleration, added by the predictor: holding the present
     acceleration is then the branch's zero output). ``highway``: ``{"history": L,
     "future": F, "ridge": r, "stride": s}`` adds a :class:`~cpidlm.nn.highway.LinearHighway`
-    of the last L input steps to the command at every step, fitted by ridge least squares
+    of the last L input steps to the command at each of the first F steps (none after them:
+    the closed loop alone carries the longer horizons), fitted by ridge least squares
     on the training split in :meth:`HybridPredictor.setup` (the head then starts at zero).
     """
 

@@ -357,3 +357,21 @@ def test_fitted_highway_makes_the_data_branch_a_ridge_forecast(tmp_path, respons
     hold = v[:, p - 1 : p] + dt * prev[:, :1] * np.arange(1, future + 1)
     truth = v[:, p:]
     assert np.sqrt(np.mean((speeds - truth) ** 2)) < 0.8 * np.sqrt(np.mean((hold - truth) ** 2))
+
+
+def test_highway_drives_only_its_first_steps(tiny):
+    norm, pair_batch, _ = tiny
+    cfg = OmegaConf.to_container(OmegaConf.load(MODEL_DIR / "lstm.yaml"))
+    cfg["net"]["data_branch"].update(output="residual", highway={"history": 10, "future": 5})
+    cfg["net"]["response"] = {"kind": "instant"}
+    model = build_model(cfg, dt=0.1, normalizer=norm)
+    steps = torch.tensor([0.5, -0.2, 0.1, 0.3, -0.4])
+    with torch.no_grad():
+        model.data_branch.head.weight.zero_()
+        model.data_branch.head.bias.zero_()
+        model.data_branch.highway.linear.bias.copy_(steps)
+        applied = model(pair_batch).trajectory.a[:, 1]  # (B, F = 20)
+    a0 = pair_batch.a[:, 1, pair_batch.history - 1]
+    expected = a0[:, None] + torch.cat([steps.cumsum(0), steps.sum().expand(15)])
+    # (no follower comes near a standstill in these windows: the speed floor is not met)
+    assert torch.allclose(applied, expected, atol=1e-5)
