@@ -48,6 +48,7 @@ from typing import Literal
 import numpy as np
 import torch
 
+from cpidlm.estimation import kalman
 from cpidlm.physics.idm import IDMBounds, IDMSafety, idm_acceleration
 from cpidlm.physics.rollout import PlatoonState, idm_accel_fn, rollout
 
@@ -460,11 +461,7 @@ class ConstrainedIDMEKF:
     def _observe(self, z: torch.Tensor, g_fn) -> tuple[torch.Tensor, torch.Tensor]:
         """``g`` at filter state ``z`` and its Jacobian ``dg/dz`` by autograd, (N,), (N, 5)."""
         with torch.enable_grad():
-            z = z.detach().requires_grad_(True)
-            g = g_fn(self._to_theta(z))
-            # each filter's g depends on its own z only, so one backward gives every row
-            (jac,) = torch.autograd.grad(g.sum(), z)
-        return g.detach(), jac
+            return kalman.batched_jacobian(lambda zz: g_fn(self._to_theta(zz)), z)
 
     def update(
         self,
@@ -538,19 +535,14 @@ class ConstrainedIDMEKF:
                 jac = jac * moving[:, None]
             else:
                 g, jac = g0, jac0
-            ph = (cov @ jac[..., None])[..., 0]
-            s = (jac * ph).sum(-1) + r_var
-            gain = ph / s[:, None]
+            k, s = kalman.gain(cov, jac[:, None, :], r_var[:, None, None])
+            gain, s = k[..., 0], s[:, 0, 0]
             residual = inputs[3] - g - (jac * (z_pred - z_lin)).sum(-1)
             residual = torch.where(moving, residual, torch.zeros_like(g))
             z_lin = z_pred + gain * residual[:, None]
         z_tilde = z_lin
         # covariance update (eq. 16) in Joseph form keeps P symmetric positive definite
-        eye = torch.eye(5, dtype=dtype)
-        i_kh = eye - gain[:, :, None] * jac[:, None, :]
-        cov = i_kh @ cov @ i_kh.transpose(-1, -2)
-        cov = cov + r_var[:, None, None] * gain[:, :, None] * gain[:, None, :]
-        cov = 0.5 * (cov + cov.transpose(-1, -2))
+        cov = kalman.joseph_update(cov, k, jac[:, None, :], r_var[:, None, None])
         outside = ((z_tilde < self.z_low) | (z_tilde > self.z_high)).any(-1)
         if bool(outside.any()):
             weight = torch.linalg.inv(cov) if cfg.projection == "mahalanobis" else cov
