@@ -1,0 +1,105 @@
+# python -m cpidlm.vehicle.experiment [environments=[A,C]] [subsets=[1,3]] [seeds=1]
+#                                     [manoeuvre.duration=10] [adaptive.enabled=false]
+# Vehicle state estimation with an EKF on the non-linear 5-DOF bicycle model: the
+# experiment of the source paper (environments A-D x tyre subsets 1-4, Tables 6-7,
+# Fig. 2) and an adaptive filter that identifies the tyre on the mismatched subset 3.
+# Units are SI throughout (m, s, kg, N, rad); variances in units squared.
+defaults:
+  - paths: default
+  - _self_
+
+threads: 1
+seed: 0
+seeds: 3                      # Monte-Carlo repetitions of every cell (noise draws)
+environments: [A, B, C, D]    # A/B rear steer, C/D none; A/C direct, B/D indirect
+subsets: [1, 2, 3, 4]         # plant/filter tyre: 1 lin/lin, 2 Fiala/Fiala, 3 Fiala/lin, 4 as 2, stationary noise
+
+sampling_step: 0.02           # s, measurements and filter (50 Hz)
+plant_substeps: 8             # 2.5 ms plant step
+filter_substeps: 4            # 5 ms filter-model step
+integrator: semi_implicit     # euler | rk4 | semi_implicit (stiff wheel spins implicit); rk4 needs ~1 ms steps
+
+# Paper Table 1 (large front-wheel-drive car)
+vehicle:
+  mass: 1150.0                # kg
+  yaw_inertia: 1850.0         # kg m^2
+  spin_inertia_f: 1.2         # kg m^2, lumped front wheels (the OCR reads "12, 1.2"; 1.2 each)
+  spin_inertia_r: 1.2
+  a: 1.064                    # m, CoG to front axle
+  b: 1.596                    # m, CoG to rear axle
+  drag_coefficient: 0.36
+  frontal_area: 2.06          # m^2
+  air_density: 1.29           # kg/m^3 (as printed: dry air near 0 degC)
+  # printed "0.2 m"; 0.3 m is a typical car rolling radius and matches the paper's own
+  # indirect x-velocity error, R^2 var(omega) / 2 = 0.17 against 0.18 in its Table 6
+  wheel_radius: 0.3
+  rolling_resistance: 0.012   # not in the paper: a typical car tyre on asphalt
+  slip_speed_floor: 1.0       # m/s, slip denominators near standstill
+  spin_speed_scale: 1.0       # rad/s, rolling resistance fades in below this spin
+
+# Paper Table 2 (per lumped axle)
+tyre:
+  cx_f: 200.0e3               # N per unit longitudinal slip
+  cx_r: 200.0e3
+  cy_f: 140.0e3               # N/rad cornering stiffness
+  cy_r: 120.0e3
+  mu_static: 0.4              # Fiala friction at zero and full combined slip
+  mu_dynamic: 0.2
+
+manoeuvre:
+  duration: 25.0              # s
+  initial_speed: 10.0         # m/s
+  target_speed: 25.0          # m/s, the paper's steady speed
+  speed_gain: 300.0           # N m per m/s
+  torque_min: -300.0          # N m
+  torque_max: 700.0           # N m: about 0.85 of the front grip mu F_zf R
+  turn_start: 10.0            # s, right-hand turn once at speed
+  turn_ramp: 1.0              # s
+  turn_yaw_rate: 0.15         # rad/s reference; the P driver reaches about 0.1 (2.5 m/s^2 at 25 m/s)
+  yaw_gain: 0.5               # rad of steer per rad/s of yaw-rate error (1.0 destabilises the
+                              # linear-tyre car with counter-phase rear steer at 10 m/s)
+  steer_limit: 0.3            # rad
+  disturbance:                # [start s, end s, factor on the front traction force]
+    - [15.0, 17.5, 0.9]       # climbing
+    - [17.5, 20.0, 1.1]       # descending
+
+# The plant's noise. Measurement variances as the paper's measured errors (Table 6:
+# 0.0376 for both velocities, 3.76e-5 yaw rate, 3.76 wheel spins); lateral acceleration
+# (not given) a MEMS accelerometer's 0.03 m/s^2 std. Input disturbance: paper Table 5.
+noise:
+  measurement_var: {vx: 0.0376, vy: 0.0376, yaw_rate: 3.76e-5, omega_f: 3.76, omega_r: 3.76, a_y: 1.0e-3}
+  input_var: {torque: 10.0, steer_f: 1.0e-4, steer_r: 0.0}
+  time_varying: {amplitude: 0.5, period: 5.0}   # variance x (1 + A sin(2 pi t / P)); subsets 1-3
+
+# EKF design. Disturbance (process) variances of Table 5, read as rates per second;
+# R = the sensors' variances (the paper tuned R by hand; its Table 5 R values are
+# 0.003162, 0.3162, 0.1, 3.162, 3.162 and 1e-4 for a_y).
+filter:
+  process_var: {vx: 0.1, vy: 0.1, yaw_rate: 0.3162, omega_f: 0.1, omega_r: 0.1}
+  input_var: {torque: 10.0, steer_f: 1.0e-4, steer_r: 0.0}
+  measurement_var: {vx: 0.0376, vy: 0.0376, yaw_rate: 3.76e-5, omega_f: 3.76, omega_r: 3.76, a_y: 1.0e-3}
+  initial_var: {vx: 0.01, vy: 0.01, yaw_rate: 1.0e-4, omega_f: 1.0, omega_r: 1.0}
+
+# Adaptive filter on subset 3: Fiala structure with unknown cornering stiffnesses and
+# friction (log-scales in the augmented state), started from a near-linear tyre.
+adaptive:
+  enabled: true
+  environments: [A, C]
+  parameters: [cy_f, cy_r, mu]
+  initial_scale: [1.3, 0.75, 2.5]   # x the plant's values: mu 2.5 x 0.4 = 1.0, the tyre hardly saturates
+  initial_var: [0.1, 0.1, 0.5]      # of the log-scales
+  process_var: [1.0e-7, 1.0e-7, 1.0e-7]
+  tolerance: 0.10                   # relative error allowed on the identified parameters
+
+figure:
+  environment: A                    # Fig. 2-like panels: this environment ...
+  subsets: [2, 3]                   # ... matched and mismatched tyres
+  seed: 0
+
+results_dir: ${paths.root}/results/vehicle   # small tables to commit; null: run folder only
+
+hydra:
+  run:
+    dir: ${paths.root}/outputs/vehicle/${now:%Y-%m-%d_%H-%M-%S}
+  job:
+    chdir: false
