@@ -71,11 +71,13 @@ noise:
   input_var: {torque: 10.0, steer_f: 1.0e-4, steer_r: 0.0}
   time_varying: {amplitude: 0.5, period: 5.0}   # variance x (1 + A sin(2 pi t / P)); subsets 1-3
 
-# EKF design. Disturbance (process) variances of Table 5, read as rates per second;
-# R = the sensors' variances (the paper tuned R by hand; its Table 5 R values are
-# 0.003162, 0.3162, 0.1, 3.162, 3.162 and 1e-4 for a_y).
+# EKF design. The input disturbance of Table 5 enters through the model's input
+# Jacobian; the state's own disturbance rate q is a small allowance (Table 5's state
+# entries, 0.1-0.32, read as rates per second, let a filter follow its sensors and hide
+# any model error). R = the sensors' variances (the paper tuned R by hand; its Table 5
+# values 0.003162, 0.3162, 0.1, 3.162, 3.162 and 1e-4 for a_y ignore the yaw-rate sensor).
 filter:
-  process_var: {vx: 0.1, vy: 0.1, yaw_rate: 0.3162, omega_f: 0.1, omega_r: 0.1}
+  process_var: {vx: 1.0e-4, vy: 1.0e-4, yaw_rate: 1.0e-4, omega_f: 1.0e-4, omega_r: 1.0e-4}
   input_var: {torque: 10.0, steer_f: 1.0e-4, steer_r: 0.0}
   measurement_var: {vx: 0.0376, vy: 0.0376, yaw_rate: 3.76e-5, omega_f: 3.76, omega_r: 3.76, a_y: 1.0e-3}
   initial_var: {vx: 0.01, vy: 0.01, yaw_rate: 1.0e-4, omega_f: 1.0, omega_r: 1.0}
@@ -84,11 +86,13 @@ filter:
 # friction (log-scales in the augmented state), started from a near-linear tyre.
 adaptive:
   enabled: true
-  environments: [A, C]
-  parameters: [cy_f, cy_r, mu]
-  initial_scale: [1.3, 0.75, 2.5]   # x the plant's values: mu 2.5 x 0.4 = 1.0, the tyre hardly saturates
-  initial_var: [0.1, 0.1, 0.5]      # of the log-scales
-  process_var: [1.0e-7, 1.0e-7, 1.0e-7]
+  environments: [A, B, C, D]
+  # cy scales both cornering stiffnesses (one steady turn cannot separate front and rear
+  # stiffness from friction); cy_f, cy_r and mu are the other choices
+  parameters: [cy, mu]
+  initial_scale: [1.3, 2.5]         # x the plant's values: mu 2.5 x 0.4 = 1.0, the tyre hardly saturates
+  initial_var: [0.1, 0.5]           # of the log-scales
+  process_var: [1.0e-7, 1.0e-7]
   tolerance: 0.10                   # relative error allowed on the identified parameters
 
 figure:

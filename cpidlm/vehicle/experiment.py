@@ -54,6 +54,8 @@ from cpidlm.vehicle.params import INPUT, STATE, TyreParams, VehicleParams
 
 log = logging.getLogger(__name__)
 
+CONFIG = "configs/vehicle.yaml"
+
 SUBSET_NAMES = {
     1: "linear plant / linear filter, time-varying noise",
     2: "Fiala plant / Fiala filter, time-varying noise",
@@ -74,17 +76,18 @@ def build_cells(cfg: DictConfig) -> list[Cell]:
     bad_sub = [s for s in subsets if s not in SUBSETS]
     if bad_env or bad_sub:
         raise DataError(
-            f"configs/vehicle.yaml: environments must be among {list(ENVIRONMENTS)} and "
-            f"subsets among {list(SUBSETS)}; got environments={envs}, subsets={subsets}"
+            CONFIG,
+            f"environments must be among {list(ENVIRONMENTS)} and "
+            f"subsets among {list(SUBSETS)}; got environments={envs}, subsets={subsets}",
         )
     seeds = int(cfg.seeds)
     if seeds < 1:
-        raise DataError(f"configs/vehicle.yaml: seeds must be >= 1, got {seeds}")
+        raise DataError(CONFIG, f"seeds must be >= 1, got {seeds}")
     cells = [Cell(e, s, k) for k in range(seeds) for e in envs for s in subsets]
     if cfg.adaptive.enabled:
         adaptive_envs = [str(e) for e in cfg.adaptive.environments]
         if any(e not in ENVIRONMENTS for e in adaptive_envs):
-            raise DataError(f"adaptive.environments must be among {list(ENVIRONMENTS)}")
+            raise DataError(CONFIG, f"adaptive.environments must be among {list(ENVIRONMENTS)}")
         cells += [Cell(e, 3, k, adaptive=True) for k in range(seeds) for e in adaptive_envs]
     return cells
 
@@ -103,7 +106,8 @@ def build_settings(cfg: DictConfig) -> tuple[NoiseSettings, FilterSettings]:
     unknown = [p for p in names if p not in ADAPTIVE_PARAMETERS]
     if unknown:
         raise DataError(
-            f"adaptive.parameters {unknown} unknown; choose from {list(ADAPTIVE_PARAMETERS)}"
+            CONFIG,
+            f"adaptive.parameters {unknown} unknown; choose from {list(ADAPTIVE_PARAMETERS)}",
         )
     f = cfg.filter
     settings = FilterSettings(
@@ -160,20 +164,20 @@ def identified_tyre(
         if not c.adaptive:
             continue
         for j, name in enumerate(names):
-            target = ADAPTIVE_PARAMETERS[name][0]
-            true = getattr(tyre, target)
             scale = float(traj.tyre_scale[i, -1, j])
-            rows.append(
-                {
-                    "environment": c.environment,
-                    "seed": c.seed,
-                    "parameter": target,
-                    "plant": true,
-                    "identified": true * scale,
-                    "relative_error": scale - 1.0,
-                    "within_tolerance": bool(abs(scale - 1.0) <= tol),
-                }
-            )
+            for target in ADAPTIVE_PARAMETERS[name]:
+                true = getattr(tyre, target)
+                rows.append(
+                    {
+                        "environment": c.environment,
+                        "seed": c.seed,
+                        "parameter": target,
+                        "plant": true,
+                        "identified": true * scale,
+                        "relative_error": scale - 1.0,
+                        "within_tolerance": bool(abs(scale - 1.0) <= tol),
+                    }
+                )
     return pd.DataFrame(rows)
 
 
@@ -241,7 +245,7 @@ def run_experiment(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     cells = build_cells(cfg)
     dt = float(cfg.sampling_step)
     if not dt > 0 or int(cfg.plant_substeps) < 1 or int(cfg.filter_substeps) < 1:
-        raise DataError("configs/vehicle.yaml: sampling_step > 0 and substeps >= 1 are needed")
+        raise DataError(CONFIG, "sampling_step > 0 and substeps >= 1 are needed")
     start = time.perf_counter()
     traj = simulate(
         cells,

@@ -10,7 +10,9 @@ linearisation with one matrix exponential (Van Loan),
 steer) enters through ``G``: ``Q_k = diag(q) dt + G diag(sigma_u^2) G^T``.
 Correction uses the channels of
 :data:`MEASUREMENT` each vehicle measures: the full state (GPS/INS-like, direct) or
-lateral acceleration, yaw rate and both wheel spins (indirect). Both steps are the
+lateral acceleration, yaw rate and both wheel spins (indirect). The lateral acceleration
+responds at once to the steer-angle noise, so that noise, through ``da_y/du``, is added
+to its measurement variance. Both steps are the
 package's one EKF core, :mod:`cpidlm.estimation.kalman`.
 
 Adaptive filter: the state is augmented with the logarithms of scale factors of tyre
@@ -39,6 +41,7 @@ PARTIAL = ("a_y", "yaw_rate", "omega_f", "omega_r")
 """Indirect measurement: lateral acceleration, yaw rate and the wheel spins."""
 
 ADAPTIVE_PARAMETERS = {
+    "cy": ("cy_f", "cy_r"),
     "cy_f": ("cy_f",),
     "cy_r": ("cy_r",),
     "mu": ("mu_static", "mu_dynamic"),
@@ -140,18 +143,20 @@ class FilterModel:
 
     def observe_with_jacobian(
         self, z: torch.Tensor, u: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        """:meth:`observe` and its Jacobian in ``z``, (N, 6) and (N, 6, n). The state
-        channels are the identity; the lateral acceleration row takes one reverse pass."""
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """:meth:`observe`, its Jacobian in ``z`` and the lateral acceleration's gradient
+        in ``u``: (N, 6), (N, 6, n) and (N, 3). The state channels are the identity; the
+        lateral acceleration row takes one reverse pass."""
         with torch.enable_grad():
             zz = z.detach().requires_grad_(True)
+            uu = u.detach().requires_grad_(True)
             x = zz[..., : len(STATE)]
-            _, a_y = derivative(x, u, self.vehicle, self.tyre_of(zz), self.fiala)
-            (row,) = torch.autograd.grad(a_y.sum(), zz)
+            _, a_y = derivative(x, uu, self.vehicle, self.tyre_of(zz), self.fiala)
+            row, du = torch.autograd.grad(a_y.sum(), (zz, uu))
         n_veh, n = z.shape
         eye = torch.eye(len(STATE), n, dtype=z.dtype).expand(n_veh, len(STATE), n)
         jac = torch.cat([eye, row[:, None, :]], dim=1)
-        return torch.cat([z[..., : len(STATE)], a_y.detach()[..., None]], dim=-1), jac
+        return torch.cat([z[..., : len(STATE)], a_y.detach()[..., None]], dim=-1), jac, du
 
 
 class VehicleEKF:
@@ -235,11 +240,15 @@ class VehicleEKF:
     def correct(self, y: torch.Tensor, u: torch.Tensor) -> kalman.Correction:
         """Measurement update with ``y`` (N, 6) in :data:`MEASUREMENT` order (unmeasured
         channels are ignored, any value) and the inputs ``u`` (N, 3) of the interval."""
-        h, jac = self.model.observe_with_jacobian(self.z, u)
+        h, jac, du = self.model.observe_with_jacobian(self.z, u)
         m = self.measured
         jac = jac * m[..., None]
         y = torch.where(m, y, h)
-        out = kalman.correct(self.z, self.cov, y, h, jac, self._r)
+        # the lateral acceleration feels the input noise at once (steer -> slip -> force):
+        # its share, (da_y/du) diag(sigma_u^2) (da_y/du)^T, adds to that channel's R
+        feed = (du**2 * self._input_var).sum(-1)
+        r = torch.cat([self._r[:, :-1], self._r[:, -1:] + feed[:, None] * m[:, -1:]], dim=-1)
+        out = kalman.correct(self.z, self.cov, y, h, jac, r)
         self.z, self.cov = out.state, out.cov
         return out
 

@@ -66,14 +66,18 @@ class Manoeuvre:
         known = {f.name for f in fields(cls)}
         unknown = set(node) - known
         if unknown:
-            raise DataError(f"unknown manoeuvre key(s) {sorted(unknown)}; known: {sorted(known)}")
+            raise DataError(
+                "manoeuvre", f"unknown manoeuvre key(s) {sorted(unknown)}; known: {sorted(known)}"
+            )
         kwargs = {k: float(v) for k, v in node.items() if k != "disturbance"}
         if "disturbance" in node:
             kwargs["disturbance"] = tuple(
                 tuple(float(a) for a in row) for row in node["disturbance"]
             )
             if any(len(row) != 3 for row in kwargs["disturbance"]):
-                raise DataError("manoeuvre.disturbance rows must be [start_s, end_s, factor]")
+                raise DataError(
+                    "manoeuvre", "manoeuvre.disturbance rows must be [start_s, end_s, factor]"
+                )
         return cls(**kwargs)
 
     def yaw_reference(self, t: float) -> float:
@@ -122,8 +126,9 @@ class NoiseProfile:
     def __post_init__(self) -> None:
         if not 0.0 <= self.amplitude < 1.0 or not self.period > 0:
             raise DataError(
+                "noise.time_varying",
                 f"noise profile needs 0 <= amplitude < 1 and period > 0, got "
-                f"amplitude={self.amplitude}, period={self.period}"
+                f"amplitude={self.amplitude}, period={self.period}",
             )
 
     def scale(self, t: float, stationary: torch.Tensor) -> torch.Tensor:
@@ -140,11 +145,12 @@ def as_floats(values: Sequence[float] | Mapping[str, float], names: Sequence[str
         extra = set(values) - set(names)
         if missing or extra:
             raise DataError(
-                f"{what} must give exactly {list(names)}; missing {sorted(missing)}, "
-                f"unknown {sorted(extra)}"
+                what,
+                f"must give exactly {list(names)}; missing {sorted(missing)}, "
+                f"unknown {sorted(extra)}",
             )
         values = [values[n] for n in names]
     values = [float(v) for v in values]
     if len(values) != len(names):
-        raise DataError(f"{what} needs {len(names)} values ({list(names)}), got {len(values)}")
+        raise DataError(what, f"needs {len(names)} values ({list(names)}), got {len(values)}")
     return torch.tensor(values, dtype=torch.float64)

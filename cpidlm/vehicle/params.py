@@ -80,9 +80,11 @@ class VehicleParams:
         for f in fields(self):
             value = getattr(self, f.name)
             if not value > 0 and f.name != "rolling_resistance":
-                raise DataError(f"vehicle parameter {f.name} must be positive, got {value}")
+                raise DataError("vehicle", f"parameter {f.name} must be positive, got {value}")
         if self.rolling_resistance < 0:
-            raise DataError(f"rolling_resistance must be >= 0, got {self.rolling_resistance}")
+            raise DataError(
+                "vehicle", f"rolling_resistance must be >= 0, got {self.rolling_resistance}"
+            )
 
     @property
     def wheelbase(self) -> float:
@@ -106,7 +108,7 @@ class VehicleParams:
         unknown = set(node) - known
         if unknown:
             raise DataError(
-                f"unknown vehicle parameter(s) {sorted(unknown)}; known: {sorted(known)}"
+                "vehicle", f"unknown parameter(s) {sorted(unknown)}; known: {sorted(known)}"
             )
         return cls(**{k: float(v) for k, v in node.items()})
 
@@ -132,11 +134,12 @@ class TyreParams:
         for name in TYRE:
             if not getattr(self, name) > 0:
                 raise DataError(
-                    f"tyre parameter {name} must be positive, got {getattr(self, name)}"
+                    "tyre", f"parameter {name} must be positive, got {getattr(self, name)}"
                 )
         if self.mu_dynamic > self.mu_static:
             raise DataError(
-                f"mu_dynamic ({self.mu_dynamic}) must not exceed mu_static ({self.mu_static})"
+                "tyre",
+                f"mu_dynamic ({self.mu_dynamic}) must not exceed mu_static ({self.mu_static})",
             )
 
     def tensor(self, n: int, dtype: torch.dtype = torch.float64) -> torch.Tensor:
@@ -148,5 +151,7 @@ class TyreParams:
     def from_config(cls, node: Mapping[str, Any]) -> TyreParams:
         unknown = set(node) - set(TYRE)
         if unknown:
-            raise DataError(f"unknown tyre parameter(s) {sorted(unknown)}; known: {list(TYRE)}")
+            raise DataError(
+                "tyre", f"unknown tyre parameter(s) {sorted(unknown)}; known: {list(TYRE)}"
+            )
         return cls(**{k: float(v) for k, v in node.items()})

@@ -1,0 +1,126 @@
+"""The vehicle EKF: observation Jacobian, matched filter beats its sensors, adaptive
+filter identifies the tyre."""
+
+import numpy as np
+import pytest
+import torch
+
+from cpidlm.estimation.kalman import batched_jacobian
+from cpidlm.vehicle.closed_loop import (
+    Cell,
+    FilterSettings,
+    NoiseSettings,
+    derived_measurements,
+    simulate,
+)
+from cpidlm.vehicle.filter import PARTIAL, FilterModel, VehicleEKF, channel_mask
+from cpidlm.vehicle.manoeuvre import Manoeuvre, NoiseProfile
+from cpidlm.vehicle.params import TyreParams, VehicleParams
+
+F64 = torch.float64
+VEH, TYRE = VehicleParams(), TyreParams()
+
+
+def _t(*values):
+    return torch.tensor(values, dtype=F64)
+
+
+NOISE = NoiseSettings(
+    measurement_var=_t(0.0376, 0.0376, 3.76e-5, 3.76, 3.76, 1e-3),
+    input_var=_t(10.0, 1e-4, 0.0),
+    profile=NoiseProfile(),
+)
+SETTINGS = FilterSettings(
+    process_var=_t(1e-3, 1e-3, 1e-3, 1e-3, 1e-3),
+    input_var=_t(10.0, 1e-4, 0.0),
+    measurement_var=_t(0.0376, 0.0376, 3.76e-5, 3.76, 3.76, 1e-3),
+    initial_var=_t(0.01, 0.01, 1e-4, 1.0, 1.0),
+    adapt_initial=_t(1.3, 0.75, 2.5),
+    adapt_initial_var=_t(0.1, 0.1, 0.5),
+    adapt_process_var=_t(1e-7, 1e-7, 1e-7),
+)
+
+
+def test_observation_jacobian_matches_autograd_and_finite_differences():
+    model = FilterModel(VEH, TYRE.tensor(2), torch.tensor([True, False]), adapt=("cy_f", "mu"))
+    z = _t(20.0, 0.1, 0.08, 67.5, 66.9, 0.1, -0.2).expand(2, 7).clone()
+    u = _t(200.0, 0.02, 0.004).expand(2, 3).clone()
+    h, jac, du = model.observe_with_jacobian(z, u)
+    h_ref, jac_ref = batched_jacobian(model.observe, z, u)
+    torch.testing.assert_close(h, h_ref)
+    torch.testing.assert_close(jac, jac_ref)
+    eps = 1e-6
+    fd = torch.stack(
+        [
+            (model.observe(z + eps * e, u) - model.observe(z - eps * e, u)) / (2 * eps)
+            for e in torch.eye(7, dtype=F64)
+        ],
+        dim=-1,
+    )
+    torch.testing.assert_close(jac, fd, rtol=1e-5, atol=1e-6)
+    fd_u = torch.stack(
+        [
+            (model.observe(z, u + eps * e)[:, -1] - model.observe(z, u - eps * e)[:, -1])
+            / (2 * eps)
+            for e in torch.eye(3, dtype=F64)
+        ],
+        dim=-1,
+    )
+    torch.testing.assert_close(du, fd_u, rtol=1e-5, atol=1e-6)
+
+
+def test_channel_mask_and_unmeasured_channels_leave_the_estimate_alone():
+    mask = channel_mask(PARTIAL, 1)
+    assert mask.tolist() == [[False, False, True, True, True, True]]
+    with pytest.raises(KeyError):
+        channel_mask(("speed",), 1)
+    model = FilterModel(VEH, TYRE.tensor(1), torch.tensor([True]))
+    x0 = _t(20.0, 0.0, 0.0, 20 / 0.3, 20 / 0.3)[None]
+    ekf = VehicleEKF(
+        model,
+        x0,
+        _t(0.01, 0.01, 1e-4, 1, 1),
+        _t(*[1e-3] * 5),
+        _t(10, 1e-4, 0),
+        NOISE.measurement_var,
+        channel_mask(("vx",), 1),
+    )
+    y = torch.cat([x0, torch.zeros(1, 1, dtype=F64)], -1)
+    y_wild = y.clone()
+    y_wild[0, 1:] += 100.0  # channels the filter does not use
+    out = ekf.correct(y_wild, torch.zeros(1, 3, dtype=F64))
+    torch.testing.assert_close(out.innovation[0, 1:], torch.zeros(5, dtype=F64))
+    torch.testing.assert_close(ekf.x, x0)
+
+
+def _errors(cells, manoeuvre, **kwargs):
+    traj = simulate(
+        cells, VEH, TYRE, manoeuvre, NOISE, SETTINGS, dt=0.02, plant_substeps=4, **kwargs
+    )
+    meas = derived_measurements(traj, cells, VEH)
+    return traj, ((meas - traj.true) ** 2).mean(1), ((traj.estimate - traj.true) ** 2).mean(1)
+
+
+def test_matched_filter_error_is_below_the_measurement_error():
+    cells = [Cell("C", 1), Cell("A", 2), Cell("D", 4)]
+    _, meas, est = _errors(cells, Manoeuvre(duration=1.6))
+    # every state but the yaw rate (measured almost exactly) at least 3x below the sensors
+    direct = [0, 1]
+    assert np.all(est[direct][:, [0, 1, 3, 4]] < meas[direct][:, [0, 1, 3, 4]] / 3)
+    assert np.all(est[direct, 2] < 1.1 * meas[direct, 2])
+    # the indirect environment: its derived vx (wheel spins) is much worse than its estimate
+    assert est[2, 0] < meas[2, 0] / 3 and np.all(est[2, 3:] < meas[2, 3:] / 3)
+
+
+@pytest.mark.slow
+def test_adaptive_filter_identifies_the_tyre_on_the_mismatched_subset():
+    """Fiala plant, filter started from a near-linear tyre (friction x 2.5, cornering
+    stiffnesses x 1.3 and x 0.75): a steady right turn at 25 m/s identifies them."""
+    manoeuvre = Manoeuvre(duration=12.0, initial_speed=25.0, turn_start=1.0, disturbance=())
+    cells = [Cell("C", 3), Cell("C", 3, adaptive=True)]
+    traj, meas, est = _errors(cells, manoeuvre, filter_substeps=4)
+    scale = traj.tyre_scale[1, -1]
+    np.testing.assert_allclose(scale, 1.0, atol=0.15)
+    assert np.all(est[1] < meas[1])
+    # the plain linear filter on the same plant does worse in the lateral velocity
+    assert est[1, 1] < est[0, 1]
