@@ -7,6 +7,10 @@ loader:
   vehicle_length: 4.5       # the files give no lengths
   negative_gaps: trim       # 3 files have front-to-front spacings below 4.5 m for a few steps
   min_steps: 100
+quality:
+  # the files share vehicles (one platoon is the next shifted by a vehicle) but each file
+  # has its own clock starting at 0, so a repeated id is one vehicle, not compared by time
+  repeated_ids: same_vehicle
 split:
   method: groups            # platoons share vehicles: whole connected groups per split
   fractions: [0.6, 0.2, 0.2]

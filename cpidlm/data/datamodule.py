@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import logging
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +29,7 @@ from cpidlm.data.cache import (
 from cpidlm.data.errors import DataError
 from cpidlm.data.interchange import read_interchange, write_interchange
 from cpidlm.data.platoon import Platoon
+from cpidlm.data.quality import QualityConfig, check_platoons
 from cpidlm.data.report import LoadReport, LoadResult
 from cpidlm.data.splits import (
     SPLITS,
@@ -255,7 +256,8 @@ def prepare_data(
     loader_cfg, split_cfg = cfg["loader"], cfg.get("split", {})
     history = int(cfg.get("history", 50))
     fraction = float(cfg.get("train_fraction", 1.0))
-    shaping = {"loader": loader_cfg, "split": split_cfg}
+    quality = QualityConfig.from_mapping(cfg.get("quality"))
+    shaping = {"loader": loader_cfg, "split": split_cfg, "quality": asdict(quality)}
     if fraction != 1.0:  # the key of full-data entries stays as it was
         shaping["train_fraction"] = fraction
     if split_cfg.get("method") == "file":  # the listed names, not only the file's path
@@ -288,6 +290,8 @@ def prepare_data(
             name,
             "the loader returned no platoons; see the report: " + "; ".join(result.report.lines()),
         )
+    # every reader's output passes the same plausibility rules (data.quality)
+    result = LoadResult(check_platoons(result.platoons, quality, result.report), result.report)
     splits = _split(result.platoons, split_cfg, result.report)
     report = result.report.lines()
     if fraction != 1.0:
