@@ -1,6 +1,7 @@
 # python train.py [data=...] [model=...] [train=...] [experiment=...]
 defaults:
   - paths: default
+  - quality@data.quality: default   # before data: a data config's own quality block wins
   - data: synthetic
   - model: lstm
   - train: default

@@ -5,6 +5,11 @@
 defaults:
   - paths: default
   - eval: default
+  # evaluate on another dataset than the run was trained on: dataset=<data config> (e.g.
+  # ngsim_i80_platoons, split as that config splits it), any key of it changed with
+  # dataset.<key>=<value>, e.g. dataset=interchange dataset.loader.path=<file>
+  # dataset.split.method=all_test; none: the run's own data and saved split
+  - dataset: null
   - override hydra/job_logging: stdout   # log to the terminal; evaluation writes no run folder
   - _self_
 
@@ -15,9 +20,9 @@ runs: null
 # every run folder below this folder, e.g. a Hydra multirun folder (multirun/<date>)
 runs_dir: null
 threads: 1   # torch CPU threads (0: torch's default)
-# evaluate on another dataset than the run was trained on: a data config name (e.g.
-# ngsim_i80_platoons, whose split is then used), or null for the run's own data and split
-dataset: null
+# the run's own data whose files changed since training is refused; true evaluates it
+# anyway (the tables then record both data fingerprints)
+allow_changed_data: false
 
 hydra:
   run:

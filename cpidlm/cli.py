@@ -17,11 +17,17 @@ log = logging.getLogger("cpidlm")
 @user_errors
 def train_main(cfg: DictConfig) -> float | None:
     """``python train.py``: see :mod:`cpidlm.training.session` (resume, fine-tuning, torchrun)."""
+    from cpidlm.config_checks import check_train_command
+
+    check_train_command(cfg)
     return train_session(cfg)
 
 
 @user_errors
 def evaluate_main(cfg: DictConfig) -> dict[str, Any]:
     """``python evaluate.py``: see :mod:`cpidlm.evaluation.command`."""
+    from cpidlm.config_checks import check_eval_command
+
+    check_eval_command(cfg)
     set_threads(cfg)
     return run_evaluation(cfg)

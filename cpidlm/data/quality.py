@@ -143,16 +143,14 @@ class QualityConfig:
             try:
                 out[key] = float(value)
             except (TypeError, ValueError):
-                raise DataError(
-                    f"data.quality.{key}", f"must be a number, got {value!r}"
-                ) from None
+                raise DataError(f"data.quality.{key}", f"{value!r} is not a number") from None
         cfg = cls(**out)
         cfg._check()
         return cfg
 
     def _check(self) -> None:
         def bad(key: str, allowed: str) -> DataError:
-            return DataError(f"data.quality.{key}", f"{getattr(self, key)!r} not {allowed}")
+            return DataError(f"data.quality.{key}", f"{getattr(self, key)!r} is not {allowed}")
 
         if self.negative_speeds not in ("error", "clip"):
             raise bad("negative_speeds", "one of error, clip")

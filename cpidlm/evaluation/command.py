@@ -152,7 +152,10 @@ def resolve_runs(cfg: DictConfig) -> list[Path]:
                 raise DataError(entry, "no run folder (with checkpoint.pt) matches this runs entry")
             out += found
         return list(dict.fromkeys(out))  # unique, in order
-    return [find_run(cfg.run, cfg.paths.runs)]
+    # run=latest with a dataset: the newest run trained on that dataset
+    dataset = cfg.get("dataset")
+    name = None if dataset is None else str(getattr(dataset, "name", dataset))
+    return [find_run(cfg.run, cfg.paths.runs, data_name=name)]
 
 
 def _seed(run_dir: Path) -> int | None:
@@ -217,20 +220,38 @@ def check_compatible(runs: Sequence[LoadedRun], own_data: bool) -> None:
 
 
 def data_for_eval(cfg: DictConfig, ckpt: dict[str, Any], run_dir: Path) -> tuple[PreparedData, str]:
-    """The run's own data with its saved split (``dataset: null``), or another data config."""
-    if cfg.dataset is None:
+    """The run's own data with its saved split (no ``dataset``), or another dataset.
+
+    ``dataset`` is a data config: composed by Hydra (``dataset=<name>
+    dataset.<key>=<value>``), or a name under ``configs/data/``. The run's own data is
+    refused when its files changed since training (the data fingerprint differs from the
+    checkpoint's) unless ``allow_changed_data`` is true.
+    """
+    dataset = cfg.get("dataset")
+    if dataset is None:
         data = prepare_data(ckpt["data_cfg"], cache_root=cfg.paths.cache)
+        trained_on = ckpt.get("data_fingerprint")
+        if trained_on and data.fingerprint != trained_on and not cfg.get("allow_changed_data"):
+            raise DataError(
+                run_dir,
+                f"the training data changed since this run was trained (data fingerprint "
+                f"{trained_on} then, {data.fingerprint} now): restore the files, evaluate "
+                "on them as another dataset with dataset=<data config>, or pass "
+                "allow_changed_data=true (the tables record both fingerprints)",
+            )
         # the saved split, not a re-derived one: the test split is exactly the run's own
         data.splits = load_split(
             run_dir / "split.json", [p for s in data.splits.values() for p in s]
         )
         return data, ckpt["data_cfg"]["name"]
-    data_file = CONFIG_DIR / "data" / f"{cfg.dataset}.yaml"
+    if isinstance(dataset, DictConfig):  # composed from configs/dataset/<name>.yaml
+        return prepare_data(dataset, cache_root=cfg.paths.cache), str(dataset.get("name"))
+    data_file = CONFIG_DIR / "data" / f"{dataset}.yaml"
     if not data_file.exists():
         names = sorted(p.stem for p in (CONFIG_DIR / "data").glob("*.yaml"))
         raise DataError(data_file, f"no such data config; choose one of {names}")
     merged = OmegaConf.merge({"paths": cfg.paths}, {"data": OmegaConf.load(data_file)})
-    return prepare_data(merged.data, cache_root=cfg.paths.cache), str(cfg.dataset)
+    return prepare_data(merged.data, cache_root=cfg.paths.cache), str(dataset)
 
 
 def default_out_dir(cfg: DictConfig, runs: Sequence[LoadedRun], label: str) -> Path:
@@ -293,7 +314,9 @@ def run_evaluation(cfg: DictConfig) -> dict[str, list[dict[str, dict[int, float]
     ev = cfg.eval
     horizons = _check_settings(ev)
     runs = load_runs(resolve_runs(cfg))
-    check_compatible(runs, own_data=cfg.dataset is None)
+    for r in runs:  # which runs were picked (run=latest picks the newest)
+        print(f"run {r.path}: {r.name}, trained on {r.ckpt['data_cfg'].get('name')}")
+    check_compatible(runs, own_data=cfg.get("dataset") is None)
     data, data_name = data_for_eval(cfg, runs[0].ckpt, runs[0].path)
     dt = float(runs[0].ckpt["dt"])
     future = max(horizons)
@@ -381,7 +404,7 @@ def run_evaluation(cfg: DictConfig) -> dict[str, list[dict[str, dict[int, float]
         + ([leader.name] if leader is not None else [])
         + [ev.split]
         + ([ev.regime] if ev.regime != "all" else [])
-        + ([data_name] if cfg.dataset is not None else [])
+        + ([data_name] if cfg.get("dataset") is not None else [])
     )
     out_dir = default_out_dir(cfg, runs, label)
     seeds = {name: len(evs) for name, evs in results.items()}
@@ -394,6 +417,7 @@ def run_evaluation(cfg: DictConfig) -> dict[str, list[dict[str, dict[int, float]
         OmegaConf.to_yaml(cfg),
         data.fingerprint,
         {
+            **_changed_data_note(cfg, runs[0], data),
             "protocol": "PROTOCOL.md",
             "setting": ev.setting,
             "split": ev.split,
@@ -422,6 +446,17 @@ def run_evaluation(cfg: DictConfig) -> dict[str, list[dict[str, dict[int, float]
         print(f"{metric} ({unit}, pooled over steps 1..h)\n{to_markdown(tables[metric])}\n")
     print(f"tables written to {md}")
     return {name: [e.overall.summary(horizons) for e in evs] for name, evs in results.items()}
+
+
+def _changed_data_note(cfg: DictConfig, run: LoadedRun, data: PreparedData) -> dict[str, str]:
+    """The training data fingerprint, when the run's own data changed since training."""
+    trained_on = run.ckpt.get("data_fingerprint")
+    if cfg.get("dataset") is not None or not trained_on or trained_on == data.fingerprint:
+        return {}
+    return {
+        "training data fingerprint": f"{trained_on}: the files changed since training; "
+        "evaluated anyway with allow_changed_data=true"
+    }
 
 
 def _frame(rows: dict[str, dict[str, Any]], index_name: str) -> pd.DataFrame:

@@ -42,17 +42,31 @@ def build_model(model_cfg: dict[str, Any], dt: float, normalizer: Normalizer | N
     return model
 
 
-def find_run(run: str | Path, runs_root: str | Path) -> Path:
-    """``run`` itself if it is a folder with a checkpoint, or the newest run for ``latest``."""
+def _trained_on(run_dir: Path) -> str | None:
+    """``data.name`` of a run's saved config (None when it has none)."""
+    saved = run_dir / ".hydra" / "config.yaml"
+    try:
+        return str(OmegaConf.load(saved).data.name)
+    except Exception:  # noqa: BLE001 - a run without a readable config matches no filter
+        return None
+
+
+def find_run(run: str | Path, runs_root: str | Path, data_name: str | None = None) -> Path:
+    """``run`` itself if it is a folder with a checkpoint, or the newest run for ``latest``
+    (with ``data_name``: the newest run trained on that dataset)."""
     if str(run) != "latest":
         path = Path(run)
         if not (path / "checkpoint.pt").exists():
             raise DataError(path, "no checkpoint.pt here: pass run=<a folder written by train.py>")
         return path
     candidates = sorted(Path(runs_root).glob("*/checkpoint.pt"), key=lambda p: p.stat().st_mtime)
+    if data_name is not None:
+        candidates = [c for c in candidates if _trained_on(c.parent) == data_name]
     if not candidates:
+        what = f"trained on {data_name} " if data_name is not None else ""
         raise DataError(
-            runs_root, "no trained run found: run `python train.py` first, or pass run=<folder>"
+            runs_root,
+            f"no run {what}found: run `python train.py` first, or pass run=<folder>",
         )
     return candidates[-1].parent
 
