@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import sys
 from typing import Any
 
 from omegaconf import DictConfig
@@ -20,7 +21,13 @@ def train_main(cfg: DictConfig) -> float | None:
     from cpidlm.config_checks import check_train_command
 
     check_train_command(cfg)
-    return train_session(cfg)
+    try:
+        return train_session(cfg)
+    except KeyboardInterrupt:
+        from cpidlm.training.runs import interrupted_line
+
+        print(interrupted_line(cfg), file=sys.stderr)
+        sys.exit(130)
 
 
 @user_errors

@@ -123,7 +123,7 @@ def check_train(train: Mapping[str, Any], key: str = "train") -> None:
         integer(train, name, f"{key}.{name}", 1)
     for name in ("patience", "max_train_windows", "max_val_windows", "checkpoint_every"):
         integer(train, name, f"{key}.{name}", 0)
-    number(train, "lr", f"{key}.lr", 0.0, low_open=True)
+    number(train, "lr", f"{key}.lr", 0.0)  # 0 freezes the weights (a check of init_from)
     number(train, "lr_min_fraction", f"{key}.lr_min_fraction", 0.0, 1.0)
     for name in ("weight_decay", "grad_clip", "time_budget_s", "speed_weight", "gap_weight"):
         number(train, name, f"{key}.{name}", 0.0)

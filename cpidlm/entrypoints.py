@@ -3,7 +3,9 @@ the torch thread setting, and the Hydra wrapper of the ``python -m cpidlm...`` c
 
 from __future__ import annotations
 
+import errno
 import functools
+import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -16,16 +18,39 @@ from cpidlm.data.errors import DataError
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 
 
+def os_error_line(err: OSError) -> str:
+    """One line for a failed file operation: the path, the cause, what to do."""
+    where = err.filename or "file"
+    if err.errno == errno.ENOSPC:
+        return (
+            f"{where}: no space left on device: free space, or write elsewhere "
+            "(paths.runs, paths.cache, eval.out_dir)"
+        )
+    if err.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
+        return (
+            f"{where}: {err.strerror.lower()}: choose a writable folder (paths.runs, "
+            "paths.cache, eval.out_dir) or fix its permissions"
+        )
+    return f"{where}: {(err.strerror or str(err)).lower()}"
+
+
 def user_errors(func):
-    """Print a :class:`DataError` as one line and exit with status 2, no traceback."""
+    """Print a :class:`DataError` or an ``OSError`` as one line and exit with status 2, no
+    traceback (``CPIDLM_TRACEBACK=1`` shows it); Ctrl-C exits with status 130."""
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
         try:
             return func(*args, **kwargs)
-        except DataError as err:
-            print(f"error: {err}", file=sys.stderr)
+        except (DataError, OSError) as err:
+            if os.environ.get("CPIDLM_TRACEBACK"):
+                raise
+            line = os_error_line(err) if isinstance(err, OSError) else str(err)
+            print(f"error: {line}", file=sys.stderr)
             sys.exit(2)
+        except KeyboardInterrupt:
+            print("interrupted", file=sys.stderr)
+            sys.exit(130)
 
     return wrapper
 

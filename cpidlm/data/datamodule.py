@@ -20,6 +20,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from cpidlm.data.cache import (
+    atomic_write,
     atomic_write_text,
     combine,
     fingerprint_config,
@@ -83,8 +84,11 @@ class PreparedData:
                 self.cache_dir / f"windows-{split}-{kind}-P{self.history}-F{future}-s{stride}.npz"
             )
             if path.exists():
-                self._windows[key] = WindowSet.load(path)
-                return self._windows[key]
+                try:
+                    self._windows[key] = WindowSet.load(path)
+                    return self._windows[key]
+                except (OSError, ValueError, KeyError, TypeError) as err:  # rebuilt below
+                    log.warning("cached windows %s are unreadable (%s); rebuilding", path, err)
         if not self.splits[split]:
             raise DataError(
                 self.name, f"split {split!r} is empty: too few vehicle groups for the fractions"
@@ -226,20 +230,30 @@ def keep_fraction(platoons: list[Platoon], fraction: float, seed: int) -> list[P
 
 
 def _read_cache_entry(entry: Path) -> tuple[dict[str, Any], dict[str, list[Platoon]]] | None:
-    """``(meta, splits)`` of a cache entry, or None when it is absent or incomplete (an
-    entry that lacks a platoon its split names is rebuilt, not trusted)."""
+    """``(meta, splits)`` of a cache entry, or None when it is absent, incomplete or
+    unreadable (a truncated file, malformed ``meta.json``, or a platoon its split names
+    missing): such an entry is rebuilt, never trusted."""
     if not (entry / "meta.json").exists():
         return None
-    meta = json.loads((entry / "meta.json").read_text())
-    platoons = read_interchange(entry / "platoons.parquet", negative_gaps="error").platoons
-    for p in platoons:
-        object.__setattr__(p, "meta", dict(meta["platoon_meta"].get(p.platoon_id, {})))
-    by_id = {p.platoon_id: p for p in platoons}
-    missing = [i for s in SPLITS for i in meta["split"][s] if i not in by_id]
+    try:
+        meta = json.loads((entry / "meta.json").read_text())
+        platoons = read_interchange(entry / "platoons.parquet", negative_gaps="error").platoons
+        for p in platoons:
+            object.__setattr__(p, "meta", dict(meta["platoon_meta"].get(p.platoon_id, {})))
+        by_id = {p.platoon_id: p for p in platoons}
+        missing = [i for s in SPLITS for i in meta["split"][s] if i not in by_id]
+        splits = {s: [by_id[i] for i in meta["split"][s] if i in by_id] for s in SPLITS}
+        if not {"fingerprint", "report", "normalizer"} <= set(meta):
+            raise KeyError("meta.json lacks fingerprint, report or normalizer")
+        if meta["normalizer"]:
+            Normalizer.from_dict(meta["normalizer"])
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, DataError) as err:
+        log.warning("cache entry %s is unreadable (%s); rebuilding it", entry, err)
+        return None
     if missing:
         log.warning("cache entry %s lacks platoons %s; rebuilding it", entry, missing[:3])
         return None
-    return meta, {s: [by_id[i] for i in meta["split"][s]] for s in SPLITS}
+    return meta, splits
 
 
 def prepare_data(
@@ -318,7 +332,7 @@ def prepare_data(
         entry.mkdir(parents=True, exist_ok=True)
         # the split's platoons, not the loader's: a split by time cuts new platoons
         stored = [p for s in SPLITS for p in splits[s]]
-        write_interchange(stored, entry / "platoons.parquet")
+        atomic_write(entry / "platoons.parquet", lambda tmp: write_interchange(stored, tmp))
         save_split(splits, entry / "split.json")
         meta = {
             "fingerprint": prepared.fingerprint,

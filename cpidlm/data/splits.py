@@ -15,6 +15,7 @@ from typing import Literal
 
 import numpy as np
 
+from cpidlm.data.cache import atomic_write_text
 from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
 from cpidlm.data.report import LoadReport
@@ -119,7 +120,7 @@ def save_split(split: dict[str, Sequence[Platoon]], path: str | Path) -> Path:
         }
         for name, items in split.items()
     }
-    path.write_text(json.dumps(doc, indent=1))
+    atomic_write_text(path, json.dumps(doc, indent=1))
     return path
 
 

@@ -30,6 +30,7 @@ from typing import Literal
 import numpy as np
 import torch
 
+from cpidlm.data.cache import atomic_write
 from cpidlm.data.errors import DataError
 from cpidlm.data.features import follower_features
 from cpidlm.data.platoon import FEATURES, Platoon
@@ -247,11 +248,13 @@ class WindowSet:
         return WindowSet(**fields)
 
     def save(self, path: str | Path) -> Path:
-        path = Path(path)
-        tmp = path.with_suffix(".tmp.npz")
-        np.savez(tmp, **{k: np.asarray(v) for k, v in self.__dict__.items()})
-        tmp.replace(path)
-        return path
+        arrays = {k: np.asarray(v) for k, v in self.__dict__.items()}
+
+        def write(tmp: Path) -> None:
+            with open(tmp, "wb") as f:  # a file object: np.savez adds no suffix
+                np.savez(f, **arrays)
+
+        return atomic_write(path, write)
 
     @classmethod
     def load(cls, path: str | Path) -> WindowSet:

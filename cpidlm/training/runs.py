@@ -14,9 +14,12 @@ Hydra folder: only rank 0 writes the run folder.
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import os
+import shutil
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -71,14 +74,113 @@ def find_run(run: str | Path, runs_root: str | Path, data_name: str | None = Non
     return candidates[-1].parent
 
 
+def write_error(path: Path, err: BaseException) -> OSError:
+    """An ``OSError`` naming ``path`` for a failed write; a full disk (which torch reports
+    as a RuntimeError of its zip writer) becomes ``ENOSPC``."""
+    try:
+        full = shutil.disk_usage(path.parent).free < (1 << 20)
+    except OSError:
+        full = False
+    if full or "No space left" in str(err):
+        return OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+    return OSError(errno.EIO, f"cannot write ({err})", str(path))
+
+
+def load_checkpoint(path: str | Path) -> dict[str, Any]:
+    """``torch.load`` of a checkpoint; a missing, truncated or foreign file raises
+    :class:`DataError` naming it."""
+    path = Path(path)
+    if not path.exists():
+        raise DataError(path, "no such checkpoint: pass a run folder written by train.py")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as err:  # noqa: BLE001 - truncated zip, pickle errors, ...: one line
+        raise DataError(
+            path,
+            f"cannot read the checkpoint ({type(err).__name__}: {str(err).splitlines()[0]}): "
+            "the file is truncated or not a cpidlm checkpoint; retrain, or for last.pt "
+            "restore it (checkpoint.pt keeps the best weights)",
+        ) from None
+    if not isinstance(payload, dict):
+        raise DataError(path, f"holds a {type(payload).__name__}, not a cpidlm checkpoint")
+    return payload
+
+
 def load_run(run_dir: Path) -> tuple[Predictor, dict[str, Any]]:
-    """Rebuild the model of a run and load its best weights; returns (model, checkpoint)."""
-    ckpt = torch.load(run_dir / "checkpoint.pt", map_location="cpu", weights_only=False)
+    """Rebuild the model of a run and load its best weights; returns (model, checkpoint).
+
+    Raises:
+        DataError: the checkpoint is unreadable, lacks a key, or its weights do not fit
+            the model config it carries.
+    """
+    path = Path(run_dir) / "checkpoint.pt"
+    ckpt = load_checkpoint(path)
+    missing = [k for k in ("model_cfg", "dt", "model_state") if k not in ckpt]
+    if missing:
+        raise DataError(path, f"lacks {missing}: not a checkpoint written by train.py")
     normalizer = Normalizer.from_dict(ckpt["normalizer"]) if ckpt.get("normalizer") else None
-    model = build_model(ckpt["model_cfg"], ckpt["dt"], normalizer)
-    model.load_state_dict(ckpt["model_state"])
+    try:
+        model = build_model(ckpt["model_cfg"], ckpt["dt"], normalizer)
+        model.load_state_dict(ckpt["model_state"])
+    except (RuntimeError, KeyError, TypeError, ValueError) as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise DataError(
+            path,
+            f"its weights do not fit its model config "
+            f"({ckpt['model_cfg'].get('name', '?')}: {first[:200]}): the checkpoint was "
+            "edited or written by other code; retrain the run",
+        ) from None
     model.eval()
     return model, ckpt
+
+
+@contextlib.contextmanager
+def run_folder_lock(run_dir: str | Path) -> Iterator[None]:
+    """Hold ``<run_dir>/.lock`` while a process writes the run folder: a second writer
+    (a second resume, or two runs given one folder) refuses with :class:`DataError`.
+
+    The lock is an ``flock``: the operating system releases it when the process ends,
+    however it ends, so a killed run never leaves a stale lock.
+    """
+    try:
+        import fcntl
+    except ImportError:  # no flock (Windows): no lock
+        yield
+        return
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    path = run_dir / ".lock"
+    with open(path, "a+") as f:
+        try:
+            fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.seek(0)
+            holder = f.read().strip() or "another process"
+            raise DataError(
+                run_dir,
+                f"run folder in use by {holder}: wait for it to finish (or stop it), then "
+                "resume; two processes must not write one run folder",
+            ) from None
+        f.seek(0)
+        f.truncate()
+        f.write(f"pid {os.getpid()}")
+        f.flush()
+        try:
+            yield
+        finally:
+            fcntl.flock(f.fileno(), fcntl.LOCK_UN)
+
+
+def interrupted_line(cfg: DictConfig) -> str:
+    """What Ctrl-C during ``train.py`` prints: how to resume the run, when it can be."""
+    from hydra.core.hydra_config import HydraConfig
+
+    run_dir = Path(cfg.resume) if cfg.get("resume") else Path(HydraConfig.get().runtime.output_dir)
+    if (run_dir / "last.pt").exists():
+        return (
+            f"interrupted: continue exactly where it stopped with python train.py resume={run_dir}"
+        )
+    return f"interrupted before training started: nothing to resume in {run_dir}; start again"
 
 
 def _rank() -> int:

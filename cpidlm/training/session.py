@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import shutil
@@ -34,7 +35,14 @@ from cpidlm.entrypoints import set_threads
 from cpidlm.evaluation.tables import git_revision
 from cpidlm.models.base import Predictor
 from cpidlm.training.distributed import DistContext, init_distributed, shutdown_distributed
-from cpidlm.training.runs import build_model, find_run, hydra_run_dir, resumed_config
+from cpidlm.training.runs import (
+    build_model,
+    find_run,
+    hydra_run_dir,
+    load_checkpoint,
+    resumed_config,
+    run_folder_lock,
+)
 from cpidlm.training.trainer import BEST, TrainConfig, fit, save_checkpoint
 
 log = logging.getLogger("cpidlm")
@@ -71,7 +79,7 @@ def initial_model(
         model.setup(data, work_dir)
         return model, data.normalizer, None
     source = find_run(init_from, runs_root)  # a run folder, or `latest`
-    ckpt = torch.load(source / BEST, map_location="cpu", weights_only=False)
+    ckpt = load_checkpoint(source / BEST)
     if abs(float(ckpt["dt"]) - dt) > 1e-9:
         raise DataError(source, f"trained at dt = {ckpt['dt']} s; this data has dt = {dt} s")
     normalizer = Normalizer.from_dict(ckpt["normalizer"]) if ckpt.get("normalizer") else None
@@ -102,8 +110,12 @@ def train_session(cfg: DictConfig) -> float | None:
     hydra_cfg = HydraConfig.get()
     hydra_dir = Path(hydra_cfg.runtime.output_dir)
     ctx = init_distributed()
+    # one writer per run folder (rank 0 writes it): a second resume of it refuses
+    run_dir = Path(cfg.resume) if cfg.get("resume") else hydra_dir
+    lock = run_folder_lock(run_dir) if ctx.is_main else contextlib.nullcontext()
     try:
-        return _train(cfg, hydra_dir, list(hydra_cfg.overrides.task), ctx)
+        with lock:
+            return _train(cfg, hydra_dir, list(hydra_cfg.overrides.task), ctx)
     finally:
         shutdown_distributed()
         # the throwaway Hydra folder of rank > 0 (not one named by hydra.run.dir=...)
@@ -185,7 +197,7 @@ def _train(
     best = result["history"][result["best_epoch"]]
     if ctx.is_main:
         # tune on validation from the best weights, and keep what it chose with them
-        ckpt = torch.load(run_dir / BEST, weights_only=False)
+        ckpt = load_checkpoint(run_dir / BEST)
         model.load_state_dict(ckpt["model_state"])
         tuned = model.tune(data)
         if tuned:

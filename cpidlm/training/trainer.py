@@ -40,7 +40,7 @@ from torch.nn.parallel import DistributedDataParallel
 from torch.utils.tensorboard import SummaryWriter
 from tqdm import tqdm
 
-from cpidlm.data.cache import atomic_write_text
+from cpidlm.data.cache import atomic_write, atomic_write_text
 from cpidlm.data.datamodule import PreparedData
 from cpidlm.data.errors import DataError
 from cpidlm.data.windows import WindowBatch, WindowSet
@@ -50,6 +50,7 @@ from cpidlm.models.base import Prediction, Predictor
 from cpidlm.physics.idm import PARAM_NAMES
 from cpidlm.training.distributed import DistContext, all_reduce_errors, shard_batch
 from cpidlm.training.objective import Objective, StepWeights
+from cpidlm.training.runs import load_checkpoint, write_error
 
 log = logging.getLogger(__name__)
 
@@ -193,20 +194,22 @@ class TrainState:
 def save_checkpoint(path: Path, payload: dict[str, Any]) -> None:
     """Write atomically: a killed run never leaves a half-written checkpoint.
 
-    The payload goes to ``<name>.tmp``, is flushed to disk, and replaces ``path`` in one
-    rename; a reader sees the old file or the new one, never a part.
+    The payload goes to a temporary file of its own in the same folder, is flushed to disk,
+    and replaces ``path`` in one rename; a reader sees the old file or the new one, never
+    a part. A full disk raises ``OSError(ENOSPC)`` naming the file.
     """
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    try:
+
+    def write(tmp: Path) -> None:
         with open(tmp, "wb") as f:
-            torch.save(payload, f)
+            try:
+                torch.save(payload, f)
+            except RuntimeError as err:  # torch reports a full disk as a writer error
+                raise write_error(tmp, err) from None
             f.flush()
             os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+
+    atomic_write(path, write)  # a temporary name of its own: concurrent writers never mix
     try:  # make the rename itself durable
         fd = os.open(path.parent, os.O_RDONLY)
         try:
@@ -392,7 +395,7 @@ def _log_histograms(writer: SummaryWriter, model: Predictor, windows: WindowSet,
 def _load_last(path: Path) -> dict[str, Any]:
     if not path.exists():
         raise DataError(path, "no last.pt to resume from: was this run folder written by train.py?")
-    payload = torch.load(path, map_location="cpu", weights_only=False)
+    payload = load_checkpoint(path)
     if payload.get("format") != LAST_FORMAT:
         raise DataError(path, f"last.pt format {payload.get('format')}, expected {LAST_FORMAT}")
     return payload
