@@ -140,10 +140,15 @@ def check_common(cfg: Mapping[str, Any]) -> None:
     integer(cfg, "threads", "threads", 0)
 
 
+def _sections(cfg: Mapping[str, Any], keys: tuple[str, ...]) -> dict[str, Any]:
+    """The named top-level values as plain containers (not the ``hydra`` node)."""
+    return {k: _plain(cfg[k]) if isinstance(cfg, DictConfig) else cfg[k] for k in keys if k in cfg}
+
+
 def check_train_command(cfg: DictConfig) -> None:
-    """Everything ``python train.py`` reads (a resumed run is checked from its saved
-    config by the same rules)."""
-    plain = _plain(cfg)
+    """Everything ``python train.py`` reads (a resumed run keeps its saved config, checked
+    when the run started)."""
+    plain = _sections(cfg, ("seed", "threads", "resume", "data", "model", "train"))
     check_common(plain)
     if cfg.get("resume"):
         return  # the run's own saved config, validated when it was started
@@ -154,7 +159,7 @@ def check_train_command(cfg: DictConfig) -> None:
 
 def check_eval_command(cfg: DictConfig) -> None:
     """Everything ``python evaluate.py`` reads before loading runs."""
-    plain = _plain(cfg)
+    plain = _sections(cfg, ("seed", "threads", "eval", "dataset"))
     check_common(plain)
     ev = plain.get("eval") or {}
     integer(ev, "stride", "eval.stride", 1)

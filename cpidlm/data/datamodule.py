@@ -8,6 +8,7 @@ cached) on request.
 
 from __future__ import annotations
 
+import inspect
 import json
 import logging
 from collections.abc import Mapping
@@ -16,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from hydra.utils import instantiate
+from hydra.utils import get_method, instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from cpidlm.data.cache import (
@@ -30,7 +31,7 @@ from cpidlm.data.cache import (
 from cpidlm.data.errors import DataError
 from cpidlm.data.interchange import read_interchange, write_interchange
 from cpidlm.data.platoon import Platoon
-from cpidlm.data.quality import QualityConfig, check_platoons
+from cpidlm.data.quality import QualityConfig, apply_gap_policy, check_platoons
 from cpidlm.data.report import LoadReport, LoadResult
 from cpidlm.data.splits import (
     SPLITS,
@@ -256,6 +257,20 @@ def _read_cache_entry(entry: Path) -> tuple[dict[str, Any], dict[str, list[Plato
     return meta, splits
 
 
+def _defer_gap_policy(
+    loader_cfg: Mapping[str, Any], quality: QualityConfig
+) -> tuple[dict[str, Any], tuple[str, int] | None]:
+    """The loader config to call and the gap policy to apply after the quality rules
+    (``(negative_gaps, min_steps)``), or None when the reader applies it itself."""
+    if quality.lap_length is None:
+        return dict(loader_cfg), None
+    target = get_method(loader_cfg["_target_"])
+    if "negative_gaps" not in inspect.signature(target).parameters:
+        return dict(loader_cfg), None
+    policy = (str(loader_cfg.get("negative_gaps", "error")), int(loader_cfg.get("min_steps", 1)))
+    return {**loader_cfg, "negative_gaps": "keep"}, policy
+
+
 def prepare_data(
     data_cfg: Mapping[str, Any] | DictConfig, cache_root: str | Path | None = None
 ) -> PreparedData:
@@ -293,8 +308,11 @@ def prepare_data(
             history=history,
             cache_dir=entry,
         )
+    # on a ring road the net gaps are only right once laps are unwrapped: the reader then
+    # keeps overlapping vehicles and its gap policy is applied after the quality rules
+    loader_call, gap_policy = _defer_gap_policy(loader_cfg, quality)
     # build a partial and call it ourselves, so a DataError reaches the user unwrapped
-    result: LoadResult = instantiate(loader_cfg, _partial_=True, _convert_="all")()
+    result: LoadResult = instantiate(loader_call, _partial_=True, _convert_="all")()
     if not isinstance(result, LoadResult):
         raise TypeError(
             f"data.loader._target_ must return a LoadResult, got {type(result).__name__}"
@@ -305,7 +323,10 @@ def prepare_data(
             "the loader returned no platoons; see the report: " + "; ".join(result.report.lines()),
         )
     # every reader's output passes the same plausibility rules (data.quality)
-    result = LoadResult(check_platoons(result.platoons, quality, result.report), result.report)
+    platoons = check_platoons(result.platoons, quality, result.report)
+    if gap_policy is not None:
+        platoons = apply_gap_policy(platoons, *gap_policy, result.report)
+    result = LoadResult(platoons, result.report)
     splits = _split(result.platoons, split_cfg, result.report)
     report = result.report.lines()
     if fraction != 1.0:

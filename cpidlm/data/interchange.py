@@ -29,6 +29,7 @@ from cpidlm.data.platoon import Platoon
 from cpidlm.data.quality import GapPolicy, apply_gap_policy
 from cpidlm.data.readers import check_time_column
 from cpidlm.data.report import LoadReport, LoadResult
+from cpidlm.data.resample import Piece, VehicleTrack, regrid
 from cpidlm.data.units import DEFAULT_DT
 
 COLUMNS: tuple[str, ...] = (
@@ -86,16 +87,30 @@ def read_interchange(
     dt: float = DEFAULT_DT,
     negative_gaps: GapPolicy = "error",
     min_steps: int = 1,
+    resample: bool = False,
+    split_at_gaps: float | None = None,
 ) -> LoadResult:
     """Read an interchange file (``.csv`` or ``.parquet``) into platoons.
 
     Raises :class:`~cpidlm.data.errors.DataError` naming the file and the problem for a
     missing column, NaN/inf values, time not increasing, duplicate frames, vehicles of a
     platoon on different time steps, or (by default) negative net gaps.
+
+    Args:
+        path: the file.
+        dt: the grid step, s.
+        negative_gaps, min_steps: overlapping vehicles, see
+            :func:`cpidlm.data.quality.apply_gap_policy`.
+        resample: interpolate each vehicle linearly onto the ``dt`` grid (any fixed or
+            varying sampling rate), see :mod:`cpidlm.data.resample`.
+        split_at_gaps: cut a platoon where a time step is longer than this (s) into
+            platoons ``<id>#0``, ``<id>#1``, ... (None: a gap is an error).
     """
     path = Path(path)
     if not path.exists():
         raise DataError(path, "no such file; set paths.data_root or $CPIDLM_DATA")
+    if split_at_gaps is not None and not float(split_at_gaps) > 0:
+        raise DataError("data.loader.split_at_gaps", f"{split_at_gaps!r} is not seconds > 0")
     try:
         df = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
     except Exception as err:  # noqa: BLE001 - any parser failure becomes one line for the user
@@ -114,43 +129,83 @@ def read_interchange(
                 f"column {col!r} has NaN, inf or non-numbers at row {int(np.flatnonzero(bad)[0])}",
             )
     report = LoadReport(str(path))
+    regridding = bool(resample) or split_at_gaps is not None
+    raw_steps: list[float] = [dt]
     platoons = []
     for platoon_id, group in df.groupby("platoon_id", sort=False):
         group = group.sort_values(["position", "t"], kind="stable")
         where = f"{path} [platoon {platoon_id}]"
-        times = None
-        x, v, a, ids, lengths = [], [], [], [], []
-        for position, veh in group.groupby("position", sort=True):
-            vid = veh["vehicle_id"].unique()
-            if len(vid) != 1:
-                raise DataError(
-                    where, f"position {position} holds several vehicle ids {list(vid[:3])}"
-                )
-            t = veh["t"].to_numpy(np.float64)
-            check_time_column(t, f"{where} vehicle {vid[0]}", dt=dt)
-            if times is not None and (len(t) != len(times) or np.abs(t - times).max() > 1e-6):
-                raise DataError(
-                    where, f"vehicle {vid[0]} is not on the same time steps as the leader"
-                )
-            times = t
-            ids.append(vid[0])
-            x.append(veh["x"].to_numpy(np.float64))
-            v.append(veh["v"].to_numpy(np.float64))
-            a.append(veh["a"].to_numpy(np.float64))
-            lengths.append(float(veh["length"].iloc[0]))
         lane = group["lane"].iloc[0] if "lane" in group.columns else None
-        platoons.append(
-            Platoon(
-                platoon_id=str(platoon_id),
-                vehicle_ids=tuple(str(i) for i in ids),
-                x=np.stack(x),
-                v=np.stack(v),
-                a=np.stack(a),
-                length=np.array(lengths),
-                dt=dt,
-                t0=float(times[0]),
-                source=str(path),
-                lane=None if lane is None or pd.isna(lane) else int(lane),
-            ).validate(allow_negative_gaps=True)
+        lane = None if lane is None or pd.isna(lane) else int(lane)
+        tracks, lengths = _tracks(group, where)
+        raw_steps += [float(np.median(np.diff(t.t))) for t in tracks if len(t.t) > 1]
+        if regridding:
+            pieces = regrid(tracks, dt, bool(resample), split_at_gaps, where)
+            if len(pieces) != 1:
+                report.note(
+                    f"split_at_gaps={split_at_gaps} s: platoon {platoon_id} cut into "
+                    f"{len(pieces)} platoons at its gaps"
+                )
+        else:
+            pieces = [_on_grid(tracks, dt, where)]
+        for k, piece in enumerate(pieces):
+            platoons.append(
+                Platoon(
+                    platoon_id=str(platoon_id) if len(pieces) == 1 else f"{platoon_id}#{k}",
+                    vehicle_ids=tuple(t.vehicle_id for t in tracks),
+                    x=piece.x,
+                    v=piece.v,
+                    a=piece.a,
+                    length=np.array(lengths),
+                    dt=dt,
+                    t0=piece.t0,
+                    source=str(path),
+                    lane=lane,
+                ).validate(allow_negative_gaps=True)
+            )
+    if resample:
+        report.note(
+            f"resample=true: every vehicle interpolated linearly onto the {dt} s grid "
+            f"(median recorded step {np.median(raw_steps):.4g} s)"
         )
     return LoadResult(apply_gap_policy(platoons, negative_gaps, report, min_steps), report)
+
+
+def _tracks(group: pd.DataFrame, where: str) -> tuple[list[VehicleTrack], list[float]]:
+    """The vehicles of one platoon, front to back, with their lengths (m)."""
+    tracks, lengths = [], []
+    for position, veh in group.groupby("position", sort=True):
+        vid = veh["vehicle_id"].unique()
+        if len(vid) != 1:
+            raise DataError(where, f"position {position} holds several vehicle ids {list(vid[:3])}")
+        tracks.append(
+            VehicleTrack(
+                vehicle_id=str(vid[0]),
+                t=veh["t"].to_numpy(np.float64),
+                x=veh["x"].to_numpy(np.float64),
+                v=veh["v"].to_numpy(np.float64),
+                a=veh["a"].to_numpy(np.float64),
+            )
+        )
+        lengths.append(float(veh["length"].iloc[0]))
+    return tracks, lengths
+
+
+def _on_grid(tracks: list[VehicleTrack], dt: float, where: str) -> Piece:
+    """The platoon as recorded: every vehicle on the same ``dt`` steps."""
+    times = None
+    for track in tracks:
+        check_time_column(track.t, f"{where} vehicle {track.vehicle_id}", dt=dt)
+        if times is not None and (
+            len(track.t) != len(times) or np.abs(track.t - times).max() > 1e-6
+        ):
+            raise DataError(
+                where, f"vehicle {track.vehicle_id} is not on the same time steps as the leader"
+            )
+        times = track.t
+    return Piece(
+        t0=float(times[0]),
+        x=np.stack([t.x for t in tracks]),
+        v=np.stack([t.v for t in tracks]),
+        a=np.stack([t.a for t in tracks]),
+    )

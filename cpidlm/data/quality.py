@@ -12,7 +12,7 @@ from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
 from cpidlm.data.report import LoadReport
 
-GapPolicy = Literal["error", "trim", "drop"]
+GapPolicy = Literal["error", "trim", "drop", "keep"]
 
 
 def _longest_true_run(mask: np.ndarray) -> tuple[int, int]:
@@ -36,15 +36,18 @@ def apply_gap_policy(
         policy: ``"error"`` raises :class:`~cpidlm.data.errors.DataError` naming the file,
             vehicles and time; ``"trim"`` keeps each platoon's longest stretch with all gaps
             positive (dropping it if that stretch is shorter than ``min_steps``);
-            ``"drop"`` drops the platoon.
+            ``"drop"`` drops the platoon; ``"keep"`` keeps every platoon as it is (for a
+            caller that applies the policy itself later).
         report: where trimmed and dropped steps are recorded.
         min_steps: the least number of steps a trimmed platoon must keep.
 
     Returns:
         The platoons kept, in order.
     """
-    if policy not in ("error", "trim", "drop"):
-        raise ValueError(f"negative_gaps must be 'error', 'trim' or 'drop', got {policy!r}")
+    if policy not in ("error", "trim", "drop", "keep"):
+        raise DataError("data.loader.negative_gaps", f"{policy!r} is not one of error, trim, drop")
+    if policy == "keep":
+        return list(platoons)
     kept = []
     for p in platoons:
         if p.n_vehicles < 2 or (p.gap > 0).all():

@@ -58,7 +58,8 @@ def check_time_column(
         raise DataError(
             where,
             f"time step {steps[row - 1]:.4g} s at row {row} is not dt = {dt} s: missing frames "
-            "or a different sampling rate; resample or split the file at the gap",
+            "or a different sampling rate; read it with resample=true (another rate) or "
+            "split_at_gaps=<seconds> (gaps), where the reader offers them (interchange)",
         )
 
 
