@@ -408,8 +408,8 @@ def check_platoons(
     """Plausibility of a reader's output, in SI units; repairs are recorded in ``report``.
 
     Checks, in order: lengths (positive, at most ``max_length``, median at most
-    ``max_median_length``), lap unwrapping (``lap_length``), position jumps and net gaps,
-    speed and acceleration ranges, negative speeds, the speed integral against the
+    ``max_median_length``), lap unwrapping (``lap_length``), speed and acceleration
+    ranges, negative speeds, position jumps and net gaps, the speed integral against the
     displacement, and vehicle ids repeated across platoons. See :class:`QualityConfig`.
 
     Args:
@@ -430,8 +430,8 @@ def check_platoons(
     for p in platoons:
         if cfg.lap_length is not None:
             p = _unwrap_laps(p, cfg, report)
+        p = _check_speeds(p, cfg, report)  # before positions: a corrupt v is named as such
         _check_positions(p, cfg)
-        p = _check_speeds(p, cfg, report)
         _check_speed_against_positions(p, cfg)
         out.append(p)
     if cfg.repeated_ids == "namespace":

@@ -1,0 +1,63 @@
+"""Run the commands in-process on composed configs and read their one-line errors."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, open_dict
+
+from cpidlm.data.interchange import to_frame
+from cpidlm.entrypoints import CONFIG_DIR, user_errors
+from tests.conftest import make_platoon
+
+
+def composed(config_name: str, overrides: list[str], run_dir: Path | None = None) -> DictConfig:
+    """``configs/<config_name>.yaml`` with ``overrides``; with ``run_dir`` the Hydra
+    config is set as during a ``train.py`` run whose output folder is ``run_dir``."""
+    hydra_overrides = [f"hydra.run.dir={run_dir}"] if run_dir is not None else []
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+        cfg = compose(
+            config_name,
+            overrides=[*overrides, *hydra_overrides],
+            return_hydra_config=run_dir is not None,
+        )
+    if run_dir is not None:
+        HydraConfig.instance().set_config(cfg)
+        with open_dict(cfg):
+            del cfg["hydra"]
+    return cfg
+
+
+def exit_and_message(
+    capsys: pytest.CaptureFixture, func: Callable[..., Any], *args: Any
+) -> tuple[int, str]:
+    """Call ``func(*args)`` as a command does (one-line errors) and return its exit status
+    and what it printed on stderr."""
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exc:
+        user_errors(func)(*args)
+    return int(exc.value.code), capsys.readouterr().err.strip()
+
+
+def assert_one_line(status: int, message: str, *fragments: str, expected: int = 2) -> None:
+    """Exit status ``expected`` and one line on stderr holding every fragment."""
+    assert status == expected, message
+    assert "\n" not in message and "Traceback" not in message, message
+    for fragment in fragments:
+        assert fragment in message, f"{fragment!r} not in {message!r}"
+
+
+def interchange_file(path: Path, n_platoons: int = 4, steps: int = 200) -> Path:
+    """A small, plausible interchange CSV: platoons of three vehicles at 10 m/s."""
+    frames = [
+        to_frame([make_platoon(3, steps=steps, pid=f"p{k}", speed=8.0 + k, accel=0.05)])
+        for k in range(n_platoons)
+    ]
+    pd.concat(frames).to_csv(path, index=False)
+    return path
