@@ -1,0 +1,85 @@
+"""Every config value is checked when the command starts: one line naming the key, the
+value and what is allowed, exit status 2, before any data is read."""
+
+import pytest
+
+from cpidlm.cli import evaluate_main, train_main
+from tests._commands import assert_one_line, composed, exit_and_message
+
+TRAIN_CASES = [
+    (["data.history=0"], "data.history: 0 is not an integer >= 1"),
+    (["data.history=-5"], "data.history: -5 is not an integer >= 1"),
+    (["data.history=ten"], "data.history: 'ten' is not an integer >= 1"),
+    (["train.train_stride=0"], "train.train_stride: 0 is not an integer >= 1"),
+    (["train.eval_stride=0"], "train.eval_stride: 0 is not an integer >= 1"),
+    (["train.future=0"], "train.future: 0 is not an integer >= 1"),
+    (["train.batch_size=-1"], "train.batch_size: -1 is not an integer >= 1"),
+    (["train.epochs=2.5"], "train.epochs: 2.5 is not an integer >= 1"),
+    (["train.lr=-0.001"], "train.lr: -0.001 is not a number in [0, inf)"),
+    (["train.lr=nan"], "train.lr: nan is not a number in [0, inf)"),
+    (["train.lr_decay=step"], "train.lr_decay: 'step' is not one of none, cosine"),
+    (["train.speed_weight=0", "train.gap_weight=0"], "speed_weight and gap_weight are both 0"),
+    (["data.split.fractions=[0.5,0.5]"], "data.split.fractions: [0.5, 0.5] is not three"),
+    (["data.split.fractions=[0.6,0.2,0.1]"], "[0.6, 0.2, 0.1] is not three fractions"),
+    (["data.split.fractions=[1.2,0.0,-0.2]"], "each >= 0, summing to 1"),
+    (["data.split.method=random"], "data.split.method: 'random' is not one of groups, time"),
+    (["data.split.seed=x"], "data.split.seed: 'x' is not an integer"),
+    (["data.train_fraction=0"], "data.train_fraction: 0 is not a number in (0, 1]"),
+    (["seed=abc"], "seed: 'abc' is not an integer"),
+    (["threads=-1"], "threads: -1 is not an integer >= 0"),
+    (
+        ["model=cpidlm", "model.net.gate.k_max=1.5"],
+        "model.net.gate.k_max: 1.5 is not a number in (0, 1]",
+    ),
+    (
+        ["model=cpidlm", "model.net.gate.k_max=0"],
+        "model.net.gate.k_max: 0 is not a number in (0, 1]",
+    ),
+    (["data.quality.max_speed=0"], "data.quality.max_speed: 0.0 is not a positive number"),
+    (["data.quality.negative_speeds=drop"], "data.quality.negative_speeds: 'drop' is not one of"),
+]
+
+
+@pytest.mark.parametrize(
+    "overrides, fragment", TRAIN_CASES, ids=[" ".join(c[0]) for c in TRAIN_CASES]
+)
+def test_bad_train_values_are_one_line(tmp_path, capsys, overrides, fragment):
+    cfg = composed("config", [*overrides, f"paths.runs={tmp_path}", f"paths.cache={tmp_path}"])
+    status, message = exit_and_message(capsys, train_main, cfg)
+    assert_one_line(status, message, fragment)
+    assert not list(tmp_path.iterdir())  # refused before anything was read or written
+
+
+EVAL_CASES = [
+    (["eval.stride=0"], "eval.stride: 0 is not an integer >= 1"),
+    (["eval.split=testing"], "eval.split: 'testing' is not one of train, val, test"),
+    (["eval.horizons=[0,5]"], "eval.horizons: [0, 5] is not a list of integer steps >= 1"),
+    (["eval.batch_size=0"], "eval.batch_size: 0 is not an integer >= 1"),
+    (["dataset=interchange", "dataset.history=0"], "dataset.history: 0 is not an integer >= 1"),
+    (
+        ["dataset=interchange", "dataset.split.method=everything"],
+        "dataset.split.method: 'everything' is not one of",
+    ),
+    (["dataset=synthetic", "dataset.quality.max_gap=-3"], "dataset.quality.max_gap: -3.0 is not"),
+]
+
+
+@pytest.mark.parametrize(
+    "overrides, fragment", EVAL_CASES, ids=[" ".join(c[0]) for c in EVAL_CASES]
+)
+def test_bad_evaluate_values_are_one_line(tmp_path, capsys, overrides, fragment):
+    cfg = composed("evaluate", [*overrides, f"paths.runs={tmp_path}", f"paths.cache={tmp_path}"])
+    status, message = exit_and_message(capsys, evaluate_main, cfg)
+    assert_one_line(status, message, fragment)
+
+
+@pytest.mark.slow
+def test_every_shipped_config_passes_the_checks():
+    from cpidlm.config_checks import check_eval_command, check_train_command
+    from cpidlm.entrypoints import CONFIG_DIR
+
+    for group in ("data", "model", "experiment"):
+        for path in sorted((CONFIG_DIR / group).glob("*.yaml")):
+            check_train_command(composed("config", [f"{group}={path.stem}"]))
+    for path in sorted((CONFIG_DIR / "dataset").glob("*.yaml")):
+        check_eval_command(composed("evaluate", [f"dataset={path.stem}"]))
