@@ -28,6 +28,8 @@ def composed(config_name: str, overrides: list[str], run_dir: Path | None = None
             return_hydra_config=run_dir is not None,
         )
     if run_dir is not None:
+        with open_dict(cfg):
+            cfg.hydra.runtime.output_dir = str(run_dir)
         HydraConfig.instance().set_config(cfg)
         with open_dict(cfg):
             del cfg["hydra"]

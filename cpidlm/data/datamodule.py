@@ -15,6 +15,7 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
+from zipfile import BadZipFile
 
 import numpy as np
 from hydra.utils import get_method, instantiate
@@ -88,7 +89,7 @@ class PreparedData:
                 try:
                     self._windows[key] = WindowSet.load(path)
                     return self._windows[key]
-                except (OSError, ValueError, KeyError, TypeError) as err:  # rebuilt below
+                except (OSError, ValueError, KeyError, TypeError, EOFError, BadZipFile) as err:
                     log.warning("cached windows %s are unreadable (%s); rebuilding", path, err)
         if not self.splits[split]:
             raise DataError(
