@@ -6,15 +6,14 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 import pytest
 from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, open_dict
 
-from cpidlm.data.interchange import to_frame
 from cpidlm.entrypoints import CONFIG_DIR, user_errors
-from tests.conftest import make_platoon
 
 
 def composed(config_name: str, overrides: list[str], run_dir: Path | None = None) -> DictConfig:
@@ -55,11 +54,39 @@ def assert_one_line(status: int, message: str, *fragments: str, expected: int = 
         assert fragment in message, f"{fragment!r} not in {message!r}"
 
 
-def interchange_file(path: Path, n_platoons: int = 4, steps: int = 200) -> Path:
-    """A small, plausible interchange CSV: platoons of three vehicles at 10 m/s."""
-    frames = [
-        to_frame([make_platoon(3, steps=steps, pid=f"p{k}", speed=8.0 + k, accel=0.05)])
-        for k in range(n_platoons)
-    ]
+def interchange_file(
+    path: Path,
+    n_platoons: int = 6,
+    duration: float = 30.0,
+    rate: float = 10.0,
+    gaps: tuple[float, float] | None = None,
+    speed: float = 10.0,
+) -> Path:
+    """A small, plausible interchange CSV: platoons of three vehicles oscillating around
+    ``speed`` (m/s), sampled at ``rate`` (Hz), with no samples in ``gaps = (start, length)``
+    (s, shifted by 1 s per platoon)."""
+    frames = []
+    for k in range(n_platoons):
+        t = np.round(np.arange(0.0, duration, 1.0 / rate), 6)
+        if gaps is not None:
+            start = gaps[0] + k
+            t = t[(t < start) | (t >= start + gaps[1])]
+        for i in range(3):
+            phase = 0.3 * t - 0.7 * i - k
+            frames.append(
+                pd.DataFrame(
+                    {
+                        "platoon_id": f"p{k}",
+                        "vehicle_id": f"p{k}-v{i}",
+                        "position": i,
+                        "t": t,
+                        "x": speed * t + 3.0 * np.sin(phase) - 25.0 * i + 100.0,
+                        "v": speed + 0.9 * np.cos(phase),
+                        "a": -0.27 * np.sin(phase),
+                        "length": 4.5,
+                        "lane": 1,
+                    }
+                )
+            )
     pd.concat(frames).to_csv(path, index=False)
     return path

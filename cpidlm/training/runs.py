@@ -46,11 +46,16 @@ def build_model(model_cfg: dict[str, Any], dt: float, normalizer: Normalizer | N
 
 
 def _trained_on(run_dir: Path) -> str | None:
-    """``data.name`` of a run's saved config (None when it has none)."""
-    saved = run_dir / ".hydra" / "config.yaml"
+    """``data.name`` of a run: from its saved config, else its checkpoint (None when
+    neither is readable)."""
     try:
-        return str(OmegaConf.load(saved).data.name)
-    except Exception:  # noqa: BLE001 - a run without a readable config matches no filter
+        return str(OmegaConf.load(run_dir / ".hydra" / "config.yaml").data.name)
+    except Exception:  # noqa: BLE001 - no saved config: ask the checkpoint
+        pass
+    try:
+        ckpt = torch.load(run_dir / "checkpoint.pt", map_location="cpu", weights_only=False)
+        return str(ckpt["data_cfg"]["name"])
+    except Exception:  # noqa: BLE001 - an unreadable run matches no filter
         return None
 
 
