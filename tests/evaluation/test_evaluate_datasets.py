@@ -133,3 +133,14 @@ def test_unchanged_training_data_needs_no_override(tmp_path, capsys):
     out = tmp_path / "out"
     evaluate_main(_evaluate(tmp_path, f"run={run}", f"eval.out_dir={out}"))
     assert "training data fingerprint" not in json.loads((out / "provenance.json").read_text())
+
+
+def test_every_data_config_is_a_dataset_of_evaluate():
+    """configs/dataset/<name>.yaml selects configs/data/<name>.yaml, for every data config."""
+    from cpidlm.entrypoints import CONFIG_DIR
+
+    data = {p.stem for p in (CONFIG_DIR / "data").glob("*.yaml")}
+    aliases = {p.stem: p.read_text() for p in (CONFIG_DIR / "dataset").glob("*.yaml")}
+    assert set(aliases) == data
+    for name, text in aliases.items():
+        assert f"- /data/{name}@_here_" in text and "- /quality@quality: default" in text
