@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import sys
 from typing import Any
 
 from omegaconf import DictConfig
@@ -17,11 +18,23 @@ log = logging.getLogger("cpidlm")
 @user_errors
 def train_main(cfg: DictConfig) -> float | None:
     """``python train.py``: see :mod:`cpidlm.training.session` (resume, fine-tuning, torchrun)."""
-    return train_session(cfg)
+    from cpidlm.config_checks import check_train_command
+
+    check_train_command(cfg)
+    try:
+        return train_session(cfg)
+    except KeyboardInterrupt:
+        from cpidlm.training.runs import interrupted_line
+
+        print(interrupted_line(cfg), file=sys.stderr)
+        sys.exit(130)
 
 
 @user_errors
 def evaluate_main(cfg: DictConfig) -> dict[str, Any]:
     """``python evaluate.py``: see :mod:`cpidlm.evaluation.command`."""
+    from cpidlm.config_checks import check_eval_command
+
+    check_eval_command(cfg)
     set_threads(cfg)
     return run_evaluation(cfg)

@@ -8,18 +8,21 @@ cached) on request.
 
 from __future__ import annotations
 
+import inspect
 import json
 import logging
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
+from zipfile import BadZipFile
 
 import numpy as np
-from hydra.utils import instantiate
+from hydra.utils import get_method, instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from cpidlm.data.cache import (
+    atomic_write,
     atomic_write_text,
     combine,
     fingerprint_config,
@@ -29,6 +32,7 @@ from cpidlm.data.cache import (
 from cpidlm.data.errors import DataError
 from cpidlm.data.interchange import read_interchange, write_interchange
 from cpidlm.data.platoon import Platoon
+from cpidlm.data.quality import QualityConfig, apply_gap_policy, check_platoons
 from cpidlm.data.report import LoadReport, LoadResult
 from cpidlm.data.splits import (
     SPLITS,
@@ -82,8 +86,11 @@ class PreparedData:
                 self.cache_dir / f"windows-{split}-{kind}-P{self.history}-F{future}-s{stride}.npz"
             )
             if path.exists():
-                self._windows[key] = WindowSet.load(path)
-                return self._windows[key]
+                try:
+                    self._windows[key] = WindowSet.load(path)
+                    return self._windows[key]
+                except (OSError, ValueError, KeyError, TypeError, EOFError, BadZipFile) as err:
+                    log.warning("cached windows %s are unreadable (%s); rebuilding", path, err)
         if not self.splits[split]:
             raise DataError(
                 self.name, f"split {split!r} is empty: too few vehicle groups for the fractions"
@@ -225,20 +232,44 @@ def keep_fraction(platoons: list[Platoon], fraction: float, seed: int) -> list[P
 
 
 def _read_cache_entry(entry: Path) -> tuple[dict[str, Any], dict[str, list[Platoon]]] | None:
-    """``(meta, splits)`` of a cache entry, or None when it is absent or incomplete (an
-    entry that lacks a platoon its split names is rebuilt, not trusted)."""
+    """``(meta, splits)`` of a cache entry, or None when it is absent, incomplete or
+    unreadable (a truncated file, malformed ``meta.json``, or a platoon its split names
+    missing): such an entry is rebuilt, never trusted."""
     if not (entry / "meta.json").exists():
         return None
-    meta = json.loads((entry / "meta.json").read_text())
-    platoons = read_interchange(entry / "platoons.parquet", negative_gaps="error").platoons
-    for p in platoons:
-        object.__setattr__(p, "meta", dict(meta["platoon_meta"].get(p.platoon_id, {})))
-    by_id = {p.platoon_id: p for p in platoons}
-    missing = [i for s in SPLITS for i in meta["split"][s] if i not in by_id]
+    try:
+        meta = json.loads((entry / "meta.json").read_text())
+        platoons = read_interchange(entry / "platoons.parquet", negative_gaps="error").platoons
+        for p in platoons:
+            object.__setattr__(p, "meta", dict(meta["platoon_meta"].get(p.platoon_id, {})))
+        by_id = {p.platoon_id: p for p in platoons}
+        missing = [i for s in SPLITS for i in meta["split"][s] if i not in by_id]
+        splits = {s: [by_id[i] for i in meta["split"][s] if i in by_id] for s in SPLITS}
+        if not {"fingerprint", "report", "normalizer"} <= set(meta):
+            raise KeyError("meta.json lacks fingerprint, report or normalizer")
+        if meta["normalizer"]:
+            Normalizer.from_dict(meta["normalizer"])
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, DataError) as err:
+        log.warning("cache entry %s is unreadable (%s); rebuilding it", entry, err)
+        return None
     if missing:
         log.warning("cache entry %s lacks platoons %s; rebuilding it", entry, missing[:3])
         return None
-    return meta, {s: [by_id[i] for i in meta["split"][s]] for s in SPLITS}
+    return meta, splits
+
+
+def _defer_gap_policy(
+    loader_cfg: Mapping[str, Any], quality: QualityConfig
+) -> tuple[dict[str, Any], tuple[str, int] | None]:
+    """The loader config to call and the gap policy to apply after the quality rules
+    (``(negative_gaps, min_steps)``), or None when the reader applies it itself."""
+    if quality.lap_length is None:
+        return dict(loader_cfg), None
+    target = get_method(loader_cfg["_target_"])
+    if "negative_gaps" not in inspect.signature(target).parameters:
+        return dict(loader_cfg), None
+    policy = (str(loader_cfg.get("negative_gaps", "error")), int(loader_cfg.get("min_steps", 1)))
+    return {**loader_cfg, "negative_gaps": "keep"}, policy
 
 
 def prepare_data(
@@ -255,7 +286,8 @@ def prepare_data(
     loader_cfg, split_cfg = cfg["loader"], cfg.get("split", {})
     history = int(cfg.get("history", 50))
     fraction = float(cfg.get("train_fraction", 1.0))
-    shaping = {"loader": loader_cfg, "split": split_cfg}
+    quality = QualityConfig.from_mapping(cfg.get("quality"))
+    shaping = {"loader": loader_cfg, "split": split_cfg, "quality": asdict(quality)}
     if fraction != 1.0:  # the key of full-data entries stays as it was
         shaping["train_fraction"] = fraction
     if split_cfg.get("method") == "file":  # the listed names, not only the file's path
@@ -277,8 +309,11 @@ def prepare_data(
             history=history,
             cache_dir=entry,
         )
+    # on a ring road the net gaps are only right once laps are unwrapped: the reader then
+    # keeps overlapping vehicles and its gap policy is applied after the quality rules
+    loader_call, gap_policy = _defer_gap_policy(loader_cfg, quality)
     # build a partial and call it ourselves, so a DataError reaches the user unwrapped
-    result: LoadResult = instantiate(loader_cfg, _partial_=True, _convert_="all")()
+    result: LoadResult = instantiate(loader_call, _partial_=True, _convert_="all")()
     if not isinstance(result, LoadResult):
         raise TypeError(
             f"data.loader._target_ must return a LoadResult, got {type(result).__name__}"
@@ -288,6 +323,11 @@ def prepare_data(
             name,
             "the loader returned no platoons; see the report: " + "; ".join(result.report.lines()),
         )
+    # every reader's output passes the same plausibility rules (data.quality)
+    platoons = check_platoons(result.platoons, quality, result.report)
+    if gap_policy is not None:
+        platoons = apply_gap_policy(platoons, *gap_policy, result.report)
+    result = LoadResult(platoons, result.report)
     splits = _split(result.platoons, split_cfg, result.report)
     report = result.report.lines()
     if fraction != 1.0:
@@ -314,7 +354,7 @@ def prepare_data(
         entry.mkdir(parents=True, exist_ok=True)
         # the split's platoons, not the loader's: a split by time cuts new platoons
         stored = [p for s in SPLITS for p in splits[s]]
-        write_interchange(stored, entry / "platoons.parquet")
+        atomic_write(entry / "platoons.parquet", lambda tmp: write_interchange(stored, tmp))
         save_split(splits, entry / "split.json")
         meta = {
             "fingerprint": prepared.fingerprint,
