@@ -1,6 +1,6 @@
 """Evaluate a trained run: ``python evaluate.py [run=<folder>|latest] [eval.setting=pair|platoon]``.
 
-Prints speed and gap RMSE by horizon (PROTOCOL.md) and writes the tables as Markdown and
+Prints speed and gap RMSE by horizon (docs/protocol.md) and writes the tables as Markdown and
 CSV into the run folder. Configuration: ``configs/evaluate.yaml``.
 """
 

@@ -1,4 +1,4 @@
-"""Convergence study of the constrained EKF behind real NGSIM leaders (paper 000, Fig. 2).
+"""Convergence study of the constrained EKF behind real NGSIM leaders (Monteil et al. 2015, Fig. 2).
 
     python benchmarks/ekf_convergence.py [--trials 50] [--out-dir outputs/ekf]
 
@@ -68,7 +68,7 @@ def config_summary(config: EKFConfig) -> dict:
 
 
 def plot_convergence(result: StudyResult, path: Path, title: str) -> None:
-    """Six panels like paper 000 Fig. 2: each parameter's estimate / truth, and speed error."""
+    """Six panels as in Monteil et al. 2015 Fig. 2: each estimate / truth, speed error."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -162,7 +162,7 @@ def main() -> None:
                 plot_convergence(result, figure, label)
     summary = {
         "true_parameter_box": {"low": TRUE_BOX[0], "high": TRUE_BOX[1]},
-        "initial_guess": "uniform over the filter bounds (DESIGN.md defaults)",
+        "initial_guess": "uniform over the filter bounds (cpidlm.physics.idm defaults)",
         "criterion": "relative error <= 5 % from some observation <= 500 to the end (600)",
         "seed": args.seed,
         "leader_source": str(folder),

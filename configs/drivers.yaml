@@ -1,5 +1,5 @@
 # python -m cpidlm.drivers.analyze [data=<data config>] [categories=ngsim|paper] [arx.p_grid=[1,2]]
-# Driver analytics (papers 003/004): threshold categories, ARX orders chosen on the
+# Driver analytics (Mihaly and Gaspar 2016; Wilhelem et al. 2017): threshold categories, ARX orders chosen on the
 # validation split, per-driver ARX models, benchmark models per category from the training
 # drivers, the share of test drivers best reproduced by their own category's benchmark,
 # and a second categorization by clustering identified parameters.

@@ -4,7 +4,7 @@
 # RESULTS.md comes from those files.
 title: "cpidlm results on the shared real data"
 intro: >-
-  Every table below was produced under PROTOCOL.md (leakage-free group split of
+  Every table below was produced under the protocol of docs/protocol.md (leakage-free group split of
   NGSIM I-80 platoons 60/20/20 by shared vehicles, seed 0; P = 50, dt = 0.1 s; test
   windows every 5 steps; RMSE pooled over steps 1..h and all predicted followers) on
   this 2-core CPU with one torch thread. Each model was trained with the budget of

@@ -1,6 +1,6 @@
 # python simulate.py [runs={label: run folder, ...}] [exported={label: parameter file}]
 #                    [platoon=<id>] [warmup=50] (cpidlm/simulation/command.py)
-# Closed-loop platoon simulation (paper 002, Fig. 10): the leader on its recording, every
+# Closed-loop platoon simulation (CPIDLM paper, Fig. 10): the leader on its recording, every
 # follower from its recorded first `warmup` steps, then driven by each model.
 defaults:
   - paths: default

@@ -5,7 +5,7 @@ The public API is small; implementation lives in the subpackages:
 - :mod:`cpidlm.data`: the canonical :class:`~cpidlm.data.Platoon`, readers, windows, splits.
 - :mod:`cpidlm.physics`: the Intelligent Driver Model and the closed-loop rollout.
 - :mod:`cpidlm.models`: CPIDLM and its baselines, built from shared parts.
-- :mod:`cpidlm.evaluation`: metrics and tables of ``PROTOCOL.md``.
+- :mod:`cpidlm.evaluation`: metrics and tables of ``docs/protocol.md``.
 """
 
 from cpidlm.data.platoon import FEATURES, Platoon

@@ -1,6 +1,6 @@
 # NGSIM I-80 4:00-4:15 pm, Coifman and Li (2017) re-extraction of one camera view (84 m),
 # official 18-column .mat layout in feet, no vehicle lengths (4.5 m default, noted in the
-# report). Cite as "the data set from Coifman and Li (2017)" (see ../shared/data/README.md).
+# report). Cite as "the data set from Coifman and Li (2017)" (see data/README.md).
 # Vehicles cross the view in about 9 s on average, so chains of >= 15 s are few.
 name: ngsim_coifman_li
 history: 50

@@ -1,6 +1,6 @@
 # OpenACC AstaZero, the two runs whose followers are driven by people (acc_engaged false:
 # 040719_platoon3 and 040719_platoon10), chained into 5-vehicle platoons. Two runs are too
-# few groups for a split by unit, so each run is split by time (PROTOCOL.md): the first
+# few groups for a split by unit, so each run is split by time (docs/protocol.md): the first
 # 60 % trains, the next 20 % validates, the last 20 % tests. The same drivers appear in
 # every split: this tests transfer to another site and period, not to unseen drivers.
 name: openacc_human

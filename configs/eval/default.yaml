@@ -1,5 +1,5 @@
-# python evaluate.py eval.<key>=...  (PROTOCOL.md; cpidlm/evaluation/command.py)
-# pair | platoon | platoon-predicted-leader | pair-predicted-leader (PROTOCOL.md prediction
+# python evaluate.py eval.<key>=...  (docs/protocol.md; cpidlm/evaluation/command.py)
+# pair | platoon | platoon-predicted-leader | pair-predicted-leader (docs/protocol.md prediction
 # settings; the last two predict the front vehicle's future with leader_model below)
 setting: pair
 split: test

@@ -1,5 +1,5 @@
 # @package _global_
-# Generalization (paper Fig. 15, PROTOCOL.md): models trained on NGSIM I-80 platoons
+# Generalization (CPIDLM paper Fig. 15, docs/protocol.md): models trained on NGSIM I-80 platoons
 # (experiment=table2, in multirun/table2/<model>_seed<seed>) are fine-tuned on 50 % or
 # 100 % of the training period of OpenACC's human-driven runs and tested on their test
 # period. The 0 % row needs no training: evaluate the NGSIM runs with data=openacc_human.

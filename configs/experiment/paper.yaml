@@ -1,6 +1,6 @@
 # @package _global_
 # The training budget of the paper-table experiments on NGSIM I-80 platoons: up to about
-# 15 minutes per model on a 2-core CPU with one torch thread (PROTOCOL.md; RESULTS.md states
+# 15 minutes per model on a 2-core CPU with one torch thread (docs/protocol.md; RESULTS.md states
 # the measured time of every run). Every model gets the same data, windows and budget.
 #   python train.py experiment=paper model=cpidlm seed=0
 defaults:

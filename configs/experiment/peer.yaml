@@ -1,5 +1,5 @@
 # @package _global_
-# The peer comparison (PROTOCOL.md, "the peer split"): train on the 23 training platoons of
+# The peer comparison (docs/protocol.md, "The peer split"): train on the 23 training platoons of
 # data/splits/ngsim-i80-platoons-peer.json (validation: 0.2 of them, whole vehicle groups),
 # test on its 15 test platoons, under the budget of experiment=paper, with every training
 # window (stride 1: 13.2k windows per epoch; the peer's training split is a third of the

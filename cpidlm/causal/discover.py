@@ -55,7 +55,7 @@ def training_samples(platoons: Sequence[Platoon], where: str = "training split")
         raise DataError(
             where,
             "no follower samples: SAM's causal matrix is learned on the training split only "
-            "(PROTOCOL.md), and it is empty or has no leader-follower pair",
+            "(docs/protocol.md), and it is empty or has no leader-follower pair",
         )
     return np.concatenate(parts, axis=0)
 

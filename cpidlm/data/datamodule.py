@@ -1,7 +1,7 @@
 """From a data configuration to windows ready for training and evaluation.
 
 ``prepare_data(cfg.data)`` reads the dataset with the configured loader, applies the
-leakage-free split of PROTOCOL.md, fits the normaliser on the training split only, and
+leakage-free split of docs/protocol.md, fits the normaliser on the training split only, and
 caches the result by fingerprint. Windows of any split, kind and stride are then cut (and
 cached) on request.
 """

@@ -39,7 +39,7 @@ Algorithm (vectorised over rows; Python loops only over links and chains):
    chain, ``0`` makes the platoons' link-frames disjoint. A vehicle may therefore be in
    several platoons (as a follower over different frames, or as leader of one platoon
    and follower of another), as in the shared data; splits must group platoons that
-   share a vehicle (PROTOCOL.md).
+   share a vehicle (docs/protocol.md).
 5. Optional smoothing (:func:`cpidlm.data.smoothing.smooth_positions`) per vehicle, on
    the vehicle's whole contiguous trajectory (so the platoon's edges carry no filter edge
    effect), then cut to the platoon's frames. A platoon whose net gap turns non-positive

@@ -1,4 +1,4 @@
-"""Leakage-free splits (PROTOCOL.md): by unit, never by sample.
+"""Leakage-free splits (docs/protocol.md): by unit, never by sample.
 
 Platoons (or pairs) that share a vehicle are grouped into connected components, and a
 group goes whole into one split. The assignment is seeded and saved with the run; loading
@@ -56,7 +56,7 @@ def split_platoons(
     """Split platoons into train/val/test by groups of shared vehicles.
 
     Groups are shuffled with ``seed`` and each is given to the split furthest below its
-    target share, measured in ``weight``: number of ``groups`` (PROTOCOL.md's default),
+    target share, measured in ``weight``: number of ``groups`` (the protocol's default),
     of ``platoons``, or of vehicle-``steps`` (closer shares of data when groups differ a
     lot in size). A split may end up empty when there are fewer groups than splits.
 
@@ -147,7 +147,7 @@ def split_by_time(
 ) -> dict[str, list[Platoon]]:
     """Split every platoon into consecutive time blocks: train first, then val, then test.
 
-    PROTOCOL.md's split by time period, for data with too few independent groups to split
+    The protocol's split by time period, for data with too few independent groups to split
     by unit (OpenACC's two human-driven runs). The same drivers appear in every split, so
     this measures generalization to a later period, not to new drivers; no sample is
     shared, since windows are cut inside a block. A block's platoon and vehicle ids get the

@@ -1,4 +1,4 @@
-"""Samples of PROTOCOL.md: P history steps and F future steps of a pair or a platoon.
+"""Samples of docs/protocol.md: P history steps and F future steps of a pair or a platoon.
 
 Windows are not copied out of the trajectories. A :class:`WindowSet` keeps every vehicle's
 series once, in flat arrays, plus an index of windows (which platoon, which vehicles,

@@ -1,4 +1,4 @@
-"""Driver analytics command (papers 003 and 004):
+"""Driver analytics command (Mihaly and Gaspar 2016; Wilhelem et al. 2017):
 
     python -m cpidlm.drivers.analyze                                   # NGSIM I-80 pairs
     python -m cpidlm.drivers.analyze categories=paper arx.benchmark=pooled

@@ -1,4 +1,4 @@
-"""Convergence study of the constrained EKF (paper ``000``, section IV).
+"""Convergence study of the constrained EKF (Monteil et al. 2015, section IV).
 
 Synthetic IDM followers with random true parameters are simulated behind real leader
 trajectories (recorded speed profiles joined into long leaders, as the paper joins 20

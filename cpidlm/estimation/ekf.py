@@ -1,6 +1,6 @@
 """Extended Kalman filter with box constraints for online IDM parameter estimation.
 
-Paper ``000`` (Monteil et al., ITSC 2015), section III, batched over many drivers' filters:
+Monteil et al. (2015, docs/references.md), section III, batched over many drivers' filters:
 
 - parameter model, a random walk (eq. 7): ``theta_k = theta_{k-1} + q_k``,
   ``q_k ~ N(0, Q dt_k)`` (the drift variance grows with the time between observations,
@@ -136,7 +136,7 @@ class EKFConfig:
     """Settings of :class:`ConstrainedIDMEKF`.
 
     Attributes:
-        bounds: the physical box of the parameters (DESIGN.md defaults).
+        bounds: the physical box of the parameters (default: :mod:`cpidlm.physics.idm`'s).
         observation_std: std of the speed observation noise ``r_k``, m/s (the synthetic
             followers are noise-free; with the exact rollout observation this is a small
             regularising floor).

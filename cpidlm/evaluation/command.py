@@ -394,7 +394,7 @@ def run_evaluation(cfg: DictConfig) -> dict[str, list[dict[str, dict[int, float]
         OmegaConf.to_yaml(cfg),
         data.fingerprint,
         {
-            "protocol": "PROTOCOL.md",
+            "protocol": "docs/protocol.md",
             "setting": ev.setting,
             "split": ev.split,
             "leader model (eq. 1)": (

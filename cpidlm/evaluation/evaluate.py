@@ -1,4 +1,4 @@
-"""Run predictors over windows and reduce the errors with the metrics of PROTOCOL.md.
+"""Run predictors over windows and reduce the errors with the metrics of docs/protocol.md.
 
 A model only ever sees :func:`model_input`: every vehicle's history and the front
 vehicle's boundary, the recorded one (``pair``, ``platoon``) or the one a leader model

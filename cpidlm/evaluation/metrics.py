@@ -1,4 +1,4 @@
-"""The metrics of PROTOCOL.md, in one place.
+"""The metrics of the evaluation protocol (docs/protocol.md), in one place.
 
 Errors: ``e_v = v_pred - v_true`` (m/s) and ``e_s = gap_pred - gap_true`` (m, net gap to
 the vehicle ahead). For horizon h:

@@ -1,4 +1,4 @@
-"""Tables as Markdown and CSV, each carrying the provenance PROTOCOL.md asks for.
+"""Tables as Markdown and CSV, each carrying the provenance docs/protocol.md asks for.
 
 A :class:`Table` holds the mean over runs and, when several runs (training seeds) share a
 model name, the sample standard deviation (ddof = 1) beside it. Markdown shows

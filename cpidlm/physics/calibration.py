@@ -335,7 +335,7 @@ def calibrate_idm(
     Args:
         data: trajectories from :func:`prepare_calibration_data`.
         objective: ``speed`` (default, paper), ``gap`` or ``mixed``; see the module doc.
-        bounds: search box (DESIGN.md defaults).
+        bounds: search box (default: :func:`cpidlm.physics.idm` bounds).
         delta: IDM exponent (not calibrated).
         safety: IDM numerical-safety settings (as used by every model).
         fixed: parameters to hold at given values, e.g. ``{"b": 1.67}``.

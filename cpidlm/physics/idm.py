@@ -3,7 +3,7 @@
     a = a_max [1 - (v / v0)^delta - (s* / s)^2],
     s* = s0 + max(0, v T + v (v - v_lead) / (2 sqrt(a_max b))).
 
-Numerical safety (DESIGN.md, Physics): the net gap ``s`` passes through a smooth floor so
+Numerical safety: the net gap ``s`` passes through a smooth floor so
 ``(s*/s)^2`` stays finite at zero or negative gaps, the ``max`` in ``s*`` is a softplus,
 and the acceleration is bounded below by a smooth physical braking limit. Keeping speed
 non-negative is the integrator's job (:func:`cpidlm.physics.rollout.euler_step`), shared
@@ -31,7 +31,7 @@ PARAM_UNITS: dict[str, str] = {"v0": "m/s", "T": "s", "a_max": "m/s^2", "b": "m/
 
 @dataclass(frozen=True)
 class IDMBounds:
-    """Box bounds of the IDM parameters, ``(low, high)`` in SI units (DESIGN.md defaults)."""
+    """Box bounds of the IDM parameters, ``(low, high)`` in SI units (the project's defaults)."""
 
     v0: tuple[float, float] = (1.0, 40.0)
     T: tuple[float, float] = (0.1, 4.0)

@@ -1,4 +1,4 @@
-"""Sensitivity of the IDM acceleration to its parameters (paper ``000``, section II-B).
+"""Sensitivity of the IDM acceleration to its parameters (Monteil et al. 2015, section II-B).
 
 First-order sensitivities ``df/dtheta_j`` of the IDM acceleration over a grid of traffic
 states, by autograd through the same :func:`~cpidlm.physics.idm.idm_acceleration` every
@@ -31,11 +31,11 @@ from cpidlm.physics.idm import (
 )
 
 PAPER_DEFAULT_PARAMS: tuple[float, ...] = (33.3, 1.6, 0.73, 1.67, 0.5)
-"""Motorway defaults used by paper 000 (after Punzo et al.): v0 33.3 m/s, T 1.6 s,
+"""Motorway defaults used by Monteil et al. 2015 (after Punzo et al.): v0 33.3 m/s, T 1.6 s,
 a_max 0.73 m/s^2, b 1.67 m/s^2, s0 0.5 m."""
 
 PAPER_APPROACH_RATES: tuple[float, ...] = (0.0, 2.0, 4.0, 6.0)
-"""Approach rates ``v - v_lead`` (m/s) of the four panels of paper 000 Fig. 1."""
+"""Approach rates ``v - v_lead`` (m/s) of the four panels of Fig. 1 of Monteil et al. (2015)."""
 
 
 def idm_sensitivities(
@@ -71,7 +71,7 @@ def null_acceleration_grid(
     delta: float = 4.0,
     safety: IDMSafety = DEFAULT_SAFETY,
 ) -> dict[str, np.ndarray]:
-    """Sensitivities at the null-acceleration states of paper 000 Fig. 1.
+    """Sensitivities at the null-acceleration states of Fig. 1 of Monteil et al. (2015).
 
     For each approach rate ``dv = v - v_lead`` and speed ``v`` in ``[0, max_speed_fraction
     * v0]``, the gap is the IDM equilibrium gap (zero acceleration).
@@ -109,7 +109,7 @@ def write_sensitivity_report(
     approach_rates: Sequence[float] = PAPER_APPROACH_RATES,
     n_speeds: int = 60,
 ) -> tuple[Path, Path]:
-    """Write ``idm_sensitivity.csv`` and ``idm_sensitivity.png`` (paper 000 Fig. 1 analogue).
+    """Write ``idm_sensitivity.csv`` and ``idm_sensitivity.png`` (Monteil et al. 2015 Fig. 1).
 
     The figure has one panel per approach rate showing ``|d a / d theta_j|`` against speed
     for every parameter (log scale, since they span orders of magnitude).
@@ -176,7 +176,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         nargs=5,
         default=list(PAPER_DEFAULT_PARAMS),
         metavar=PARAM_NAMES,
-        help="v0 T a_max b s0 (SI); default: paper 000's motorway values",
+        help="v0 T a_max b s0 (SI); default: Monteil et al. 2015's motorway values",
     )
     parser.add_argument("--n-speeds", type=int, default=60)
     # accept Hydra-style key=value too (out_dir=...)

@@ -1,6 +1,6 @@
 """Synthetic IDM followers behind *real* leader trajectories.
 
-The test bed of paper ``000`` (Monteil et al., section IV-A) and of the calibration
+The test bed of Monteil et al. (2015, section IV-A) and of the calibration
 recovery tests: a recorded vehicle is the leader, a follower with known parameters is
 simulated behind it with the shared integrator, so estimators can be checked against the
 truth. Short recorded trajectories can be aggregated into one long leader (the paper

@@ -1,4 +1,4 @@
-"""Closed-loop platoon simulation over a whole recording (paper 002, section 5.2.2, Fig. 10).
+"""Closed-loop platoon simulation over a whole recording (CPIDLM paper, section 5.2.2, Fig. 10).
 
 The platoon leader follows its recorded trajectory. Every follower takes its recorded first
 ``warmup`` steps, then the model drives it for the rest of the recording, re-using its own
@@ -85,7 +85,7 @@ class ClosedLoopResult:
         """Per-follower errors over the simulated steps (``warmup .. T-1``).
 
         Columns: ``speed_rmse`` (m/s), ``gap_rmse`` (m), ``position_rmse`` (m),
-        ``speed_mape`` (%, floor 1 m/s as in PROTOCOL.md), ``gap_mape`` (%, floor 1 m);
+        ``speed_mape`` (%, floor 1 m/s as in docs/protocol.md), ``gap_mape`` (%, floor 1 m);
         one row per follower position (1 = first follower) and a ``all`` row pooling them.
         """
         from cpidlm.evaluation.metrics import MAPE_FLOOR

@@ -1,5 +1,5 @@
 """What ``python simulate.py`` does (``configs/simulate.yaml``): closed-loop platoon
-simulation over a whole recording (paper 002, section 5.2.2, Fig. 10).
+simulation over a whole recording (CPIDLM paper, section 5.2.2, Fig. 10).
 
 1. Models: ``runs`` (``{label: run folder}``, any trained run, e.g. CPIDLM, the calibrated
    IDM, LSTM) and ``exported`` (``{label: parameter file}`` of ``python export.py``: each
@@ -101,7 +101,7 @@ def run_simulation(cfg: DictConfig) -> dict[str, Any]:
             formats.driver_parameters(table), platoon, delta=delta, name=str(label)
         )
     references: dict[str, Predictor] = {}
-    if cfg.reference_rows:  # PROTOCOL.md: every table carries them (not drawn)
+    if cfg.reference_rows:  # docs/protocol.md: every table carries them (not drawn)
         references = {
             "constant_speed": ConstantSpeed(dt=platoon.dt),
             "constant_acceleration": ConstantAcceleration(dt=platoon.dt),

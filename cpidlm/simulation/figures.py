@@ -1,4 +1,4 @@
-"""Figures of closed-loop platoon simulations (paper 002, Fig. 10): PNG through
+"""Figures of closed-loop platoon simulations (CPIDLM paper, Fig. 10): PNG through
 matplotlib's Agg canvas (no pyplot state); each function writes ``path`` and returns the
 figure, so tests can read what was drawn."""
 
