@@ -1,9 +1,18 @@
-"""Download official data files listed in ``configs/fetch/*.yaml`` into ``data/raw/``.
+"""Download the data files listed in ``configs/fetch/*.yaml`` into ``data/raw/``.
 
 Command line (run from the repository root)::
 
     python -m cpidlm.data.fetch                          # dataset=ngsim_i80 dest=data/raw
     python -m cpidlm.data.fetch dataset=ngsim_us101 dest=/big/disk/raw
+    python -m cpidlm.data.fetch dataset=ngsim_i80_platoons      # a curated data set
+    python -m cpidlm.data.fetch dataset=openacc_astazero mirror=/copy/of/data   # from a copy
+
+The curated data sets (the folders the data configs read under ``paths.data_root``) list
+their files in a checksum file beside their config (``configs/fetch/checksums/<name>.sha256``,
+the ``sha256sum`` format, paths relative to the data set's folder) and are downloaded from
+``base_url`` + the file's path. ``mirror=<url or folder>`` replaces every source by
+``<mirror>/<data set folder>/<path>``: a copy of the data root elsewhere (a ``file://``
+address, a plain folder or an ``http(s)://`` address).
 
 Every file of a dataset spec is
 
@@ -36,6 +45,9 @@ Dataset spec (one mapping per dataset, see ``configs/fetch/ngsim_i80.yaml``)::
         unpack_nested: false         # also unpack archives found inside the archive
     expect_in_archives: [a.csv]      # optional: names the readers need; a warning lists
                                      # those no unpacked archive holds
+    base_url: https://...            # optional, with checksums: the files' common address
+    checksums: checksums/x.sha256    # optional: "<sha256>  <relative path>" lines (beside
+                                     # configs/fetch/), each a file at base_url/<path>
 """
 
 from __future__ import annotations
@@ -78,6 +90,10 @@ _UNSUPPORTED_ARCHIVES = {
 }
 
 Log = Callable[[str], None]
+
+#: Data sets with more files than this show one progress bar over files instead of a line
+#: per file.
+MANY_FILES = 10
 
 
 def _print(message: str) -> None:
@@ -302,7 +318,7 @@ def _finish(part: Path, target: Path, entry: dict, spec: dict, got_sha: str) -> 
     return got_sha
 
 
-def _progress_bar(total: int | None, initial: int, name: str, enabled: bool):
+def _progress_bar(total: int | None, initial: int, name: str, enabled: bool, unit: str = "B"):
     if not enabled:
         return None
     try:
@@ -312,8 +328,8 @@ def _progress_bar(total: int | None, initial: int, name: str, enabled: bool):
     return tqdm(
         total=total,
         initial=initial,
-        unit="B",
-        unit_scale=True,
+        unit=unit,
+        unit_scale=unit == "B",
         unit_divisor=1024,
         desc=name,
         disable=None,
@@ -426,6 +442,79 @@ def _already_unpacked(target: Path) -> list[Path] | None:
 
 
 # --------------------------------------------------------------------------------------
+# checksum lists and mirrors
+
+
+def read_checksums(path: Path) -> list[tuple[str, str]]:
+    """``(sha256, relative path)`` pairs of a ``sha256sum``-format file (``#`` comments)."""
+    if not path.is_file():
+        raise DataError(
+            path,
+            "checksum file not found; the fetch config names a file that is "
+            "not in configs/fetch/checksums/",
+        )
+    pairs = []
+    for number, line in enumerate(path.read_text().splitlines(), start=1):
+        line = line.strip()
+        if not line or line.startswith("#"):
+            continue
+        digest, _, rel = line.partition(" ")
+        rel = rel.strip().lstrip("*")
+        if not re.fullmatch(r"[0-9a-fA-F]{64}", digest) or not rel:
+            raise DataError(path, f"line {number} is not '<sha256>  <path>': {line!r}")
+        pairs.append((digest.lower(), rel))
+    return pairs
+
+
+def mirror_base(mirror: str) -> str:
+    """A mirror given as a folder (``/data``, ``~/data``) becomes a ``file://`` address."""
+    if re.match(r"^[a-zA-Z][a-zA-Z0-9+.-]*://", mirror):
+        return mirror.rstrip("/")
+    return Path(mirror).expanduser().absolute().as_uri()
+
+
+def _join(base: str, rel: str) -> str:
+    return base.rstrip("/") + "/" + urllib.parse.quote(rel)
+
+
+def expand_files(spec: dict, mirror: str | None = None) -> list[dict]:
+    """The spec's ``files`` plus one entry per line of its ``checksums`` file.
+
+    With ``mirror`` every file is taken from ``<mirror>/<spec subdir>/<path>`` instead of its
+    own ``url`` (a listed file's path is its ``subdir``/``filename`` under the spec's folder).
+    """
+    subdir = spec.get("subdir") or spec.get("name", "dataset")
+    files = [dict(f) for f in spec.get("files") or []]
+    if spec.get("checksums"):
+        listing = Path(str(spec["checksums"]))
+        if not listing.is_absolute():
+            listing = CONFIG_DIR / "fetch" / listing
+        base = spec.get("base_url")
+        if not base and not mirror:
+            raise DataError(f"fetch config {spec.get('name')}", "`checksums` needs `base_url`")
+        for digest, rel in read_checksums(listing):
+            parent = Path(rel).parent.as_posix()
+            files.append(
+                {
+                    "url": _join(base, rel) if base else None,
+                    "filename": Path(rel).name,
+                    "subdir": subdir if parent == "." else f"{subdir}/{parent}",
+                    "sha256": digest,
+                    "unpack": False,
+                }
+            )
+    for entry in files:  # every entry names its file and folder under dest
+        if entry.get("url") and not entry.get("filename"):
+            entry["filename"] = filename_from_url(entry["url"])
+        entry["subdir"] = entry.get("subdir") or subdir
+    if mirror:
+        root = mirror_base(mirror)
+        for entry in files:
+            entry["url"] = _join(root, f"{entry['subdir']}/{entry['filename']}")
+    return files
+
+
+# --------------------------------------------------------------------------------------
 # public API
 
 
@@ -438,6 +527,7 @@ def fetch_dataset(
     chunk_size: int = CHUNK_SIZE,
     progress: bool = True,
     log: Log = _print,
+    mirror: str | None = None,
 ) -> list[Path]:
     """Download, verify and unpack every file of one dataset spec.
 
@@ -448,7 +538,9 @@ def fetch_dataset(
         timeout: seconds without data before a connection counts as failed.
         chunk_size: bytes per read.
         progress: show a tqdm progress bar (only on a terminal).
-        log: receives one line per action (default: print).
+        log: receives one line per action (default: print); a data set of more than
+            :data:`MANY_FILES` files logs a summary and shows one bar over its files.
+        mirror: take every file from ``<mirror>/<folder>/<name>`` (see :func:`expand_files`).
 
     Returns:
         The files ready for use: each downloaded file that is not an archive, and the
@@ -460,7 +552,7 @@ def fetch_dataset(
     """
     spec = _to_dict(spec)
     name = spec.get("name", "dataset")
-    files = spec.get("files") or []
+    files = expand_files(spec, mirror)
     if not files:
         raise DataError(
             f"fetch config {name}",
@@ -470,93 +562,155 @@ def fetch_dataset(
     dest = Path(dest).expanduser().absolute()
     ready: list[Path] = []
     archive_files: list[Path] = []
-    for i, entry in enumerate(files):
-        entry = dict(entry)
-        url = entry.get("url")
-        if not url:
-            raise DataError(
-                f"fetch config {name}, file {i}",
-                f"no `url:`; download the file by hand from {_landing(spec)} "
-                f"or set the URL in the config",
-            )
-        filename = entry.get("filename") or filename_from_url(url)
-        folder = dest / (entry.get("subdir") or spec.get("subdir") or name)
-        target = folder / filename
-        unpack = entry.get("unpack")
-        kind = _archive_kind(target)
-        if unpack is None:
-            unpack = kind is not None
-
-        got_sha: str | None = None
-        if target.exists() and not force:
-            problem = _check_expected(target, entry, None)
-            if problem is None:
-                verified = (
-                    "verified"
-                    if entry.get("sha256")
-                    else (
-                        "size verified, no sha256 in config"
-                        if entry.get("size") is not None
-                        else "not verified: no size or sha256 in config"
-                    )
-                )
-                log(f"{target}: already present ({verified}); skipping download")
-            else:
-                log(f"{target}: present but {problem}; downloading it again")
-                target.unlink()
-        if not target.exists() or force:
-            folder.mkdir(parents=True, exist_ok=True)
-            if force:
-                target.with_name(target.name + ".part").unlink(missing_ok=True)
-            expected = entry.get("size")
-            log(f"downloading {url}\n  -> {target} ({_size_text(expected)})")
-            got_sha = _download(
-                url,
-                target,
-                entry,
+    many = len(files) > MANY_FILES
+    counts = {"downloaded": 0, "present": 0}
+    file_bar = None
+    if many:
+        log(f"{name}: {len(files)} files into {dest / (spec.get('subdir') or name)}")
+        file_bar = _progress_bar(len(files), 0, name, progress, unit="file")
+        file_log, progress_each = (lambda _: None), False
+    else:
+        file_log, progress_each = log, progress
+    try:
+        for i, entry in enumerate(files):
+            fresh = _fetch_one(
+                i,
+                dict(entry),
                 spec,
+                dest,
+                ready,
+                archive_files,
+                force=force,
                 timeout=timeout,
                 chunk_size=chunk_size,
-                progress=progress,
-                log=log,
+                progress=progress_each,
+                log=file_log,
             )
-            if entry.get("sha256"):
-                log(f"{target.name}: {target.stat().st_size} bytes, sha256 verified")
-            else:
-                log(
-                    f"{target.name}: {target.stat().st_size} bytes, sha256 {got_sha} (not "
-                    f"checked: the config has no checksum). To pin it, set `size: "
-                    f"{target.stat().st_size}` and `sha256: {got_sha}` for this file in "
-                    f"configs/fetch/{name}.yaml, or pass "
-                    f"datasets.{name}.files.{i}.sha256={got_sha}"
-                )
-
-        if unpack:
-            previous = None if (force or got_sha) else _already_unpacked(target)
-            if previous is not None:
-                log(f"{target.name}: already unpacked ({len(previous)} files); skipping")
-                ready.extend(previous)
-                archive_files.extend(previous)
-                continue
-            unpacked = _unpack(target, bool(entry.get("unpack_nested", False)), log)
-            _marker(target).write_text(
-                json.dumps(
-                    {
-                        "archive": target.name,
-                        "size": target.stat().st_size,
-                        "sha256": got_sha or entry.get("sha256"),
-                        "files": [str(f.relative_to(target.parent)) for f in unpacked],
-                    },
-                    indent=1,
-                )
-            )
-            ready.extend(unpacked)
-            archive_files.extend(unpacked)
-        else:
-            ready.append(target)
-
+            counts["downloaded" if fresh else "present"] += 1
+            if file_bar is not None:
+                file_bar.update(1)
+    finally:
+        if file_bar is not None:
+            file_bar.close()
+    if many:
+        log(
+            f"{name}: {counts['downloaded']} downloaded, {counts['present']} already present; "
+            f"all {len(files)} sha256 verified"
+            if all(f.get("sha256") for f in files)
+            else f"{name}: {counts['downloaded']} downloaded, {counts['present']} present"
+        )
     _warn_missing(spec, archive_files, log)
     return ready
+
+
+def _fetch_one(
+    i: int,
+    entry: dict,
+    spec: dict,
+    dest: Path,
+    ready: list[Path],
+    archive_files: list[Path],
+    *,
+    force: bool,
+    timeout: float,
+    chunk_size: int,
+    progress: bool,
+    log: Log,
+) -> bool:
+    """Fetch file ``i`` of ``spec`` (see :func:`fetch_dataset`); append what is ready for use
+    to ``ready`` (and unpacked files to ``archive_files``); ``True`` if it was downloaded."""
+    name = spec.get("name", "dataset")
+    entry = dict(entry)
+    url = entry.get("url")
+    if not url:
+        raise DataError(
+            f"fetch config {name}, file {i}",
+            f"no `url:`; download the file by hand from {_landing(spec)} "
+            f"or set the URL in the config",
+        )
+    filename = entry.get("filename") or filename_from_url(url)
+    folder = dest / (entry.get("subdir") or spec.get("subdir") or name)
+    target = folder / filename
+    unpack = entry.get("unpack")
+    kind = _archive_kind(target)
+    if unpack is None:
+        unpack = kind is not None
+
+    got_sha: str | None = None
+    if target.exists() and not force:
+        problem = _check_expected(target, entry, None)
+        if problem is None:
+            verified = (
+                "verified"
+                if entry.get("sha256")
+                else (
+                    "size verified, no sha256 in config"
+                    if entry.get("size") is not None
+                    else "not verified: no size or sha256 in config"
+                )
+            )
+            log(f"{target}: already present ({verified}); skipping download")
+        else:
+            log(f"{target}: present but {problem}; downloading it again")
+            target.unlink()
+    if not target.exists() or force:
+        folder.mkdir(parents=True, exist_ok=True)
+        if force:
+            target.with_name(target.name + ".part").unlink(missing_ok=True)
+        expected = entry.get("size")
+        log(f"downloading {url}\n  -> {target} ({_size_text(expected)})")
+        got_sha = _download(
+            url,
+            target,
+            entry,
+            spec,
+            timeout=timeout,
+            chunk_size=chunk_size,
+            progress=progress,
+            log=log,
+        )
+        if entry.get("sha256"):
+            log(f"{target.name}: {target.stat().st_size} bytes, sha256 verified")
+        else:
+            log(
+                f"{target.name}: {target.stat().st_size} bytes, sha256 {got_sha} (not "
+                f"checked: the config has no checksum). To pin it, set `size: "
+                f"{target.stat().st_size}` and `sha256: {got_sha}` for this file in "
+                f"configs/fetch/{name}.yaml, or pass "
+                f"datasets.{name}.files.{i}.sha256={got_sha}"
+            )
+
+    if not unpack:
+        ready.append(target)
+        return got_sha is not None
+    files = _unpack_entry(target, entry, got_sha, force=force, log=log)
+    ready.extend(files)
+    archive_files.extend(files)
+    return got_sha is not None
+
+
+def _unpack_entry(
+    target: Path, entry: dict, got_sha: str | None, *, force: bool, log: Log
+) -> list[Path]:
+    """Unpack the archive ``target`` (unless an earlier run did and its files are all
+    there: then return those) and record what it unpacked beside it."""
+    previous = None if (force or got_sha) else _already_unpacked(target)
+    if previous is not None:
+        log(f"{target.name}: already unpacked ({len(previous)} files); skipping")
+        return previous
+    unpacked = _unpack(target, bool(entry.get("unpack_nested", False)), log)
+    _marker(target).write_text(
+        json.dumps(
+            {
+                "archive": target.name,
+                "size": target.stat().st_size,
+                "sha256": got_sha or entry.get("sha256"),
+                "files": [str(f.relative_to(target.parent)) for f in unpacked],
+            },
+            indent=1,
+        )
+    )
+    return unpacked
 
 
 def _warn_missing(spec: dict, unpacked: list[Path], log: Log) -> None:
@@ -572,26 +726,33 @@ def _warn_missing(spec: dict, unpacked: list[Path], log: Log) -> None:
 
 
 def run(cfg: Any) -> list[Path]:
-    """Fetch ``cfg.datasets[cfg.dataset]`` into ``cfg.dest`` (the composed ``fetch`` config)."""
+    """Fetch ``cfg.datasets[cfg.dataset]`` into ``cfg.dest`` (the composed ``fetch`` config);
+    ``dataset=curated`` fetches every data set of ``cfg.curated`` in turn."""
     datasets = cfg.get("datasets") or {}
     name = cfg.get("dataset")
-    if name not in datasets:
-        raise DataError(
-            "fetch config",
-            f"unknown dataset {name!r}; choose one of "
-            f"{', '.join(sorted(datasets))} (dataset=<name>)",
-        )
+    names = list(cfg.get("curated") or []) if name == "curated" else [name]
+    for each in names:
+        if each not in datasets:
+            raise DataError(
+                "fetch config",
+                f"unknown dataset {each!r}; choose one of "
+                f"{', '.join(sorted(datasets))} or curated (dataset=<name>)",
+            )
     dest = Path(str(cfg.get("dest", "data/raw"))).expanduser()
-    spec = _to_dict(datasets[name])
-    spec.setdefault("name", name)
-    files = fetch_dataset(
-        spec,
-        dest,
-        force=bool(cfg.get("force", False)),
-        timeout=float(cfg.get("timeout", 60.0)),
-        progress=bool(cfg.get("progress", True)),
-    )
-    print(f"{name}: {len(files)} files ready under {dest.resolve()}", flush=True)
+    files: list[Path] = []
+    for each in names:
+        spec = _to_dict(datasets[each])
+        spec.setdefault("name", each)
+        got = fetch_dataset(
+            spec,
+            dest,
+            force=bool(cfg.get("force", False)),
+            timeout=float(cfg.get("timeout", 60.0)),
+            progress=bool(cfg.get("progress", True)),
+            mirror=cfg.get("mirror") or None,
+        )
+        print(f"{each}: {len(got)} files ready under {dest.resolve()}", flush=True)
+        files.extend(got)
     return files
 
 

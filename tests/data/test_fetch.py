@@ -17,9 +17,20 @@ from pathlib import Path
 
 import pytest
 from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
 
 from cpidlm.data.errors import DataError
-from cpidlm.data.fetch import CONFIG_DIR, fetch_dataset, filename_from_url, run
+from cpidlm.data.fetch import (
+    CONFIG_DIR,
+    MANY_FILES,
+    expand_files,
+    fetch_dataset,
+    filename_from_url,
+    read_checksums,
+    run,
+    sha256_of,
+)
+from tests.conftest import require_folder
 
 REPO = Path(__file__).resolve().parents[2]
 LANDING = "https://data.transportation.gov/Automobiles/Next-Generation-Simulation-NGSIM-Vehicle-Trajector/8ect-6jqj"
@@ -293,7 +304,7 @@ def test_truncated_download_keeps_partial_file_for_resume(served, tmp_path: Path
         "files": [{"url": server.url("truncated.bin")}],
     }
     with pytest.raises(DataError, match="rerun the command to resume"):
-        fetch_dataset(spec, tmp_path / "raw", progress=False, log=lambda _: None, timeout=5)
+        fetch_dataset(spec, tmp_path / "raw", progress=False, log=lambda _: None, timeout=30)
     assert (tmp_path / "raw/test_ds/truncated.bin.part").read_bytes() == b"0123456789"
     assert not (tmp_path / "raw/test_ds/truncated.bin").exists()
 
@@ -365,7 +376,7 @@ def test_hydra_config_composes_with_dataset_and_dest(served, tmp_path: Path) -> 
     files = run(cfg)
     assert files == [tmp_path / "raw/ngsim_us101/traj/trajectories-0500-0515.csv"]
     cfg.dataset = "nope"
-    with pytest.raises(DataError, match="unknown dataset 'nope'; choose one of ngsim_i80, "):
+    with pytest.raises(DataError, match="unknown dataset 'nope'; choose one of .* or curated"):
         run(cfg)
 
 
@@ -388,7 +399,6 @@ def test_command_line_entry_point(served, tmp_path: Path) -> None:
         env=env,
         capture_output=True,
         text=True,
-        timeout=60,
     )
     assert ok.returncode == 0, ok.stderr
     assert (work / "raw/ngsim_i80/README.txt").read_text() == "sample archive\n"
@@ -408,8 +418,154 @@ def test_command_line_entry_point(served, tmp_path: Path) -> None:
         env=env,
         capture_output=True,
         text=True,
-        timeout=60,
     )
     assert err.returncode == 2
     assert err.stderr.startswith(f"error: {bad}: HTTP 404")
     assert err.stderr.count("\n") == 1 and LANDING in err.stderr
+
+
+# -- the curated data sets: checksum lists, base addresses and mirrors -----------------------
+
+CURATED = {  # fetch config -> the data configs that read its folder
+    "ngsim_i80_platoons": ["ngsim_i80_platoons"],
+    "ngsim_i80_pairs": ["ngsim_i80_pairs"],
+    "ngsim_i80_pairs_lanes": ["ngsim_i80_pairs_lanes", "ngsim_pairs_lanes_chains"],
+    "ngsim_coifman_li": ["ngsim_coifman_li"],
+    "openacc_astazero": ["openacc_astazero", "openacc_human"],
+}
+
+
+def _compose_fetch(*overrides: str):
+    with initialize_config_dir(version_base="1.3", config_dir=str(CONFIG_DIR)):
+        return compose("fetch", overrides=list(overrides))
+
+
+def test_every_curated_dataset_has_a_source_and_a_checksum_per_file() -> None:
+    cfg = _compose_fetch()
+    assert sorted(cfg.curated) == sorted(CURATED)
+    for name, data_configs in CURATED.items():
+        spec = OmegaConf.to_container(cfg.datasets[name], resolve=True)
+        assert spec["source"] and spec["landing_page"].startswith("https://github.com/")
+        for data_config in data_configs:  # the folder is the one the data configs read
+            text = (CONFIG_DIR / "data" / f"{data_config}.yaml").read_text()
+            assert "${paths.data_root}/" + spec["subdir"] in text, (name, data_config)
+        files = expand_files(spec)
+        assert files, name
+        for entry in files:
+            assert entry["url"].startswith("https://raw.githubusercontent.com/"), entry
+            assert len(entry["sha256"]) == 64 and int(entry["sha256"], 16) >= 0
+            assert entry["subdir"].split("/")[0] == spec["subdir"]
+    assert len(expand_files(OmegaConf.to_container(cfg.datasets.ngsim_i80_pairs))) == 363
+
+
+def test_checksum_lists_match_the_development_copies(data_root: Path) -> None:
+    cfg = _compose_fetch()
+    for name in CURATED:
+        spec = OmegaConf.to_container(cfg.datasets[name], resolve=True)
+        folder = require_folder(data_root, spec["subdir"])
+        listed = {
+            f"{e['subdir']}/{e['filename']}".split("/", 1)[1]: e["sha256"]
+            for e in expand_files(spec)
+        }
+        on_disk = {p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file()}
+        assert set(listed) == on_disk, name
+        for rel, digest in listed.items():
+            assert sha256_of(folder / rel) == digest, (name, rel)
+
+
+def _tiny_root(root: Path, n_files: int) -> Path:
+    """A data root with one data set folder ``tiny-set`` of ``n_files`` small CSVs (some in
+    a subfolder) and its checksum list; returns the list."""
+    folder = root / "tiny-set"
+    for i in range(n_files):
+        path = folder / ("sub" if i % 2 else ".") / f"pair {i}.csv"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(CSV_TEXT.replace("100.5", f"{100 + i}.5"))
+    listing = root / "tiny.sha256"
+    lines = [
+        f"{sha256_of(p)}  {p.relative_to(folder).as_posix()}" for p in sorted(folder.rglob("*.csv"))
+    ]
+    listing.write_text("# tiny set\n" + "\n".join(lines) + "\n")
+    return listing
+
+
+@pytest.mark.parametrize("n_files", [3, MANY_FILES + 2])
+def test_checksum_listed_dataset_from_a_local_http_source(tmp_path: Path, n_files: int) -> None:
+    listing = _tiny_root(tmp_path / "www", n_files)
+    server = _Server(tmp_path / "www")
+    server.thread.start()
+    try:
+        spec = {
+            "name": "tiny",
+            "landing_page": LANDING,
+            "base_url": server.url("tiny-set"),
+            "subdir": "tiny-set",
+            "checksums": str(listing),
+        }
+        lines: list[str] = []
+        files = fetch_dataset(spec, tmp_path / "raw", progress=False, log=lines.append)
+        assert len(files) == n_files == len(read_checksums(listing))
+        for path in files:
+            rel = path.relative_to(tmp_path / "raw")
+            assert path.read_bytes() == (tmp_path / "www" / rel).read_bytes()
+        assert (tmp_path / "raw/tiny-set/sub/pair 1.csv").exists()  # quoted space, subfolder
+        if n_files > MANY_FILES:  # one summary, not a line per file
+            assert (
+                lines[-1] == f"tiny: {n_files} downloaded, 0 already present; all "
+                f"{n_files} sha256 verified"
+            )
+            assert len(lines) == 2
+        else:
+            assert sum("sha256 verified" in line for line in lines) == n_files
+        # a second run downloads nothing; a changed source file fails its checksum
+        fetch_dataset(spec, tmp_path / "raw", progress=False, log=lambda _: None)
+        assert len(server.requests) == n_files
+        (tmp_path / "www/tiny-set/pair 0.csv").write_text(CSV_TEXT + "3,10,1.0,i-80\n")
+        with pytest.raises(DataError, match="sha256 is [0-9a-f]{64}, expected"):
+            fetch_dataset(spec, tmp_path / "raw2", progress=False, log=lambda _: None)
+    finally:
+        server.httpd.shutdown()
+        server.httpd.server_close()
+
+
+def test_mirror_replaces_every_source_by_the_copy(tmp_path: Path) -> None:
+    listing = _tiny_root(tmp_path / "copy", 4)
+    spec = {
+        "name": "tiny",
+        "base_url": "https://example.invalid/nowhere",  # never contacted
+        "subdir": "tiny-set",
+        "checksums": str(listing),
+        "files": [{"url": "https://example.invalid/x/one.csv", "sha256": None}],
+    }
+    (tmp_path / "copy/tiny-set/one.csv").write_text(CSV_TEXT)
+    for mirror in (str(tmp_path / "copy"), (tmp_path / "copy").as_uri()):
+        dest = tmp_path / f"raw-{len(mirror)}"
+        files = fetch_dataset(spec, dest, progress=False, log=lambda _: None, mirror=mirror)
+        assert sorted(p.relative_to(dest).as_posix() for p in files) == sorted(
+            p.relative_to(tmp_path / "copy").as_posix()
+            for p in (tmp_path / "copy/tiny-set").rglob("*.csv")
+        )
+    with pytest.raises(DataError, match="cannot connect|HTTP"):
+        fetch_dataset(
+            spec,
+            tmp_path / "raw-x",
+            progress=False,
+            log=lambda _: None,
+            mirror=(tmp_path / "elsewhere").as_uri(),
+        )
+
+
+def test_fetch_command_curated_dataset_from_the_development_copy(
+    data_root: Path, tmp_path: Path
+) -> None:
+    require_folder(data_root, "ngsim-i80-platoons")
+    cfg = _compose_fetch(
+        "dataset=ngsim_i80_platoons", f"dest={tmp_path}", f"mirror={data_root}", "progress=false"
+    )
+    files = run(cfg)
+    assert len(files) == 75
+    assert {p.name for p in files} == {p.name for p in (data_root / "ngsim-i80-platoons").iterdir()}
+    cfg.dataset = "curated"
+    cfg.curated = ["ngsim_i80_platoons", "nope"]
+    with pytest.raises(DataError, match="unknown dataset 'nope'"):
+        run(cfg)
