@@ -7,16 +7,22 @@ then driven by each model. Writes a figure and an error table; see
 
 from __future__ import annotations
 
-import hydra
-from omegaconf import DictConfig
-
-from cpidlm.simulation.command import simulate_main
+from cpidlm.entrypoints import answer_help
 
 
-@hydra.main(version_base="1.3", config_path="configs", config_name="simulate")
-def main(cfg: DictConfig) -> None:
-    simulate_main(cfg)
+def main() -> None:
+    # hydra and the package are imported here, not at the top, so that --help is instant
+    import hydra
+
+    from cpidlm.simulation.command import simulate_main
+
+    @hydra.main(version_base="1.3", config_path="configs", config_name="simulate")
+    def _main(cfg) -> None:
+        simulate_main(cfg)
+
+    _main()
 
 
 if __name__ == "__main__":
+    answer_help("simulate", __doc__)
     main()

@@ -6,16 +6,22 @@ Writes a run folder (config, checkpoint, split, data report, TensorBoard logs); 
 
 from __future__ import annotations
 
-import hydra
-from omegaconf import DictConfig
-
-from cpidlm.cli import train_main
+from cpidlm.entrypoints import answer_help
 
 
-@hydra.main(version_base="1.3", config_path="configs", config_name="config")
-def main(cfg: DictConfig) -> float | None:
-    return train_main(cfg)
+def main() -> float | None:
+    # hydra and the package are imported here, not at the top, so that --help is instant
+    import hydra
+
+    from cpidlm.cli import train_main
+
+    @hydra.main(version_base="1.3", config_path="configs", config_name="config")
+    def _main(cfg) -> float | None:
+        return train_main(cfg)
+
+    return _main()
 
 
 if __name__ == "__main__":
+    answer_help("config", __doc__)
     main()

@@ -8,7 +8,19 @@ The public API is small; implementation lives in the subpackages:
 - :mod:`cpidlm.evaluation`: metrics and tables of ``docs/protocol.md``.
 """
 
-from cpidlm.data.platoon import FEATURES, Platoon
+from __future__ import annotations
+
+from typing import Any
 
 __all__ = ["FEATURES", "Platoon"]
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str) -> Any:
+    # Imported on first use: torch (behind Platoon) takes seconds to import, and commands
+    # such as `python train.py --help` or the data fetcher should not wait for it.
+    if name in __all__:
+        from cpidlm.data import platoon
+
+        return getattr(platoon, name)
+    raise AttributeError(f"module 'cpidlm' has no attribute {name!r}")

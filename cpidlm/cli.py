@@ -8,8 +8,9 @@ from typing import Any
 from omegaconf import DictConfig
 
 from cpidlm.entrypoints import set_threads, user_errors
-from cpidlm.evaluation.command import run_evaluation
-from cpidlm.training.session import train_session
+
+# The training and evaluation packages (torch, pandas, matplotlib, ...) are imported when a
+# command runs, not when the entry point starts, so that `--help` answers at once.
 
 log = logging.getLogger("cpidlm")
 
@@ -17,11 +18,15 @@ log = logging.getLogger("cpidlm")
 @user_errors
 def train_main(cfg: DictConfig) -> float | None:
     """``python train.py``: see :mod:`cpidlm.training.session` (resume, fine-tuning, torchrun)."""
+    from cpidlm.training.session import train_session
+
     return train_session(cfg)
 
 
 @user_errors
 def evaluate_main(cfg: DictConfig) -> dict[str, Any]:
     """``python evaluate.py``: see :mod:`cpidlm.evaluation.command`."""
+    from cpidlm.evaluation.command import run_evaluation
+
     set_threads(cfg)
     return run_evaluation(cfg)

@@ -7,11 +7,12 @@ import functools
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
-
-from omegaconf import DictConfig
+from typing import TYPE_CHECKING, Any
 
 from cpidlm.data.errors import DataError
+
+if TYPE_CHECKING:  # omegaconf and hydra are imported when a command runs (fast --help)
+    from omegaconf import DictConfig
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 
@@ -28,6 +29,54 @@ def user_errors(func):
             sys.exit(2)
 
     return wrapper
+
+
+def answer_help(config_name: str, doc: str | None, argv: list[str] | None = None) -> None:
+    """Print the command's help and exit (status 0) if ``--help`` or ``-h`` is in ``argv``
+    (default ``sys.argv[1:]``); otherwise return at once.
+
+    Hydra's own ``--help`` composes the config once per option of every config group (a few
+    seconds here); this reads the primary config's defaults list and the group folders
+    instead, and names the Hydra flags that show the composed config.
+    """
+    args = sys.argv[1:] if argv is None else argv
+    if not any(a in ("--help", "-h") for a in args):
+        return
+    import yaml  # PyYAML, which omegaconf uses; omegaconf itself takes a second to import
+
+    primary = CONFIG_DIR / f"{config_name}.yaml"
+    text = primary.read_text()
+    defaults = (yaml.safe_load(text) or {}).get("defaults") or []
+    usage = []
+    for line in text.splitlines():  # the config's leading comment block
+        if not line.startswith("#"):
+            break
+        usage.append(line)
+    lines = [(doc or "").strip(), ""]
+    if usage:
+        lines += ["Usage (from the config's header):", *(f"  {u[2:]}" for u in usage), ""]
+    lines.append(f"Config: {primary.relative_to(CONFIG_DIR.parent)}")
+    lines.append("Config groups (group=option; the default first):")
+    for entry in defaults:
+        if not isinstance(entry, dict):
+            continue
+        for key, default in entry.items():
+            group = key.split("@")[0].removeprefix("override ").strip()
+            folder = CONFIG_DIR / group
+            if not folder.is_dir():
+                continue
+            options = sorted(p.stem for p in folder.glob("*.yaml") if p.stem != default)
+            first = [str(default)] if default is not None else ["(none)"]
+            lines.append(f"  {group}: {', '.join(first + options)}")
+    lines += [
+        "",
+        "Override any key with key=value (e.g. seed=1); -m runs a sweep over a,b,c values.",
+        "  --cfg job     print the composed config and exit",
+        "  --info        Hydra's view of the config search path and defaults",
+        "  --hydra-help  Hydra's own options",
+    ]
+    print("\n".join(lines))
+    sys.exit(0)
 
 
 def set_threads(cfg: DictConfig) -> None:

@@ -1,0 +1,43 @@
+"""The thin entry points: --help answers without composing configs or importing the stack."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from cpidlm.entrypoints import answer_help
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def test_help_lists_the_config_groups_of_the_primary_config(capsys) -> None:
+    with pytest.raises(SystemExit) as stop:
+        answer_help("config", "Train a predictor.", ["data=synthetic", "--help"])
+    assert stop.value.code == 0
+    text = capsys.readouterr().out
+    assert text.startswith("Train a predictor.")
+    model = next(line for line in text.splitlines() if line.startswith("  model: "))
+    assert model.startswith("  model: lstm, ")  # the default first
+    assert "cpidlm" in model.split(", ") and "transformer" in model.split(", ")
+    assert "  experiment: (none), " in text and "--cfg job" in text
+
+
+def test_no_help_flag_returns() -> None:
+    assert answer_help("config", "doc", ["model=cpidlm", "train.epochs=1"]) is None
+
+
+@pytest.mark.parametrize("script", ["train.py", "evaluate.py", "export.py", "simulate.py"])
+def test_help_imports_neither_hydra_nor_torch(script: str) -> None:
+    done = subprocess.run(
+        [sys.executable, "-X", "importtime", script, "--help"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "Config groups" in done.stdout
+    imported = {line.split("|")[-1].strip() for line in done.stderr.splitlines() if "|" in line}
+    assert not {"torch", "hydra", "omegaconf", "pandas"} & imported
