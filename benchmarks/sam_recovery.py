@@ -24,7 +24,7 @@ from pathlib import Path
 import yaml
 
 from cpidlm.causal.recovery import GRAPH_SETS, default_sam_config, format_table, run_recovery
-from cpidlm.evaluation.tables import git_revision
+from cpidlm.reporting import git_revision
 
 
 def _parse_overrides(items: list[str]) -> dict:
@@ -43,8 +43,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--graphs", choices=[*GRAPH_SETS, "all"], default="all")
     parser.add_argument("--nruns", type=int, default=None, help="default: the config's")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a SAM setting of configs/causal/sam.yaml")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a SAM setting of configs/causal/sam.yaml",
+    )
     parser.add_argument("--out", type=Path, default=None, help="folder for tables and JSON")
     parser.add_argument("-v", "--verbose", action="store_true", help="log every SAM run")
     args = parser.parse_args(argv)

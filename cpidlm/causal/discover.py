@@ -34,7 +34,7 @@ from cpidlm.data.datamodule import PreparedData, prepare_data
 from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import FEATURES, Platoon
 from cpidlm.entrypoints import hydra_command
-from cpidlm.evaluation.tables import git_revision
+from cpidlm.reporting import git_revision
 
 log = logging.getLogger(__name__)
 

@@ -39,8 +39,7 @@ from cpidlm.drivers.categories import CATEGORIES, CategoryThresholds, categorize
 from cpidlm.drivers.clustering import agreement, kmeans, standardise
 from cpidlm.drivers.prarx import PrARXModel
 from cpidlm.entrypoints import hydra_command, set_threads
-from cpidlm.evaluation.figures import write_png
-from cpidlm.evaluation.tables import provenance, to_markdown, write_tables
+from cpidlm.reporting import provenance, to_markdown, write_png, write_tables
 
 log = logging.getLogger(__name__)
 

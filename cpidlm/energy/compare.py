@@ -45,9 +45,8 @@ from cpidlm.data.platoon import Platoon
 from cpidlm.energy.road_load import VehicleParams, profile_energy, relative_error
 from cpidlm.energy.sumo_cycle import emissions_binary, sumo_profile_energy
 from cpidlm.entrypoints import CONFIG_DIR, hydra_command, set_threads
-from cpidlm.evaluation.figures import write_png
-from cpidlm.evaluation.tables import provenance, to_markdown, write_tables
 from cpidlm.models.base import Predictor
+from cpidlm.reporting import provenance, to_markdown, write_png, write_tables
 
 log = logging.getLogger(__name__)
 

@@ -53,6 +53,7 @@ from cpidlm.evaluation.evaluate import (
     regime_grouping,
     speed_bin_grouping,
 )
+from cpidlm.evaluation.metrics import mape_floor_record
 from cpidlm.evaluation.regimes import (
     REGIMES,
     RegimeRule,
@@ -61,17 +62,7 @@ from cpidlm.evaluation.regimes import (
     select_regime,
     window_regimes,
 )
-from cpidlm.evaluation.tables import (
-    Table,
-    grouped_table,
-    horizon_table,
-    per_step_table,
-    position_table,
-    provenance_markdown,
-    provenance_record,
-    to_markdown,
-    write_tables,
-)
+from cpidlm.evaluation.tables import grouped_table, horizon_table, per_step_table, position_table
 from cpidlm.models.base import Predictor
 from cpidlm.models.hybrid import BRANCHES, branch_view
 from cpidlm.models.reference import (
@@ -81,6 +72,13 @@ from cpidlm.models.reference import (
     ConstantSpeedLeader,
     LeaderModel,
     build_leader_model,
+)
+from cpidlm.reporting import (
+    Table,
+    provenance_markdown,
+    provenance_record,
+    to_markdown,
+    write_tables,
 )
 from cpidlm.training.runs import find_run, load_run
 
@@ -394,6 +392,7 @@ def run_evaluation(cfg: DictConfig) -> dict[str, list[dict[str, dict[int, float]
         OmegaConf.to_yaml(cfg),
         data.fingerprint,
         {
+            "mape_floor": mape_floor_record(),
             "protocol": "docs/protocol.md",
             "setting": ev.setting,
             "split": ev.split,

@@ -29,31 +29,12 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 
 from cpidlm.data.windows import WindowBatch
-from cpidlm.evaluation.tables import Table
 from cpidlm.models.base import Prediction
+from cpidlm.reporting import Table, save_figure
 
 PARAMETERS: tuple[str, ...] = ("v0", "T", "a_max", "b", "s0")
 UNITS = {"v0": "m/s", "T": "s", "a_max": "m/s²", "b": "m/s²", "s0": "m", "k": "-"}
 TRUE = "true"
-
-
-def _save(fig: Figure, path: str | Path, description: str | None = None) -> Figure:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    metadata = {"Description": description} if description else None
-    fig.savefig(path, dpi=120, metadata=metadata)
-    return fig
-
-
-def write_png(fig: Figure, path: str | Path) -> Path:
-    """Lay ``fig`` out, write it as a PNG (120 dpi, folders made) and close it; returns
-    the path. For the commands that draw a figure, save it and move on."""
-    import matplotlib.pyplot as plt
-
-    fig.tight_layout()
-    _save(fig, path)
-    plt.close(fig)
-    return Path(path)
 
 
 def _horizons(columns: Sequence[str]) -> list[int]:
@@ -103,7 +84,7 @@ def rmse_horizon_figure(
     axes[1].legend(fontsize=7, ncol=2)
     if title:
         fig.suptitle(title, fontsize=10)
-    return _save(fig, path, description)
+    return save_figure(fig, path, description)
 
 
 def trajectory_frame(
@@ -177,7 +158,7 @@ def platoon_trajectory_figure(
     axes[min(1, len(vehicles) - 1), 1].legend(fontsize=7, ncol=2)
     if title:
         fig.suptitle(title, fontsize=10)
-    return _save(fig, path, description)
+    return save_figure(fig, path, description)
 
 
 def time_space_figure(
@@ -216,7 +197,7 @@ def time_space_figure(
     ax.set_ylabel("position (m)")
     ax.set_title(title or f"recorded (solid) and {source} (dashed)", fontsize=10)
     fig.colorbar(ax.collections[0], ax=ax, label="speed (m/s)")
-    return _save(fig, path, description)
+    return save_figure(fig, path, description)
 
 
 def speed_bin_figure(
@@ -258,7 +239,7 @@ def speed_bin_figure(
     axes[1].legend(fontsize=7, ncol=2)
     if title:
         fig.suptitle(title, fontsize=10)
-    return _save(fig, path, description)
+    return save_figure(fig, path, description)
 
 
 def _present(df: pd.DataFrame, names: Sequence[str]) -> list[str]:
@@ -303,7 +284,7 @@ def parameter_distribution_figure(
         ax.set_xticks([])
         ax.grid(alpha=0.3, axis="y")
     fig.suptitle(title or f"learned parameters over {len(summary)} drivers (mean per driver)")
-    return _save(fig, path, description), summary
+    return save_figure(fig, path, description), summary
 
 
 def driver_parameters_figure(
@@ -336,4 +317,4 @@ def driver_parameters_figure(
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("t (s)")
     fig.suptitle(title or f"driver {driver} (platoon {platoon}): learned parameters over time")
-    return _save(fig, path, description), rows
+    return save_figure(fig, path, description), rows

@@ -26,6 +26,12 @@ MAPE_FLOOR = {"speed": 1.0, "gap": 1.0}  # m/s, m
 QUANTITIES = ("speed", "gap")
 
 
+def mape_floor_record() -> dict[str, float]:
+    """The MAPE floor as a provenance entry (``extra["mape_floor"]`` of
+    :func:`cpidlm.reporting.provenance_record`), for tables with MAPE columns."""
+    return {"speed_m_per_s": MAPE_FLOOR["speed"], "gap_m": MAPE_FLOOR["gap"]}
+
+
 class ErrorAccumulator:
     """Running sums of squared and relative errors per platoon position and future step.
 

@@ -35,7 +35,6 @@ from omegaconf import DictConfig, OmegaConf
 from cpidlm.data.datamodule import PreparedData
 from cpidlm.data.errors import DataError
 from cpidlm.evaluation.command import data_for_eval
-from cpidlm.evaluation.tables import provenance_markdown, provenance_record, to_markdown
 from cpidlm.export import formats, sumo
 from cpidlm.export.parameters import (
     constant_parameter_sequences,
@@ -45,6 +44,7 @@ from cpidlm.export.parameters import (
     parameter_sequences,
 )
 from cpidlm.physics.idm import PARAM_NAMES
+from cpidlm.reporting import provenance_markdown, provenance_record, to_markdown
 from cpidlm.training.runs import find_run, load_run
 
 log = logging.getLogger("cpidlm")

@@ -26,11 +26,12 @@ from omegaconf import DictConfig, OmegaConf
 
 from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
-from cpidlm.evaluation.tables import provenance_markdown, provenance_record, write_tables
+from cpidlm.evaluation.metrics import mape_floor_record
 from cpidlm.export import formats
 from cpidlm.export.command import load_dataset
 from cpidlm.models.base import Predictor
 from cpidlm.models.reference import ConstantAcceleration, ConstantSpeed
+from cpidlm.reporting import provenance_markdown, provenance_record, write_tables
 from cpidlm.simulation.closed_loop import ClosedLoopResult, error_table, simulate_closed_loop
 from cpidlm.simulation.figures import closed_loop_figure, trajectory_table
 from cpidlm.simulation.predictors import ConstantIDM
@@ -142,6 +143,7 @@ def run_simulation(cfg: DictConfig) -> dict[str, Any]:
         OmegaConf.to_yaml(cfg),
         data.fingerprint,
         {
+            "mape_floor": mape_floor_record(),
             "runs": {k: str(v) for k, v in run_dirs.items()},
             "exported": {k: str(v) for k, v in exported.items()},
             "platoon": platoon.platoon_id,

@@ -31,8 +31,8 @@ from cpidlm.data.errors import DataError
 from cpidlm.data.splits import save_split
 from cpidlm.data.windows import Normalizer
 from cpidlm.entrypoints import set_threads
-from cpidlm.evaluation.tables import git_revision
 from cpidlm.models.base import Predictor
+from cpidlm.reporting import git_revision
 from cpidlm.training.distributed import DistContext, init_distributed, shutdown_distributed
 from cpidlm.training.runs import build_model, find_run, hydra_run_dir, resumed_config
 from cpidlm.training.trainer import BEST, TrainConfig, fit, save_checkpoint

@@ -1,24 +1,19 @@
 """Tables: mean and std over runs, Markdown cells, CSV columns, provenance."""
 
-import json
-
 import numpy as np
-import pandas as pd
 import pytest
 import torch
 
 from cpidlm.evaluation.metrics import ErrorAccumulator
 from cpidlm.evaluation.tables import (
-    Table,
     aggregate,
     grouped_table,
     horizon_table,
     per_step_table,
     position_table,
-    provenance_markdown,
-    provenance_record,
+)
+from cpidlm.reporting import (
     to_markdown,
-    write_tables,
 )
 
 
@@ -69,28 +64,3 @@ def test_position_step_and_grouped_tables():
     md = to_markdown(grouped)
     assert md.splitlines()[0] == "| regime | model | n | h=3 |"
     assert "| oscillation | m | 8 | 5.000 |" in md
-
-
-def test_write_tables_carries_provenance(tmp_path):
-    record = provenance_record("eval:\n  setting: pair\n", "abc123", {"setting": "pair"})
-    assert {"command", "git_revision", "data_fingerprint", "config"} <= set(record)
-    assert record["git_revision"] != "unknown"  # the package lives in a git checkout
-    tables = {
-        "speed_rmse": horizon_table({"m": [_acc(1.0), _acc(2.0)]}, "speed_rmse", [1]),
-        "plain": pd.DataFrame({"x": [1.0]}, index=["r"]),
-        "curve": Table(mean=pd.DataFrame({"x": [1.0]}), markdown=False),
-    }
-    md = write_tables(tmp_path, "T", tables, provenance_markdown(record), record)
-    text = md.read_text()
-    for needle in (
-        "- command: `",
-        "- git revision: `",
-        "- data fingerprint: `abc123`",
-        "setting: pair",
-    ):
-        assert needle in text, needle
-    assert "CSV only: `curve.csv`" in text and "## plain" in text
-    saved = json.loads((tmp_path / "provenance.json").read_text())
-    assert saved["data_fingerprint"] == "abc123" and "setting: pair" in saved["config"]
-    csv = pd.read_csv(tmp_path / "speed_rmse.csv", index_col=0)
-    assert list(csv.columns) == ["h=1", "h=1 std"] and csv.loc["m", "h=1"] == pytest.approx(1.5)
