@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import torch
+from tqdm import tqdm
 
 from cpidlm.data.ngsim import write_ngsim_csv
 from cpidlm.physics.idm import PARAM_NAMES, idm_acceleration
@@ -78,7 +79,9 @@ def simulate(
     record_from = int(round(warmup / DT))
     parts = []
     lane_idx, veh_idx = np.meshgrid(np.arange(lanes), np.arange(vehicles_per_lane), indexing="ij")
-    for step in range(n_steps):
+    steps = tqdm(range(n_steps), desc="simulating lanes", unit="step", unit_scale=True,
+                 mininterval=1.0, disable=None)  # fmt: skip
+    for step in steps:
         gap = x[:, :-1] - x[:, 1:] - length_t[:, :-1]
         acc = torch.empty(shape, dtype=torch.float64)
         acc[:, 0] = lead_a[:, step]
@@ -163,8 +166,10 @@ def main(argv: list[str] | None = None) -> Path:
         raise SystemExit(
             f"only {len(rows)} rows within {MAX_SECTION} m: raise --vehicles-per-lane or --lanes"
         )
+    print(f"simulated {len(rows)} rows in {time.perf_counter() - start:.0f} s", flush=True)
     section = float(np.sort(rows["y"].to_numpy())[args.rows - 1])
     raw = to_raw(rows, section, args.seed)
+    print(f"writing {len(raw)} rows to {args.out} (NGSIM layout, feet)", flush=True)
     write_ngsim_csv(raw, args.out)
     n_veh = raw["vehicle_id"].nunique()
     print(

@@ -39,6 +39,7 @@ export:
       # actionStepLength of equal mean delay (round(2/alpha - 1) steps, alpha = 1 - exp(-dt/tau))
       # plus <param key="cpidlm.tau_response">; param = the param only (cpidlm/export/sumo.py)
       response: action_step
+      verbose: false         # true: TraCI's connection retries and SUMO's stdout on the terminal
     load_check: true         # let SUMO load drivers.rou.xml and report warnings (needs SUMO)
     check:
       enabled: false         # drive recorded platoons in SUMO with the vTypes, compare with our rollout

@@ -114,11 +114,14 @@ def causal_matrix_for(
         log.info("causal graph of %s: cache hit %s", data.name, entry)
         return graph
     log.info(
-        "SAM on %s: %d follower steps of %d training platoons, %d runs",
+        "SAM causal discovery on %s: %d follower steps of %d training platoons, %d runs of "
+        "%d steps (one line per run; computed once, then cached in %s)",
         data.name,
         len(samples),
         len(train),
         cfg.nruns,
+        cfg.train_steps,
+        entry if entry is not None else "no cache",
     )
     result = fit_sam(samples, FEATURES, cfg, where=where)
     graph = CausalGraph(

@@ -55,8 +55,11 @@ def closed_loop_errors(
     predictors = {
         c: PrARXPredictor.from_model(PrARXModel.from_arx(m), dt=dt) for c, m in benchmarks.items()
     }
+    from tqdm import tqdm
+
     rows = []
-    for r in records:
+    bar = tqdm(records, desc="closed-loop benchmarks", unit="driver", disable=None, leave=False)
+    for r in bar:
         pair = r.platoon.pair(r.follower) if r.platoon.n_vehicles > 2 else r.platoon
         row = {"driver": r.driver}
         for c, pred in predictors.items():
@@ -71,7 +74,8 @@ def idm_parameters(platoons, cfg: dict[str, Any]) -> dict[str, np.ndarray]:
     from cpidlm.physics.calibration import calibrate_per_driver, prepare_calibration_data
 
     data = prepare_calibration_data(platoons, mode="pairs", source="drivers")
-    results = calibrate_per_driver(data, **cfg)
+    log.info("calibrating an IDM per driver (%d pair windows)", data.n_units)
+    results = calibrate_per_driver(data, progress=True, **cfg)
     return {d: r.vector() for d, r in results.items()}
 
 
@@ -134,6 +138,7 @@ def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         for p in ps
         for i in range(1, p.n_vehicles)
     }
+    log.info("categorizing %d drivers", len(split_of))
     cats, events = categorize_drivers(all_platoons, th, drivers=list(split_of))
     cats.insert(0, "split", [split_of[d] for d in cats.index])
     category = cats["category"].to_dict()
@@ -141,6 +146,8 @@ def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     counts = counts.reindex([c for c in CATEGORIES if c in counts.index] + ["all"])
 
     records = driver_records(data.splits, a.inputs)
+    log.info("choosing the ARX orders on the validation drivers, then fitting %d drivers",
+             len(records))  # fmt: skip
     by_split = {s: [r for r in records if r.split == s] for s in data.splits}
     structure, grid = select_order(
         by_split["val"],
@@ -167,6 +174,7 @@ def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         if split == "test":
             own_table = table
     if cfg.closed_loop.enabled:
+        log.info("driving every test follower with each category benchmark (closed loop)")
         cl = closed_loop_errors(
             by_split["test"], bench, int(cfg.closed_loop.warmup), all_platoons[0].dt
         )

@@ -146,6 +146,9 @@ class SumoSettings:
         response: how a driver's response time tau becomes SUMO: ``"action_step"``
             (``actionStepLength`` of equal mean delay, :func:`action_step_length`, plus
             the exact param) or ``"param"`` (the param only).
+        verbose: show TraCI's connection messages ("Retrying in 1 seconds" while SUMO
+            starts) and SUMO's standard output; hidden by default (SUMO's warnings are in
+            its log file, which is read and reported either way).
     """
 
     step_length: float = 0.1
@@ -158,6 +161,7 @@ class SumoSettings:
     seed: int = 0
     ballistic: bool = True
     response: str = "action_step"
+    verbose: bool = False
 
     def __post_init__(self) -> None:
         if self.response not in RESPONSE_MAPPINGS:
@@ -642,7 +646,10 @@ def simulate_in_sumo(
     label = f"cpidlm-{os.getpid()}-{next(_labels)}"
     cmd = _sumo_command(net, [Path(route_file), scenario_file], log, settings, end)
     try:
-        traci.start(cmd, label=label)
+        # TraCI prints "Retrying in 1 seconds" while SUMO starts: noise unless asked for
+        quiet = contextlib.nullcontext() if settings.verbose else contextlib.redirect_stdout(None)
+        with quiet:
+            traci.start(cmd, label=label, stdout=None if settings.verbose else subprocess.DEVNULL)
     except Exception as err:  # SUMO refused the input: its log says why
         text = log.read_text() if log.exists() else ""
         raise DataError(route_file, f"SUMO did not start: {_warnings(text) or err}") from err

@@ -441,7 +441,15 @@ def calibrated_parameters(data: PreparedData, cfg: dict[str, Any], run_dir: Path
         doc = json.loads(cache.read_text())
     else:
         cal_data = prepare_calibration_data(data.splits["train"], **cfg.get("data", {}))
-        result = calibrate_idm(cal_data, **cfg.get("optimiser", {}))
+        log.info(
+            "calibrating the IDM on the training split (%d windows; cached in %s)",
+            cal_data.n_units,
+            cache if cache is not None else "no cache",
+        )
+        result = calibrate_idm(cal_data, **cfg.get("optimiser", {}), progress=True)
+        log.info(
+            "IDM calibration: %d simulations in %.1f s", result.n_evaluations, result.elapsed_s
+        )
         doc = result.to_dict()
         if cache is not None:
             cache.write_text(json.dumps(doc, indent=1))

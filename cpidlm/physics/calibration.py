@@ -319,6 +319,23 @@ class CalibrationResult:
         return asdict(self)
 
 
+def _evaluation_bar(direct_maxfun: int, enabled: bool):
+    """A tqdm bar over objective evaluations (DIRECT's budget as the first total), shown on
+    a terminal only; None when disabled."""
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(
+        total=direct_maxfun,
+        desc="IDM calibration (DIRECT)",
+        unit="eval",
+        disable=None,
+        leave=False,
+        mininterval=1.0,
+    )
+
+
 def calibrate_idm(
     data: CalibrationData,
     objective: Objective = "speed",
@@ -329,6 +346,7 @@ def calibrate_idm(
     direct_maxfun: int = 1500,
     slsqp_maxiter: int = 200,
     driver: str | None = None,
+    progress: bool = False,
 ) -> CalibrationResult:
     """Fit one IDM parameter set to every trajectory of ``data``: DIRECT, then SLSQP.
 
@@ -342,6 +360,8 @@ def calibrate_idm(
         direct_maxfun: evaluation budget of the DIRECT stage.
         slsqp_maxiter: iteration cap of the SLSQP refinement.
         driver: id recorded in the result (per-driver calibration).
+        progress: a tqdm bar over the objective evaluations (on a terminal), for the
+            calibrations that take minutes (one global IDM on a whole training split).
 
     Returns:
         :class:`CalibrationResult`.
@@ -360,6 +380,7 @@ def calibrate_idm(
     base = np.array([fixed.get(n, np.nan) for n in PARAM_NAMES], dtype=np.float64)
     n_evals = 0
     start = time.perf_counter()
+    bar = _evaluation_bar(direct_maxfun, progress)
 
     def to_params(u: np.ndarray) -> np.ndarray:
         p = base.copy()
@@ -370,6 +391,8 @@ def calibrate_idm(
         nonlocal n_evals
         n_evals += 1
         value = _smooth_objective(simulation_errors(to_params(u), data, delta, safety), objective)
+        if bar is not None:
+            bar.update(1)
         return value if np.isfinite(value) else 1e12
 
     n_free = int(free.sum())
@@ -377,6 +400,8 @@ def calibrate_idm(
         loss, [(0.0, 1.0)] * n_free, maxfun=direct_maxfun, locally_biased=True, eps=1e-4
     )
     u_direct = np.asarray(direct.x)
+    if bar is not None:
+        bar.set_description("IDM calibration (SLSQP)")
     refined = optimize.minimize(
         loss,
         u_direct,
@@ -384,6 +409,8 @@ def calibrate_idm(
         bounds=[(0.0, 1.0)] * n_free,
         options={"maxiter": slsqp_maxiter, "ftol": 1e-14},
     )
+    if bar is not None:
+        bar.close()
     u_best = refined.x if refined.fun <= direct.fun else u_direct
     best = to_params(u_best)
     errors = simulation_errors(best, data, delta, safety)
@@ -409,7 +436,7 @@ def calibrate_idm(
 
 
 def calibrate_per_driver(
-    data: CalibrationData, min_samples: int = 50, **kwargs: Any
+    data: CalibrationData, min_samples: int = 50, progress: bool = False, **kwargs: Any
 ) -> dict[str, CalibrationResult]:
     """One parameter set per follower id, fitted on all of that driver's pair units.
 
@@ -418,6 +445,7 @@ def calibrate_per_driver(
     Args:
         data: ``pairs``-mode :class:`CalibrationData`.
         min_samples: drivers with fewer valid samples are skipped (too little to fit).
+        progress: a tqdm bar over the drivers (on a terminal).
         **kwargs: passed to :func:`calibrate_idm` (objective, bounds, budgets, ...).
 
     Returns:
@@ -428,8 +456,12 @@ def calibrate_per_driver(
     rows_by_driver: dict[str, list[int]] = {}
     for row, ids in enumerate(data.follower_ids):
         rows_by_driver.setdefault(ids[0], []).append(row)
+    from tqdm import tqdm
+
     results = {}
-    for driver, rows in rows_by_driver.items():
+    drivers = tqdm(rows_by_driver.items(), total=len(rows_by_driver), desc="IDM per driver",
+                   unit="driver", disable=None if progress else True, leave=False)  # fmt: skip
+    for driver, rows in drivers:
         sub = data.select(rows, note=f"driver {driver}")
         if sub.n_samples < min_samples:
             continue
@@ -529,6 +561,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {err}")
         return 2
     kwargs = {"objective": args.objective, "direct_maxfun": args.direct_maxfun}
+    if not args.per_driver:
+        kwargs["progress"] = True
     if args.per_driver:
         results: Any = calibrate_per_driver(data, **kwargs)
         summary = f"{len(results)} drivers calibrated"
