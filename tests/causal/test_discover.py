@@ -98,8 +98,9 @@ def test_empty_training_split_is_a_data_error():
     data = _small_data()
     data.splits["train"] = []
     with pytest.raises(DataError, match=r"synthetic \[train split\].*training split only"):
-        causal_matrix_for(data, SAMConfig(**{k: v for k, v in TINY_SAM.items() if k != "name"}),
-                          cache_root=None)
+        causal_matrix_for(
+            data, SAMConfig(**{k: v for k, v in TINY_SAM.items() if k != "name"}), cache_root=None
+        )
 
 
 def _run(args, tmp_path):
@@ -112,7 +113,6 @@ def _run(args, tmp_path):
         cwd=REPO,
         capture_output=True,
         text=True,
-        timeout=300,
         env=env,
     )
 

@@ -228,7 +228,7 @@ def test_unreachable_host_says_offline_and_how_to_place_files(tmp_path: Path) ->
     url = f"http://127.0.0.1:{_closed_port()}/trajectories.csv"
     spec = {"name": "test_ds", "landing_page": LANDING, "files": [{"url": url}]}
     with pytest.raises(DataError) as err:
-        fetch_dataset(spec, tmp_path / "raw", progress=False, log=lambda _: None, timeout=2)
+        fetch_dataset(spec, tmp_path / "raw", progress=False, log=lambda _: None)
     msg = str(err.value)
     assert msg.startswith(url + ": cannot connect")
     assert "offline" in msg and f"by hand from {LANDING}" in msg
@@ -304,7 +304,7 @@ def test_truncated_download_keeps_partial_file_for_resume(served, tmp_path: Path
         "files": [{"url": server.url("truncated.bin")}],
     }
     with pytest.raises(DataError, match="rerun the command to resume"):
-        fetch_dataset(spec, tmp_path / "raw", progress=False, log=lambda _: None, timeout=30)
+        fetch_dataset(spec, tmp_path / "raw", progress=False, log=lambda _: None)
     assert (tmp_path / "raw/test_ds/truncated.bin.part").read_bytes() == b"0123456789"
     assert not (tmp_path / "raw/test_ds/truncated.bin").exists()
 

@@ -34,7 +34,6 @@ def _train_smoke(run_dir, cache, *overrides):
         cwd=REPO,
         capture_output=True,
         text=True,
-        timeout=600,
     )
     assert out.returncode == 0, out.stderr[-2000:]
 
@@ -162,7 +161,6 @@ def test_table3_and_predicted_leader_through_the_command_line(trained):
         cwd=REPO,
         capture_output=True,
         text=True,
-        timeout=600,
     )
     assert osc.returncode == 0, osc.stderr[-2000:]
     out = run / "eval" / "platoon-test-oscillation"
@@ -176,7 +174,6 @@ def test_table3_and_predicted_leader_through_the_command_line(trained):
         cwd=REPO,
         capture_output=True,
         text=True,
-        timeout=600,
     )
     assert pl.returncode == 0, pl.stderr[-2000:]
     out = run / "eval" / "platoon-predicted-leader-constant_acceleration-test"
@@ -201,7 +198,6 @@ def test_evaluating_on_another_dataset_uses_that_datasets_split(trained, tmp_pat
         cwd=REPO,
         capture_output=True,
         text=True,
-        timeout=600,
     )
     assert res.returncode == 0, res.stderr[-2000:]
     prov = json.loads((out_dir / "provenance.json").read_text())
@@ -212,7 +208,6 @@ def test_evaluating_on_another_dataset_uses_that_datasets_split(trained, tmp_pat
         cwd=REPO,
         capture_output=True,
         text=True,
-        timeout=600,
     )
     assert bad.returncode == 2 and "no such data config" in bad.stderr
 

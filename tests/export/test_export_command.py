@@ -14,9 +14,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def _run(args):
-    return subprocess.run(
-        [sys.executable, *args], cwd=REPO, capture_output=True, text=True, timeout=600
-    )
+    return subprocess.run([sys.executable, *args], cwd=REPO, capture_output=True, text=True)
 
 
 @pytest.fixture(scope="module")

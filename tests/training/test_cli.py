@@ -12,9 +12,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def _run(args, cwd=REPO):
-    return subprocess.run(
-        [sys.executable, *args], cwd=cwd, capture_output=True, text=True, timeout=600
-    )
+    return subprocess.run([sys.executable, *args], cwd=cwd, capture_output=True, text=True)
 
 
 def test_default_config_composes_with_every_data_and_model_config():

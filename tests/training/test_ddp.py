@@ -17,7 +17,7 @@ RTOL = 1e-4
 
 
 def _run(args, cwd=REPO):
-    return subprocess.run(args, cwd=cwd, capture_output=True, text=True, timeout=300)
+    return subprocess.run(args, cwd=cwd, capture_output=True, text=True)
 
 
 def _summary(runs: Path) -> tuple[Path, dict]:

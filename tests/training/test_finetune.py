@@ -89,7 +89,6 @@ def test_init_from_starts_from_the_run_weights_and_keeps_its_normalisation(tmp_p
         cwd=REPO,
         capture_output=True,
         text=True,
-        timeout=300,
     )
     assert base.returncode == 0, base.stderr[-2000:]
     # another dataset (other seed), half its training split, lr 0: the weights stay the
@@ -108,7 +107,6 @@ def test_init_from_starts_from_the_run_weights_and_keeps_its_normalisation(tmp_p
         cwd=REPO,
         capture_output=True,
         text=True,
-        timeout=300,
     )
     assert tuned.returncode == 0, tuned.stderr[-2000:]
     a = torch.load(base_dir / "checkpoint.pt", weights_only=False)

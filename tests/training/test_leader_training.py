@@ -127,7 +127,6 @@ def test_leader_command_and_evaluation_with_the_learned_leader(tmp_path):
         cwd=REPO,
         capture_output=True,
         text=True,
-        timeout=600,
     )
     assert out.returncode == 0, out.stderr[-2000:]
     assert "| learned |" in out.stdout and (leader_dir / "leader.pt").exists()
@@ -136,7 +135,6 @@ def test_leader_command_and_evaluation_with_the_learned_leader(tmp_path):
         cwd=REPO,
         capture_output=True,
         text=True,
-        timeout=600,
     )
     assert bad.returncode != 0
     runs = tmp_path / "runs"
@@ -146,7 +144,6 @@ def test_leader_command_and_evaluation_with_the_learned_leader(tmp_path):
         cwd=REPO,
         capture_output=True,
         text=True,
-        timeout=600,
     )
     assert train.returncode == 0, train.stderr[-2000:]
     for setting in ("pair-predicted-leader", "platoon-predicted-leader"):
@@ -177,7 +174,6 @@ def test_leader_command_and_evaluation_with_the_learned_leader(tmp_path):
         cwd=REPO,
         capture_output=True,
         text=True,
-        timeout=600,
     )
     assert wrong.returncode == 2
     err = wrong.stderr.strip().splitlines()

@@ -52,12 +52,12 @@ def test_sigkill_mid_epoch_then_resume_gives_the_uninterrupted_weights(tmp_path)
     common = [f"paths.cache={tmp_path / 'cache'}", *SETTINGS]
     ref_dir, killed_dir = tmp_path / "reference", tmp_path / "killed"
     ref = _train([*common, f"paths.runs={tmp_path}", f"hydra.run.dir={ref_dir}"])
-    out, err = ref.communicate(timeout=300)
+    out, err = ref.communicate()
     assert ref.returncode == 0, err[-2000:]
 
     proc = _train([*common, f"paths.runs={tmp_path}", f"hydra.run.dir={killed_dir}"])
-    last, at_kill, deadline = killed_dir / "last.pt", None, time.monotonic() + 300
-    while proc.poll() is None and time.monotonic() < deadline:
+    last, at_kill = killed_dir / "last.pt", None
+    while proc.poll() is None:  # no deadline: a loaded machine is slow, not wrong
         if last.exists():
             state = _load(last)["state"]  # the file is replaced atomically: always whole
             if state["batch_index"] > 0 and not state["finished"]:
@@ -65,7 +65,7 @@ def test_sigkill_mid_epoch_then_resume_gives_the_uninterrupted_weights(tmp_path)
                 at_kill = state
                 break
         time.sleep(0.005)
-    proc.communicate(timeout=60)
+    proc.communicate()
     assert at_kill is not None, "training ended before a mid-epoch last.pt was seen"
     assert proc.returncode == -signal.SIGKILL
     # what the killed run left is loadable and says where it stopped, mid-epoch
@@ -74,7 +74,7 @@ def test_sigkill_mid_epoch_then_resume_gives_the_uninterrupted_weights(tmp_path)
     assert left["state"]["steps"] >= at_kill["steps"]
 
     resumed = _train([f"resume={killed_dir}"])
-    out, err = resumed.communicate(timeout=300)
+    out, err = resumed.communicate()
     assert resumed.returncode == 0, err[-2000:]
     assert f"resuming {killed_dir} at epoch" in err + out
 

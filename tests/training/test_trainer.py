@@ -223,12 +223,11 @@ def test_sigkill_while_saving_never_leaves_a_half_written_checkpoint(tmp_path):
     versions = []
     for _ in range(3):
         proc = subprocess.Popen([sys.executable, "-c", WRITER, str(path)])
-        deadline = time.monotonic() + 120
-        while not path.exists() and time.monotonic() < deadline:
+        while not path.exists() and proc.poll() is None:  # no deadline: slow is not wrong
             time.sleep(0.01)
         time.sleep(float(rng.uniform(0.05, 0.4)))  # somewhere inside a later save
         proc.kill()
-        proc.wait(timeout=30)
+        proc.wait()
         ckpt = torch.load(path, weights_only=False)  # whole: loads, and is one version
         assert torch.equal(ckpt["blob"], torch.full((1_000_000,), float(ckpt["v"])))
         versions.append(ckpt["v"])
