@@ -9,8 +9,9 @@ from typing import Any
 from omegaconf import DictConfig
 
 from cpidlm.entrypoints import set_threads, user_errors
-from cpidlm.evaluation.command import run_evaluation
-from cpidlm.training.session import train_session
+
+# The training and evaluation packages (torch, pandas, matplotlib, ...) are imported when a
+# command runs, not when the entry point starts, so that `--help` answers at once.
 
 log = logging.getLogger("cpidlm")
 
@@ -19,6 +20,7 @@ log = logging.getLogger("cpidlm")
 def train_main(cfg: DictConfig) -> float | None:
     """``python train.py``: see :mod:`cpidlm.training.session` (resume, fine-tuning, torchrun)."""
     from cpidlm.config_checks import check_train_command
+    from cpidlm.training.session import train_session
 
     check_train_command(cfg)
     try:
@@ -34,6 +36,7 @@ def train_main(cfg: DictConfig) -> float | None:
 def evaluate_main(cfg: DictConfig) -> dict[str, Any]:
     """``python evaluate.py``: see :mod:`cpidlm.evaluation.command`."""
     from cpidlm.config_checks import check_eval_command
+    from cpidlm.evaluation.command import run_evaluation
 
     check_eval_command(cfg)
     set_threads(cfg)

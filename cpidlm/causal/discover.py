@@ -34,7 +34,7 @@ from cpidlm.data.datamodule import PreparedData, prepare_data
 from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import FEATURES, Platoon
 from cpidlm.entrypoints import hydra_command
-from cpidlm.evaluation.tables import git_revision
+from cpidlm.reporting import git_revision
 
 log = logging.getLogger(__name__)
 
@@ -55,7 +55,7 @@ def training_samples(platoons: Sequence[Platoon], where: str = "training split")
         raise DataError(
             where,
             "no follower samples: SAM's causal matrix is learned on the training split only "
-            "(PROTOCOL.md), and it is empty or has no leader-follower pair",
+            "(docs/protocol.md), and it is empty or has no leader-follower pair",
         )
     return np.concatenate(parts, axis=0)
 
@@ -114,11 +114,14 @@ def causal_matrix_for(
         log.info("causal graph of %s: cache hit %s", data.name, entry)
         return graph
     log.info(
-        "SAM on %s: %d follower steps of %d training platoons, %d runs",
+        "SAM causal discovery on %s: %d follower steps of %d training platoons, %d runs of "
+        "%d steps (one line per run; computed once, then cached in %s)",
         data.name,
         len(samples),
         len(train),
         cfg.nruns,
+        cfg.train_steps,
+        entry if entry is not None else "no cache",
     )
     result = fit_sam(samples, FEATURES, cfg, where=where)
     graph = CausalGraph(

@@ -1,4 +1,4 @@
-"""Driver analytics command (papers 003 and 004):
+"""Driver analytics command (Mihaly and Gaspar 2016; Wilhelem et al. 2017):
 
     python -m cpidlm.drivers.analyze                                   # NGSIM I-80 pairs
     python -m cpidlm.drivers.analyze categories=paper arx.benchmark=pooled
@@ -39,8 +39,7 @@ from cpidlm.drivers.categories import CATEGORIES, CategoryThresholds, categorize
 from cpidlm.drivers.clustering import agreement, kmeans, standardise
 from cpidlm.drivers.prarx import PrARXModel
 from cpidlm.entrypoints import hydra_command, set_threads
-from cpidlm.evaluation.figures import write_png
-from cpidlm.evaluation.tables import provenance, to_markdown, write_tables
+from cpidlm.reporting import provenance, to_markdown, write_png, write_tables
 
 log = logging.getLogger(__name__)
 
@@ -56,8 +55,11 @@ def closed_loop_errors(
     predictors = {
         c: PrARXPredictor.from_model(PrARXModel.from_arx(m), dt=dt) for c, m in benchmarks.items()
     }
+    from tqdm import tqdm
+
     rows = []
-    for r in records:
+    bar = tqdm(records, desc="closed-loop benchmarks", unit="driver", disable=None, leave=False)
+    for r in bar:
         pair = r.platoon.pair(r.follower) if r.platoon.n_vehicles > 2 else r.platoon
         row = {"driver": r.driver}
         for c, pred in predictors.items():
@@ -72,7 +74,8 @@ def idm_parameters(platoons, cfg: dict[str, Any]) -> dict[str, np.ndarray]:
     from cpidlm.physics.calibration import calibrate_per_driver, prepare_calibration_data
 
     data = prepare_calibration_data(platoons, mode="pairs", source="drivers")
-    results = calibrate_per_driver(data, **cfg)
+    log.info("calibrating an IDM per driver (%d pair windows)", data.n_units)
+    results = calibrate_per_driver(data, progress=True, **cfg)
     return {d: r.vector() for d, r in results.items()}
 
 
@@ -135,6 +138,7 @@ def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         for p in ps
         for i in range(1, p.n_vehicles)
     }
+    log.info("categorizing %d drivers", len(split_of))
     cats, events = categorize_drivers(all_platoons, th, drivers=list(split_of))
     cats.insert(0, "split", [split_of[d] for d in cats.index])
     category = cats["category"].to_dict()
@@ -142,6 +146,8 @@ def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     counts = counts.reindex([c for c in CATEGORIES if c in counts.index] + ["all"])
 
     records = driver_records(data.splits, a.inputs)
+    log.info("choosing the ARX orders on the validation drivers, then fitting %d drivers",
+             len(records))  # fmt: skip
     by_split = {s: [r for r in records if r.split == s] for s in data.splits}
     structure, grid = select_order(
         by_split["val"],
@@ -168,6 +174,7 @@ def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         if split == "test":
             own_table = table
     if cfg.closed_loop.enabled:
+        log.info("driving every test follower with each category benchmark (closed loop)")
         cl = closed_loop_errors(
             by_split["test"], bench, int(cfg.closed_loop.warmup), all_platoons[0].dt
         )

@@ -1,4 +1,4 @@
-"""The metrics of PROTOCOL.md, in one place.
+"""The metrics of the evaluation protocol (docs/protocol.md), in one place.
 
 Errors: ``e_v = v_pred - v_true`` (m/s) and ``e_s = gap_pred - gap_true`` (m, net gap to
 the vehicle ahead). For horizon h:
@@ -24,6 +24,12 @@ import torch
 HORIZONS: tuple[int, ...] = (1, 5, 10, 15, 20, 25, 30, 50)
 MAPE_FLOOR = {"speed": 1.0, "gap": 1.0}  # m/s, m
 QUANTITIES = ("speed", "gap")
+
+
+def mape_floor_record() -> dict[str, float]:
+    """The MAPE floor as a provenance entry (``extra["mape_floor"]`` of
+    :func:`cpidlm.reporting.provenance_record`), for tables with MAPE columns."""
+    return {"speed_m_per_s": MAPE_FLOOR["speed"], "gap_m": MAPE_FLOOR["gap"]}
 
 
 class ErrorAccumulator:

@@ -1,5 +1,5 @@
 """What ``python simulate.py`` does (``configs/simulate.yaml``): closed-loop platoon
-simulation over a whole recording (paper 002, section 5.2.2, Fig. 10).
+simulation over a whole recording (CPIDLM paper, section 5.2.2, Fig. 10).
 
 1. Models: ``runs`` (``{label: run folder}``, any trained run, e.g. CPIDLM, the calibrated
    IDM, LSTM) and ``exported`` (``{label: parameter file}`` of ``python export.py``: each
@@ -26,11 +26,12 @@ from omegaconf import DictConfig, OmegaConf
 
 from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
-from cpidlm.evaluation.tables import provenance_markdown, provenance_record, write_tables
+from cpidlm.evaluation.metrics import mape_floor_record
 from cpidlm.export import formats
 from cpidlm.export.command import load_dataset
 from cpidlm.models.base import Predictor
 from cpidlm.models.reference import ConstantAcceleration, ConstantSpeed
+from cpidlm.reporting import provenance_markdown, provenance_record, write_tables
 from cpidlm.simulation.closed_loop import ClosedLoopResult, error_table, simulate_closed_loop
 from cpidlm.simulation.figures import closed_loop_figure, trajectory_table
 from cpidlm.simulation.predictors import ConstantIDM
@@ -101,7 +102,7 @@ def run_simulation(cfg: DictConfig) -> dict[str, Any]:
             formats.driver_parameters(table), platoon, delta=delta, name=str(label)
         )
     references: dict[str, Predictor] = {}
-    if cfg.reference_rows:  # PROTOCOL.md: every table carries them (not drawn)
+    if cfg.reference_rows:  # docs/protocol.md: every table carries them (not drawn)
         references = {
             "constant_speed": ConstantSpeed(dt=platoon.dt),
             "constant_acceleration": ConstantAcceleration(dt=platoon.dt),
@@ -142,6 +143,7 @@ def run_simulation(cfg: DictConfig) -> dict[str, Any]:
         OmegaConf.to_yaml(cfg),
         data.fingerprint,
         {
+            "mape_floor": mape_floor_record(),
             "runs": {k: str(v) for k, v in run_dirs.items()},
             "exported": {k: str(v) for k, v in exported.items()},
             "platoon": platoon.platoon_id,
