@@ -166,7 +166,7 @@ class PrARXPredictor(Predictor):
         return model
 
     def setup(self, data: PreparedData, run_dir: Path) -> None:
-        """Identify on the training split only (PROTOCOL.md) and write the parameters."""
+        """Identify on the training split only (docs/protocol.md) and write the parameters."""
         if not data.splits["train"]:
             raise DataError(data.name, "PrARX is identified on the training split, which is empty")
         model = self.identify(data.splits["train"])

@@ -1,4 +1,4 @@
-"""Reference predictors of PROTOCOL.md that need no training, and the leader models.
+"""Reference predictors of docs/protocol.md that need no training, and the leader models.
 
 - :class:`ConstantSpeed`, :class:`ConstantAcceleration`: the reference rows of every table
   (followers keep their speed, or their last measured acceleration).
@@ -88,7 +88,7 @@ def hold_acceleration(
 class LeaderModel(ABC):
     """Predicts the platoon leader's future from its own history: ``X_n(t:t+F) =
     f_1(X_n(t-P:t))`` (paper eq. 1), the boundary of the ``platoon-predicted-leader`` and
-    ``pair-predicted-leader`` settings (PROTOCOL.md).
+    ``pair-predicted-leader`` settings (docs/protocol.md).
 
     :meth:`__call__` hands :meth:`predict` a copy of the batch whose future steps are NaN
     (:meth:`~cpidlm.data.windows.WindowBatch.history_only`), so a leader model cannot read

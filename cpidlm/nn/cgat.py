@@ -1,4 +1,4 @@
-"""Causal graph attention (CGAT) over the five car-following variables (paper 002, eq. 7-9).
+"""Causal graph attention (CGAT) over the five car-following variables (the CPIDLM paper, eq. 7-9).
 
 At one time step the graph has one node per variable (``v_lead, v, a, gap, dv``). Each
 node's scalar value is embedded by its own affine map. Attention logits between node

@@ -1,4 +1,4 @@
-"""The adaptive fusion gate (paper 002, eq. 13).
+"""The adaptive fusion gate (the CPIDLM paper, eq. 13).
 
 An LSTM reads the follower's recent state and gives ``k = k_max sigmoid(.)`` in
 ``[0, k_max]`` at every future step; the fused acceleration is

@@ -1,4 +1,4 @@
-"""Liquid (continuous-time) recurrent cells (paper 002, eq. 10-12).
+"""Liquid (continuous-time) recurrent cells (the CPIDLM paper, eq. 10-12).
 
 Each layer integrates ``dh/dt = -h + tanh(W_h h + W_u x + b)`` with one explicit Euler
 step of size ``dt`` per input; layer ``i > 1`` takes layer ``i - 1``'s new state as input.

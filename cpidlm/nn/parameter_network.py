@@ -1,7 +1,7 @@
 """Networks that turn a follower's history into time-varying IDM parameters.
 
 The history of the five standardised car-following variables (optionally enriched per
-step by a causal graph attention layer, CGAT-LSTM of paper 002) is encoded by a sequence
+step by a causal graph attention layer, CGAT-LSTM of the CPIDLM paper) is encoded by a sequence
 model; a linear head emits raw values for each of the F future steps, which the bounded
 maps of :class:`~cpidlm.physics.idm.IDMBounds` turn into parameters inside their box.
 """
