@@ -112,7 +112,7 @@ class FilterSettings:
     input_var: torch.Tensor
     measurement_var: torch.Tensor
     initial_var: torch.Tensor
-    adapt: tuple[str, ...] = ("cy_f", "cy_r", "mu")
+    adapt: tuple[str, ...] = ("mu",)
     adapt_initial: torch.Tensor | None = None
     adapt_initial_var: torch.Tensor | None = None
     adapt_process_var: torch.Tensor | None = None

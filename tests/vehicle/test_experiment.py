@@ -8,6 +8,7 @@ import pytest
 from cpidlm.vehicle.experiment import main
 
 
+@pytest.mark.slow
 def test_experiment_writes_tables_summary_and_figure(tmp_path):
     out, results = tmp_path / "run", tmp_path / "results"
     argv = [

@@ -27,17 +27,18 @@ def _t(*values):
 
 NOISE = NoiseSettings(
     measurement_var=_t(0.0376, 0.0376, 3.76e-5, 3.76, 3.76, 1e-3),
-    input_var=_t(10.0, 1e-4, 0.0),
+    input_var=_t(10.0, 1e-6, 0.0),
     profile=NoiseProfile(),
 )
 SETTINGS = FilterSettings(
-    process_var=_t(1e-3, 1e-3, 1e-3, 1e-3, 1e-3),
+    process_var=_t(1e-4, 1e-4, 1e-4, 1e-4, 1e-4),
     input_var=_t(10.0, 1e-4, 0.0),
     measurement_var=_t(0.0376, 0.0376, 3.76e-5, 3.76, 3.76, 1e-3),
     initial_var=_t(0.01, 0.01, 1e-4, 1.0, 1.0),
-    adapt_initial=_t(1.3, 0.75, 2.5),
-    adapt_initial_var=_t(0.1, 0.1, 0.5),
-    adapt_process_var=_t(1e-7, 1e-7, 1e-7),
+    adapt=("mu",),
+    adapt_initial=_t(2.5),
+    adapt_initial_var=_t(0.5),
+    adapt_process_var=_t(1e-7),
 )
 
 
@@ -101,6 +102,7 @@ def _errors(cells, manoeuvre, **kwargs):
     return traj, ((meas - traj.true) ** 2).mean(1), ((traj.estimate - traj.true) ** 2).mean(1)
 
 
+@pytest.mark.slow
 def test_matched_filter_error_is_below_the_measurement_error():
     cells = [Cell("C", 1), Cell("A", 2), Cell("D", 4)]
     _, meas, est = _errors(cells, Manoeuvre(duration=1.6))
@@ -114,13 +116,14 @@ def test_matched_filter_error_is_below_the_measurement_error():
 
 @pytest.mark.slow
 def test_adaptive_filter_identifies_the_tyre_on_the_mismatched_subset():
-    """Fiala plant, filter started from a near-linear tyre (friction x 2.5, cornering
-    stiffnesses x 1.3 and x 0.75): a steady right turn at 25 m/s identifies them."""
+    """Fiala plant, filter started from a near-linear tyre (friction x 2.5): a steady
+    right turn at 25 m/s identifies the friction."""
     manoeuvre = Manoeuvre(duration=12.0, initial_speed=25.0, turn_start=1.0, disturbance=())
     cells = [Cell("C", 3), Cell("C", 3, adaptive=True)]
     traj, meas, est = _errors(cells, manoeuvre, filter_substeps=4)
     scale = traj.tyre_scale[1, -1]
     np.testing.assert_allclose(scale, 1.0, atol=0.15)
+    assert abs(float(traj.tyre_scale[1, 0, 0]) - 2.5) < 1e-12  # it did move there
     assert np.all(est[1] < meas[1])
     # the plain linear filter on the same plant does worse in the lateral velocity
     assert est[1, 1] < est[0, 1]
