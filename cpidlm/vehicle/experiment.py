@@ -38,6 +38,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from cpidlm.data.errors import DataError
 from cpidlm.entrypoints import hydra_command, set_threads
+from cpidlm.evaluation.tables import git_revision
 from cpidlm.vehicle.closed_loop import (
     ENVIRONMENTS,
     SUBSETS,
@@ -271,31 +272,14 @@ def run_experiment(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         ident = identified_tyre(traj, cells, tyre, settings.adapt, float(cfg.adaptive.tolerance))
     else:
         ident = pd.DataFrame()
-    out_dir.mkdir(parents=True, exist_ok=True)
-    parts = ["# Vehicle state estimation: error covariances", ""]
-    parts += [
-        f"- command: `{' '.join(sys.argv)}`",
+    header = [
+        f"- command: `python -m cpidlm.vehicle.experiment {' '.join(sys.argv[1:])}`",
+        f"- git revision: `{git_revision()}`",
         f"- cells: {len(cells)} ({cfg.seeds} seeds each), {len(traj.time) - 1} steps of {dt} s",
         "- error covariance: mean squared error over the run against the true state, "
         "seed mean; units (m/s)^2, (rad/s)^2",
-        "",
     ]
-    for name, tab in tables.items():
-        subset = 3 if name.endswith("adaptive") else int(name[len("subset") :])
-        title = SUBSET_NAMES[subset] + (", adaptive filter" if name.endswith("adaptive") else "")
-        parts += [f"## {name}: {title}", "", _markdown(tab), ""]
-        tab.to_csv(out_dir / f"{name}.csv")
-    errors.to_csv(out_dir / "cells.csv", index=False)
-    if not ident.empty:
-        ident.to_csv(out_dir / "identified_tyre.csv", index=False)
-        parts += [
-            f"## identified tyre (adaptive filter, end of run; tolerance "
-            f"{cfg.adaptive.tolerance:.0%})",
-            "",
-            _markdown(ident.set_index(["environment", "seed", "parameter"])),
-            "",
-        ]
-    (out_dir / "tables.md").write_text("\n".join(parts))
+    write_tables_markdown(out_dir, header, tables, errors, ident, float(cfg.adaptive.tolerance))
     summary = _summary(tables, ident, cfg, elapsed)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=1))
     fig = figure(
@@ -319,6 +303,38 @@ def run_experiment(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         + (f" and {cfg.results_dir}" if cfg.results_dir else "")
     )
     return summary
+
+
+def write_tables_markdown(
+    out_dir: Path,
+    header: list[str],
+    tables: dict[str, pd.DataFrame],
+    errors: pd.DataFrame,
+    ident: pd.DataFrame,
+    tolerance: float,
+) -> Path:
+    """``tables.md`` (header lines, one table per subset, the identified tyre) and the
+    CSV of every table, the cells and the identified tyre."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    parts = ["# Vehicle state estimation: error covariances", "", *header, ""]
+    for name, tab in tables.items():
+        adaptive = name.endswith("adaptive")
+        subset = 3 if adaptive else int(name[len("subset") :])
+        title = SUBSET_NAMES[subset] + (", adaptive filter" if adaptive else "")
+        parts += [f"## {name}: {title}", "", _markdown(tab), ""]
+        tab.to_csv(out_dir / f"{name}.csv")
+    errors.to_csv(out_dir / "cells.csv", index=False)
+    if not ident.empty:
+        ident.to_csv(out_dir / "identified_tyre.csv", index=False)
+        parts += [
+            f"## identified tyre (adaptive filter, end of run; tolerance {tolerance:.0%})",
+            "",
+            _markdown(ident.set_index(["environment", "seed", "parameter"])),
+            "",
+        ]
+    path = out_dir / "tables.md"
+    path.write_text("\n".join(parts))
+    return path
 
 
 def _markdown(df: pd.DataFrame) -> str:
