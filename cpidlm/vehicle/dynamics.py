@@ -184,7 +184,7 @@ def propagate(
     fiala: torch.Tensor,
     dt: float,
     substeps: int,
-    integrator: Integrator = "rk4",
+    integrator: Integrator = "semi_implicit",
     traction: torch.Tensor | float = 1.0,
 ) -> torch.Tensor:
     """States after ``dt`` s with the inputs held, in ``substeps`` integrator steps, (N, 5).
