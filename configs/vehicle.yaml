@@ -55,7 +55,8 @@ manoeuvre:
   torque_max: 700.0           # N m: about 0.85 of the front grip mu F_zf R
   turn_start: 10.0            # s, right-hand turn once at speed
   turn_ramp: 1.0              # s
-  turn_yaw_rate: 0.15         # rad/s reference; the P driver reaches about 0.1 (2.5 m/s^2 at 25 m/s)
+  turn_yaw_rate: 0.2          # rad/s reference; the P driver reaches about 0.15, a turn at the
+                              # friction limit (3.8 m/s^2 against mu g = 3.9 at 25 m/s)
   yaw_gain: 0.5               # rad of steer per rad/s of yaw-rate error (1.0 destabilises the
                               # linear-tyre car with counter-phase rear steer at 10 m/s)
   steer_limit: 0.3            # rad

@@ -54,7 +54,7 @@ class Manoeuvre:
     torque_max: float = 700.0
     turn_start: float = 10.0
     turn_ramp: float = 1.0
-    turn_yaw_rate: float = 0.15
+    turn_yaw_rate: float = 0.2
     yaw_gain: float = 0.5
     steer_limit: float = 0.3
     disturbance: tuple[tuple[float, float, float], ...] = field(
