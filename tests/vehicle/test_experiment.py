@@ -33,7 +33,7 @@ def test_experiment_writes_tables_summary_and_figure(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary["subsets"]) == {"subset1", "subset3", "subset3_adaptive"}
     ident = pd.read_csv(out / "identified_tyre.csv")
-    assert set(ident["parameter"]) == {"cy_f", "cy_r", "mu_static", "mu_dynamic"}
+    assert set(ident["parameter"]) == {"mu_static", "mu_dynamic"}  # the default: friction
     assert "## subset3: Fiala plant / linear filter" in (out / "tables.md").read_text()
 
 
