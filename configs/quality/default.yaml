@@ -13,5 +13,6 @@ min_displacement: 10.0       # m; windows moving less are not compared
 max_position_jump: 5.0       # m; |x[t+1] - x[t] - v dt| above it is a jump in the positions
 lap_length: null             # m: ring road; lap wraps unwrapped, vehicles a lap off moved
 max_gap: 200.0               # m; net gaps above it: a vehicle a lap off, or no car following
+max_standstill_gap: 8.0      # m; median net gap behind followers below 1 m/s (queues: 2-5 m)
 repeated_ids: check          # check | same_vehicle | namespace (vehicle ids in several platoons)
 repeated_id_tolerance: 1.0   # m/s; check: one vehicle's speeds at shared times agree within it

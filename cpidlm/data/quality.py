@@ -102,6 +102,10 @@ class QualityConfig:
             unwrapped, and a vehicle whose gap to its leader is a lap too long is moved
             forward by a lap. None: no ring road, every jump is an error.
         max_gap: m; net gaps above this are not car following (or a vehicle is a lap off).
+        max_standstill_gap: m; the median net gap of followers below 1 m/s over the whole
+            dataset (when it has 50 such samples) must not exceed this: standing queues
+            keep 2-5 m, so a larger median means positions in feet (or cm), even when
+            the traffic is too slow for the speeds to look wrong.
         repeated_ids: a vehicle id in several platoons is ``check`` (one vehicle: its
             speeds must agree at the times the platoons share), ``same_vehicle`` (trusted
             as one vehicle without comparing, for files that each have their own clock),
@@ -122,6 +126,7 @@ class QualityConfig:
     max_position_jump: float = 5.0
     lap_length: float | None = None
     max_gap: float = 200.0
+    max_standstill_gap: float = 8.0
     repeated_ids: RepeatedIdPolicy = "check"
     repeated_id_tolerance: float = 1.0
 
@@ -168,6 +173,7 @@ class QualityConfig:
             "min_displacement",
             "max_position_jump",
             "max_gap",
+            "max_standstill_gap",
             "repeated_id_tolerance",
         ):
             if not (np.isfinite(getattr(self, key)) and getattr(self, key) > 0):
@@ -216,6 +222,23 @@ def _check_lengths(platoons: list[Platoon], cfg: QualityConfig) -> None:
             f"median vehicle length {np.median(lengths):.1f} m is implausible in metres (cars "
             f"are 4-5 m; quality.max_median_length = {cfg.max_median_length:g} m): are "
             "positions and lengths in feet? convert them to metres (or set the units)",
+        )
+
+
+STANDSTILL_SPEED = 1.0  # m/s: followers slower than this are standing in a queue
+STANDSTILL_SAMPLES = 50  # standstill samples needed before their median gap is judged
+
+
+def _check_standstill_gaps(platoons: list[Platoon], cfg: QualityConfig) -> None:
+    gaps = [p.gap[p.v[1:] < STANDSTILL_SPEED] for p in platoons if p.n_vehicles > 1]
+    gaps = np.concatenate(gaps) if gaps else np.zeros(0)
+    if len(gaps) >= STANDSTILL_SAMPLES and np.median(gaps) > cfg.max_standstill_gap:
+        raise DataError(
+            platoons[0].source or "data",
+            f"median net gap of standing followers (v < {STANDSTILL_SPEED:g} m/s, "
+            f"{len(gaps)} samples) is {np.median(gaps):.1f} m; queues keep 2-5 m "
+            f"(quality.max_standstill_gap = {cfg.max_standstill_gap:g} m): are the "
+            "positions in feet? convert them to metres",
         )
 
 
@@ -434,6 +457,7 @@ def check_platoons(
         _check_positions(p, cfg)
         _check_speed_against_positions(p, cfg)
         out.append(p)
+    _check_standstill_gaps(out, cfg)
     if cfg.repeated_ids == "namespace":
         out = [_namespace_ids(p) for p in out]
         report.note("quality.repeated_ids=namespace: vehicle ids are <platoon>/<id>")

@@ -257,3 +257,29 @@ def test_real_datasets_pass_the_rules(data_root, name):
     data = prepare_data(cfg.data)
     assert sum(len(s) for s in data.splits.values()) > 0
     assert not any("set to 0" in line or "unwrapped" in line for line in data.report)
+
+
+def test_wide_platoon_files_in_feet_in_slow_traffic(tmp_path, capsys):
+    """Wide platoon files (no lengths in them) in feet with stop-and-go traffic: the median
+    speed looks plausible in m/s, the gaps of standing queues do not."""
+    from cpidlm.data.synthetic import generate_platoons
+
+    folder = tmp_path / "wide"
+    folder.mkdir()
+    for p in generate_platoons(n_platoons=16, n_vehicles=4, duration=60.0, seed=0).platoons:
+        if p.v.max() > 18.0:  # slow traffic only: below 60 ft/s, plausible as m/s
+            continue
+        columns = {"t1": np.round(p.time - p.t0, 3)}
+        for k in range(p.n_vehicles):
+            columns |= {f"ID{k + 1}": k, f"Y{k + 1}": p.x[k] * FEET}
+            columns |= {f"v{k + 1}": p.v[k] * FEET, f"a{k + 1}": p.a[k] * FEET}
+        pd.DataFrame(columns).to_csv(folder / f"{p.platoon_id}.csv", index=False)
+    cfg = {
+        "name": "wide",
+        "history": 10,
+        "loader": {"_target_": "cpidlm.data.readers.read_wide_platoons", "path": str(folder)},
+        "split": {"method": "all_test"},
+        "quality": {"repeated_ids": "namespace"},
+    }
+    status, message = exit_and_message(capsys, prepare_data, cfg)
+    assert_one_line(status, message, "median net gap of standing followers", "feet")
