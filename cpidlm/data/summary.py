@@ -27,6 +27,10 @@ def summarise(names: list[str], future: int, train_stride: int, eval_stride: int
         "|---|---|---|---|---|---|",
     ]
     notes = []
+    known = sorted(p.stem for p in (CONFIG_DIR / "data").glob("*.yaml"))
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise DataError(", ".join(unknown), f"no such data config; choose from {known}")
     with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
         for name in names:
             cfg = compose(config_name="config", overrides=[f"data={name}"])

@@ -16,3 +16,9 @@ def test_unknown_root_is_one_line(tmp_path, monkeypatch, capsys):
     assert main(["ngsim_i80_platoons"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "data not found" in err
+
+
+def test_unknown_data_config_is_one_line(capsys):
+    assert main(["no_such_data"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no_such_data: no such data config; choose from" in err
