@@ -26,6 +26,7 @@ from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
 from cpidlm.data.quality import GapPolicy, apply_gap_policy
 from cpidlm.data.report import LoadReport, LoadResult
+from cpidlm.data.resample import Piece, VehicleTrack, regrid
 from cpidlm.data.units import DEFAULT_DT, DEFAULT_VEHICLE_LENGTH, FOOT
 
 
@@ -59,7 +60,7 @@ def check_time_column(
             where,
             f"time step {steps[row - 1]:.4g} s at row {row} is not dt = {dt} s: missing frames "
             "or a different sampling rate; read it with resample=true (another rate) or "
-            "split_at_gaps=<seconds> (gaps), where the reader offers them (interchange)",
+            "split_at_gaps=<seconds> (gaps), options of the interchange and wide readers",
         )
 
 
@@ -93,7 +94,9 @@ def read_wide_platoon_file(
     vehicle_length: float = DEFAULT_VEHICLE_LENGTH,
     id_prefix: str = "ngsim-i80-platoons",
     dt: float = DEFAULT_DT,
-) -> Platoon:
+    resample: bool = False,
+    split_at_gaps: float | None = None,
+) -> Platoon | list[Platoon]:
     """Read one wide platoon CSV (``t1`` then ``IDk, Yk, vk, ak`` for k = 1..n, 1 = front).
 
     Args:
@@ -101,6 +104,8 @@ def read_wide_platoon_file(
         vehicle_length: length given to every vehicle (the files have none), m.
         id_prefix: namespace for the vehicle ids, so they are unique across datasets.
         dt: expected sampling step, s.
+        resample, split_at_gaps: another sampling rate and gaps in the recording, see
+            :mod:`cpidlm.data.resample`; with either, a list of platoons is returned.
     """
     path = Path(path)
     df = _read_csv(path)
@@ -115,7 +120,9 @@ def read_wide_platoon_file(
             path, f"vehicle columns are numbered {positions}, expected 1..n without holes"
         )
     _check_finite(df, ["t1", *columns], path)
-    check_time_column(df["t1"].to_numpy(np.float64), path, dt=dt, column="t1")
+    regridding = bool(resample) or split_at_gaps is not None
+    if not regridding:
+        check_time_column(df["t1"].to_numpy(np.float64), path, dt=dt, column="t1")
     ids = []
     for k in positions:
         unique = df[f"ID{k}"].unique()
@@ -131,18 +138,27 @@ def read_wide_platoon_file(
         raise DataError(
             path, f"median speed {np.median(v):.1f} is implausible in m/s: are the units feet?"
         )
-    platoon = Platoon(
-        platoon_id=path.stem,
-        vehicle_ids=tuple(ids),
-        x=x,
-        v=v,
-        a=a,
-        length=np.full(len(ids), float(vehicle_length)),
-        dt=dt,
-        t0=float(df["t1"].iloc[0]),
-        source=str(path),
-    )
-    return platoon.validate(allow_negative_gaps=True)
+    t = df["t1"].to_numpy(np.float64)
+    if regridding:
+        tracks = [VehicleTrack(i, t, x[k], v[k], a[k]) for k, i in enumerate(ids)]
+        pieces = regrid(tracks, dt, bool(resample), split_at_gaps, str(path))
+    else:
+        pieces = [Piece(t0=float(t[0]), x=x, v=v, a=a)]
+    platoons = [
+        Platoon(
+            platoon_id=path.stem if len(pieces) == 1 else f"{path.stem}#{k}",
+            vehicle_ids=tuple(ids),
+            x=piece.x,
+            v=piece.v,
+            a=piece.a,
+            length=np.full(len(ids), float(vehicle_length)),
+            dt=dt,
+            t0=piece.t0,
+            source=str(path),
+        ).validate(allow_negative_gaps=True)
+        for k, piece in enumerate(pieces)
+    ]
+    return platoons if regridding else platoons[0]
 
 
 def read_wide_platoons(
@@ -152,11 +168,14 @@ def read_wide_platoons(
     dt: float = DEFAULT_DT,
     negative_gaps: GapPolicy = "error",
     min_steps: int = 1,
+    resample: bool = False,
+    split_at_gaps: float | None = None,
 ) -> LoadResult:
     """Read every wide platoon CSV of a folder (or one file). See :func:`read_wide_platoon_file`.
 
     ``negative_gaps`` and ``min_steps`` choose what happens to overlapping vehicles, see
-    :func:`cpidlm.data.quality.apply_gap_policy`.
+    :func:`cpidlm.data.quality.apply_gap_policy`; ``resample`` and ``split_at_gaps``
+    another sampling rate and gaps, see :mod:`cpidlm.data.resample`.
     """
     path = Path(path)
     files = sorted(path.glob("*.csv")) if path.is_dir() else [path]
@@ -166,7 +185,17 @@ def read_wide_platoons(
         raise DataError(path, "folder has no *.csv platoon files")
     report = LoadReport(str(path))
     report.note(f"no vehicle lengths in the files: every vehicle given {vehicle_length} m")
-    platoons = [read_wide_platoon_file(f, vehicle_length, id_prefix, dt) for f in files]
+    platoons = []
+    for f in files:
+        read = read_wide_platoon_file(f, vehicle_length, id_prefix, dt, resample, split_at_gaps)
+        platoons += read if isinstance(read, list) else [read]
+    if resample:
+        report.note(f"resample=true: every vehicle interpolated linearly onto the {dt} s grid")
+    if split_at_gaps is not None and len(platoons) > len(files):
+        report.note(
+            f"split_at_gaps={split_at_gaps} s: {len(files)} files cut into "
+            f"{len(platoons)} platoons at their gaps"
+        )
     return LoadResult(apply_gap_policy(platoons, negative_gaps, report, min_steps), report)
 
 

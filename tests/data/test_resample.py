@@ -91,3 +91,20 @@ def test_duplicate_times_are_refused_when_resampling(tmp_path, capsys):
     pd.concat([df, df.iloc[[5]]]).to_csv(path, index=False)
     status, message = exit_and_message(capsys, lambda: read_interchange(path, resample=True))
     assert_one_line(status, message, "u.csv", "duplicate frame at t = 0.500 s")
+
+
+def test_wide_platoon_files_resample_and_split_too(tmp_path):
+    from cpidlm.data.readers import read_wide_platoons
+
+    t = np.arange(0.0, 30.0, 1 / 30)
+    t = t[(t < 10.0) | (t >= 12.0)]
+    columns = {"t1": np.round(t, 6)}
+    for k in (1, 2, 3):
+        phase = 0.3 * t - 0.7 * k
+        columns |= {f"ID{k}": k, f"Y{k}": 10 * t + 3 * np.sin(phase) - 25 * k + 100}
+        columns |= {f"v{k}": 10 + 0.9 * np.cos(phase), f"a{k}": -0.27 * np.sin(phase)}
+    pd.DataFrame(columns).to_csv(tmp_path / "w.csv", index=False)
+    result = read_wide_platoons(tmp_path, resample=True, split_at_gaps=1.0)
+    assert [p.platoon_id for p in result.platoons] == ["w#0", "w#1"]
+    assert [p.n_steps for p in result.platoons] == [100, 180]
+    assert any("cut into 2 platoons" in line for line in result.report.lines())
