@@ -272,6 +272,35 @@ def _defer_gap_policy(
     return {**loader_cfg, "negative_gaps": "keep"}, policy
 
 
+def load_checked(loader_cfg: Mapping[str, Any], quality: QualityConfig, name: str) -> LoadResult:
+    """Call the configured reader and pass its platoons through the plausibility rules
+    (``data.quality``), the same for every reader.
+
+    Raises:
+        DataError: the reader's, or the first implausible value.
+    """
+    # on a ring road the net gaps are only right once laps are unwrapped: the reader then
+    # keeps overlapping vehicles and its gap policy is applied after the quality rules
+    loader_call, gap_policy = _defer_gap_policy(loader_cfg, quality)
+    # build a partial and call it ourselves, so a DataError reaches the user unwrapped
+    result: LoadResult = instantiate(loader_call, _partial_=True, _convert_="all")()
+    if not isinstance(result, LoadResult):
+        raise TypeError(
+            f"data.loader._target_ must return a LoadResult, got {type(result).__name__}"
+        )
+    if not result.platoons:
+        raise DataError(
+            name,
+            "the loader returned no platoons; see the report: " + "; ".join(result.report.lines()),
+        )
+    # every reader's output passes the same plausibility rules (data.quality)
+    platoons = check_platoons(result.platoons, quality, result.report)
+    if gap_policy is not None:
+        platoons = apply_gap_policy(platoons, *gap_policy, result.report)
+    result = LoadResult(platoons, result.report)
+    return result
+
+
 def prepare_data(
     data_cfg: Mapping[str, Any] | DictConfig, cache_root: str | Path | None = None
 ) -> PreparedData:
@@ -309,25 +338,7 @@ def prepare_data(
             history=history,
             cache_dir=entry,
         )
-    # on a ring road the net gaps are only right once laps are unwrapped: the reader then
-    # keeps overlapping vehicles and its gap policy is applied after the quality rules
-    loader_call, gap_policy = _defer_gap_policy(loader_cfg, quality)
-    # build a partial and call it ourselves, so a DataError reaches the user unwrapped
-    result: LoadResult = instantiate(loader_call, _partial_=True, _convert_="all")()
-    if not isinstance(result, LoadResult):
-        raise TypeError(
-            f"data.loader._target_ must return a LoadResult, got {type(result).__name__}"
-        )
-    if not result.platoons:
-        raise DataError(
-            name,
-            "the loader returned no platoons; see the report: " + "; ".join(result.report.lines()),
-        )
-    # every reader's output passes the same plausibility rules (data.quality)
-    platoons = check_platoons(result.platoons, quality, result.report)
-    if gap_policy is not None:
-        platoons = apply_gap_policy(platoons, *gap_policy, result.report)
-    result = LoadResult(platoons, result.report)
+    result = load_checked(loader_cfg, quality, name)
     splits = _split(result.platoons, split_cfg, result.report)
     report = result.report.lines()
     if fraction != 1.0:

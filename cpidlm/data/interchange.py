@@ -111,23 +111,7 @@ def read_interchange(
         raise DataError(path, "no such file; set paths.data_root or $CPIDLM_DATA")
     if split_at_gaps is not None and not float(split_at_gaps) > 0:
         raise DataError("data.loader.split_at_gaps", f"{split_at_gaps!r} is not seconds > 0")
-    try:
-        df = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
-    except Exception as err:  # noqa: BLE001 - any parser failure becomes one line for the user
-        raise DataError(
-            path, f"cannot read as {path.suffix or 'CSV'} ({type(err).__name__}: {err})"
-        ) from None
-    missing = [c for c in COLUMNS if c not in df.columns and c != "lane"]
-    if missing:
-        raise DataError(path, f"missing column(s) {missing}; expected {list(COLUMNS)}")
-    for col in _NUMERIC:
-        values = pd.to_numeric(df[col], errors="coerce").to_numpy(np.float64)
-        bad = ~np.isfinite(values)
-        if bad.any():
-            raise DataError(
-                path,
-                f"column {col!r} has NaN, inf or non-numbers at row {int(np.flatnonzero(bad)[0])}",
-            )
+    df = _read_table(path)
     report = LoadReport(str(path))
     regridding = bool(resample) or split_at_gaps is not None
     raw_steps: list[float] = [dt]
@@ -169,6 +153,28 @@ def read_interchange(
             f"(median recorded step {np.median(raw_steps):.4g} s)"
         )
     return LoadResult(apply_gap_policy(platoons, negative_gaps, report, min_steps), report)
+
+
+def _read_table(path: Path) -> pd.DataFrame:
+    """The file as a table with every column present and numeric columns finite."""
+    try:
+        df = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+    except Exception as err:  # noqa: BLE001 - any parser failure becomes one line for the user
+        raise DataError(
+            path, f"cannot read as {path.suffix or 'CSV'} ({type(err).__name__}: {err})"
+        ) from None
+    missing = [c for c in COLUMNS if c not in df.columns and c != "lane"]
+    if missing:
+        raise DataError(path, f"missing column(s) {missing}; expected {list(COLUMNS)}")
+    for col in _NUMERIC:
+        values = pd.to_numeric(df[col], errors="coerce").to_numpy(np.float64)
+        bad = ~np.isfinite(values)
+        if bad.any():
+            raise DataError(
+                path,
+                f"column {col!r} has NaN, inf or non-numbers at row {int(np.flatnonzero(bad)[0])}",
+            )
+    return df
 
 
 def _tracks(group: pd.DataFrame, where: str) -> tuple[list[VehicleTrack], list[float]]:
