@@ -9,7 +9,8 @@ loader:
   min_steps: 100
 quality:
   # the files share vehicles (one platoon is the next shifted by a vehicle) but each file
-  # has its own clock starting at 0, so a repeated id is one vehicle, not compared by time
+  # has its own clock and position origin starting at 0, so a repeated id is one vehicle,
+  # not compared by time
   repeated_ids: same_vehicle
 split:
   method: groups            # platoons share vehicles: whole connected groups per split

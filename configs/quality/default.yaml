@@ -15,4 +15,4 @@ lap_length: null             # m: ring road; lap wraps unwrapped, vehicles a lap
 max_gap: 200.0               # m; net gaps above it: a vehicle a lap off, or no car following
 max_standstill_gap: 8.0      # m; median net gap behind followers below 1 m/s (queues: 2-5 m)
 repeated_ids: check          # check | same_vehicle | namespace (vehicle ids in several platoons)
-repeated_id_tolerance: 1.0   # m/s; check: one vehicle's speeds at shared times agree within it
+repeated_id_tolerance: 1.0   # m; check: one vehicle's positions at shared times agree within it

@@ -107,10 +107,11 @@ class QualityConfig:
             keep 2-5 m, so a larger median means positions in feet (or cm), even when
             the traffic is too slow for the speeds to look wrong.
         repeated_ids: a vehicle id in several platoons is ``check`` (one vehicle: its
-            speeds must agree at the times the platoons share), ``same_vehicle`` (trusted
-            as one vehicle without comparing, for files that each have their own clock),
-            or ``namespace`` (distinct vehicles: ids become ``<platoon>/<id>``).
-        repeated_id_tolerance: m/s, the largest speed difference of one vehicle between
+            positions must agree at the times the platoons share; two vehicles are never
+            at one place at once), ``same_vehicle`` (trusted as one vehicle without
+            comparing, for files that each have their own clock and position origin), or
+            ``namespace`` (distinct vehicles: ids become ``<platoon>/<id>``).
+        repeated_id_tolerance: m, the largest position difference of one vehicle between
             two platoons at a shared time under ``check``.
     """
 
@@ -402,7 +403,7 @@ def _namespace_ids(p: Platoon) -> Platoon:
 
 
 def _check_repeated_ids(platoons: list[Platoon], cfg: QualityConfig) -> None:
-    """One vehicle id in several platoons must have the same speeds at shared times."""
+    """One vehicle id in several platoons must be at the same place at shared times."""
     seen: dict[str, list[tuple[Platoon, int]]] = {}
     for p in platoons:
         steps = np.round(p.t0 / p.dt).astype(np.int64) + np.arange(p.n_steps)
@@ -412,13 +413,13 @@ def _check_repeated_ids(platoons: list[Platoon], cfg: QualityConfig) -> None:
                 common, ip, iq = np.intersect1d(steps, q_steps, return_indices=True)
                 if not len(common):
                     continue
-                diff = np.abs(p.v[i, ip] - q.v[j, iq])
+                diff = np.abs(p.x[i, ip] - q.x[j, iq])
                 if diff.max() > cfg.repeated_id_tolerance:
                     k = int(np.argmax(diff > cfg.repeated_id_tolerance))
                     raise DataError(
                         p.where,
-                        f"{_at(p, i, int(ip[k]))}: the same id in platoon {q.platoon_id} has "
-                        f"speed {q.v[j, iq[k]]:.2f} m/s, here {p.v[i, ip[k]]:.2f} m/s: ids "
+                        f"{_at(p, i, int(ip[k]))}: the same id in platoon {q.platoon_id} is "
+                        f"at x = {q.x[j, iq[k]]:.2f} m, here at {p.x[i, ip[k]]:.2f} m: ids "
                         "must be unique across the file; set quality.repeated_ids=namespace "
                         "(distinct vehicles) or same_vehicle (files with their own clocks)",
                     )

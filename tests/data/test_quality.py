@@ -100,11 +100,9 @@ BAD_DATA = [
     (
         "one id for two different vehicles",
         lambda df: df.assign(
-            vehicle_id=df.vehicle_id.replace({"b:0": "a:0"}),
-            v=np.where(df.vehicle_id == "b:0", df.v + 3.0, df.v),
-            x=np.where(df.vehicle_id == "b:0", df.x + 3.0 * df.t, df.x),
+            vehicle_id=df.vehicle_id.replace({"b:1": "a:0"}),  # b's second car, 20 m back
         ),
-        ["vehicle a:0 at t = 0.0 s", "the same id in platoon a", "repeated_ids=namespace"],
+        ["vehicle a:0 at t = 0.0 s", "in platoon a is at x = 0.00 m, here at -20.00 m"],
     ),
 ]
 
