@@ -5,6 +5,9 @@ weights, the model config, the normaliser, the data fingerprint), ``last.pt`` (t
 resume from), ``split.json``, ``data_report.txt``, ``train_summary.json`` and
 ``tensorboard/``.
 
+While ``train.py`` writes a run folder it holds an ``flock`` on ``<run>/.lock``, so a
+second writer (a second resume of the same run) refuses instead of mixing checkpoints.
+
 ``python train.py resume=<run folder>`` continues a run in its own folder with its own
 config; the Hydra resolvers below point Hydra's output folder there (and keep the run's
 ``.hydra/config.yaml``: the resume command's composition goes to
