@@ -159,7 +159,7 @@ def check_train_command(cfg: DictConfig) -> None:
 
 def check_eval_command(cfg: DictConfig) -> None:
     """Everything ``python evaluate.py`` reads before loading runs."""
-    plain = _sections(cfg, ("seed", "threads", "eval", "dataset"))
+    plain = _sections(cfg, ("seed", "threads", "eval", "data"))
     check_common(plain)
     ev = plain.get("eval") or {}
     integer(ev, "stride", "eval.stride", 1)
@@ -172,5 +172,5 @@ def check_eval_command(cfg: DictConfig) -> None:
         or not all(isinstance(h, int) and not isinstance(h, bool) and h >= 1 for h in horizons)
     ):
         raise _fail("eval.horizons", horizons, "a list of integer steps >= 1")
-    if isinstance(plain.get("dataset"), Mapping):
-        check_data(plain["dataset"], "dataset")
+    if isinstance(plain.get("data"), Mapping) and "loader" in plain["data"]:
+        check_data(plain["data"])  # data=<name>: the dataset to evaluate on

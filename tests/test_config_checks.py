@@ -55,12 +55,12 @@ EVAL_CASES = [
     (["eval.split=testing"], "eval.split: 'testing' is not one of train, val, test"),
     (["eval.horizons=[0,5]"], "eval.horizons: [0, 5] is not a list of integer steps >= 1"),
     (["eval.batch_size=0"], "eval.batch_size: 0 is not an integer >= 1"),
-    (["dataset=interchange", "dataset.history=0"], "dataset.history: 0 is not an integer >= 1"),
+    (["data=interchange", "data.history=0"], "data.history: 0 is not an integer >= 1"),
     (
-        ["dataset=interchange", "dataset.split.method=everything"],
-        "dataset.split.method: 'everything' is not one of",
+        ["data=interchange", "data.split.method=everything"],
+        "data.split.method: 'everything' is not one of",
     ),
-    (["dataset=synthetic", "dataset.quality.max_gap=-3"], "dataset.quality.max_gap: -3.0 is not"),
+    (["data=synthetic", "data.quality.max_gap=-3"], "data.quality.max_gap: -3.0 is not"),
 ]
 
 
@@ -81,5 +81,5 @@ def test_every_shipped_config_passes_the_checks():
     for group in ("data", "model", "experiment"):
         for path in sorted((CONFIG_DIR / group).glob("*.yaml")):
             check_train_command(composed("config", [f"{group}={path.stem}"]))
-    for path in sorted((CONFIG_DIR / "dataset").glob("*.yaml")):
-        check_eval_command(composed("evaluate", [f"dataset={path.stem}"]))
+    for path in sorted((CONFIG_DIR / "data").glob("*.yaml")):
+        check_eval_command(composed("evaluate", [f"data={path.stem}"]))

@@ -1,5 +1,5 @@
 # Any dataset in the interchange format (see data/README.md): data.loader.path=<file>
-# (train) or dataset=interchange dataset.loader.path=<file> (evaluate.py)
+# (train.py and evaluate.py alike)
 name: interchange
 history: 50
 loader:

@@ -1,6 +1,6 @@
 # Plausibility rules every reader's output passes (cpidlm/data/quality.py, QualityConfig).
-# Train: data.quality.<key>=<value>; evaluate: dataset.quality.<key>=<value>. A data config
-# may set its own values in a `quality:` block. Units: m, s, m/s, m/s^2.
+# train.py and evaluate.py: data.quality.<key>=<value>. A data config may set its own
+# values in a `quality:` block. Units: m, s, m/s, m/s^2.
 max_speed: 70.0              # m/s (252 km/h); above: error (km/h or ft/s? corrupt value?)
 min_speed: -0.5              # m/s; speeds below it: negative_speeds; [min_speed, 0) kept, counted
 negative_speeds: error       # error | clip (set speeds below min_speed to 0, reported)

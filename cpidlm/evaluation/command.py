@@ -153,7 +153,7 @@ def resolve_runs(cfg: DictConfig) -> list[Path]:
             out += found
         return list(dict.fromkeys(out))  # unique, in order
     # run=latest with a dataset: the newest run trained on that dataset
-    dataset = cfg.get("dataset")
+    dataset = chosen_dataset(cfg)
     name = None if dataset is None else str(getattr(dataset, "name", dataset))
     return [find_run(cfg.run, cfg.paths.runs, data_name=name)]
 
@@ -201,7 +201,7 @@ def check_compatible(runs: Sequence[LoadedRun], own_data: bool) -> None:
         "data fingerprint",
         {r.path: r.ckpt.get("data_fingerprint") for r in runs},
         "the runs were trained on different data: evaluate them separately, or all on one "
-        "dataset with dataset=<data config>",
+        "dataset with data=<data config>",
     )
     splits = {}
     for r in runs:
@@ -219,15 +219,26 @@ def check_compatible(runs: Sequence[LoadedRun], own_data: bool) -> None:
             )
 
 
-def data_for_eval(cfg: DictConfig, ckpt: dict[str, Any], run_dir: Path) -> tuple[PreparedData, str]:
-    """The run's own data with its saved split (no ``dataset``), or another dataset.
+def chosen_dataset(cfg: DictConfig) -> DictConfig | str | None:
+    """The dataset to evaluate on: a composed data config (``data=<name>
+    data.<key>=<value>``), a data config name (``dataset=<name>``), or None for the run's
+    own data."""
+    data = cfg.get("data")
+    composed = data if isinstance(data, DictConfig) and "loader" in data else None
+    name = cfg.get("dataset")
+    if composed is not None and name is not None:
+        raise DataError("dataset", f"give data=<name> or dataset={name}, not both")
+    return composed if composed is not None else name
 
-    ``dataset`` is a data config: composed by Hydra (``dataset=<name>
-    dataset.<key>=<value>``), or a name under ``configs/data/``. The run's own data is
-    refused when its files changed since training (the data fingerprint differs from the
-    checkpoint's) unless ``allow_changed_data`` is true.
+
+def data_for_eval(cfg: DictConfig, ckpt: dict[str, Any], run_dir: Path) -> tuple[PreparedData, str]:
+    """The run's own data with its saved split (no dataset chosen), or another dataset
+    (:func:`chosen_dataset`).
+
+    The run's own data is refused when its files changed since training (the data
+    fingerprint differs from the checkpoint's) unless ``allow_changed_data`` is true.
     """
-    dataset = cfg.get("dataset")
+    dataset = chosen_dataset(cfg)
     if dataset is None:
         data = prepare_data(ckpt["data_cfg"], cache_root=cfg.paths.cache)
         trained_on = ckpt.get("data_fingerprint")
@@ -236,7 +247,7 @@ def data_for_eval(cfg: DictConfig, ckpt: dict[str, Any], run_dir: Path) -> tuple
                 run_dir,
                 f"the training data changed since this run was trained (data fingerprint "
                 f"{trained_on} then, {data.fingerprint} now): restore the files, evaluate "
-                "on them as another dataset with dataset=<data config>, or pass "
+                "on them as another dataset with data=<data config>, or pass "
                 "allow_changed_data=true (the tables record both fingerprints)",
             )
         # the saved split, not a re-derived one: the test split is exactly the run's own
@@ -244,7 +255,7 @@ def data_for_eval(cfg: DictConfig, ckpt: dict[str, Any], run_dir: Path) -> tuple
             run_dir / "split.json", [p for s in data.splits.values() for p in s]
         )
         return data, ckpt["data_cfg"]["name"]
-    if isinstance(dataset, DictConfig):  # composed from configs/dataset/<name>.yaml
+    if isinstance(dataset, DictConfig):  # composed from configs/data/<name>.yaml
         return prepare_data(dataset, cache_root=cfg.paths.cache), str(dataset.get("name"))
     data_file = CONFIG_DIR / "data" / f"{dataset}.yaml"
     if not data_file.exists():
@@ -316,7 +327,7 @@ def run_evaluation(cfg: DictConfig) -> dict[str, list[dict[str, dict[int, float]
     runs = load_runs(resolve_runs(cfg))
     for r in runs:  # which runs were picked (run=latest picks the newest)
         print(f"run {r.path}: {r.name}, trained on {r.ckpt['data_cfg'].get('name')}")
-    check_compatible(runs, own_data=cfg.get("dataset") is None)
+    check_compatible(runs, own_data=chosen_dataset(cfg) is None)
     data, data_name = data_for_eval(cfg, runs[0].ckpt, runs[0].path)
     dt = float(runs[0].ckpt["dt"])
     future = max(horizons)
@@ -404,7 +415,7 @@ def run_evaluation(cfg: DictConfig) -> dict[str, list[dict[str, dict[int, float]
         + ([leader.name] if leader is not None else [])
         + [ev.split]
         + ([ev.regime] if ev.regime != "all" else [])
-        + ([data_name] if cfg.get("dataset") is not None else [])
+        + ([data_name] if chosen_dataset(cfg) is not None else [])
     )
     out_dir = default_out_dir(cfg, runs, label)
     seeds = {name: len(evs) for name, evs in results.items()}
@@ -451,7 +462,7 @@ def run_evaluation(cfg: DictConfig) -> dict[str, list[dict[str, dict[int, float]
 def _changed_data_note(cfg: DictConfig, run: LoadedRun, data: PreparedData) -> dict[str, str]:
     """The training data fingerprint, when the run's own data changed since training."""
     trained_on = run.ckpt.get("data_fingerprint")
-    if cfg.get("dataset") is not None or not trained_on or trained_on == data.fingerprint:
+    if chosen_dataset(cfg) is not None or not trained_on or trained_on == data.fingerprint:
         return {}
     return {
         "training data fingerprint": f"{trained_on}: the files changed since training; "

@@ -50,16 +50,16 @@ def test_prints_the_run_it_picked(trained, capsys, tmp_path):
 def test_latest_is_the_newest_run_of_the_dataset_asked_for(trained, capsys, tmp_path):
     root, run = trained
     status, message = exit_and_message(
-        capsys, evaluate_main, _evaluate(root, f"paths.runs={root / 'runs'}", "dataset=synthetic")
+        capsys, evaluate_main, _evaluate(root, f"paths.runs={root / 'runs'}", "data=synthetic")
     )
     assert_one_line(status, message, "no run trained on synthetic found", "run=<folder>")
     user = interchange_file(tmp_path / "user.csv", n_platoons=2)
     cfg = _evaluate(
         root,
         f"paths.runs={root / 'runs'}",
-        "dataset=interchange",
-        f"dataset.loader.path={user}",
-        "dataset.split.method=all_test",
+        "data=interchange",
+        f"data.loader.path={user}",
+        "data.split.method=all_test",
         f"eval.out_dir={tmp_path / 'out'}",
     )
     evaluate_main(cfg)
@@ -69,14 +69,14 @@ def test_latest_is_the_newest_run_of_the_dataset_asked_for(trained, capsys, tmp_
 def test_a_user_file_at_30_hz_with_gaps_by_documented_options(trained, capsys, tmp_path):
     root, run = trained
     user = interchange_file(tmp_path / "user.csv", rate=30.0, gaps=(12.0, 2.5), speed=14.0)
-    base = [f"run={run}", "dataset=interchange", f"dataset.loader.path={user}"]
+    base = [f"run={run}", "data=interchange", f"data.loader.path={user}"]
     status, message = exit_and_message(capsys, evaluate_main, _evaluate(root, *base))
     assert_one_line(status, message, "user.csv", "resample=true")
     out = tmp_path / "out"
     options = [
-        "dataset.loader.resample=true",
-        "dataset.loader.split_at_gaps=1.0",
-        "dataset.split.method=all_test",
+        "data.loader.resample=true",
+        "data.loader.split_at_gaps=1.0",
+        "data.split.method=all_test",
         f"eval.out_dir={out}",
     ]
     evaluate_main(_evaluate(root, *base, *options))
@@ -94,9 +94,9 @@ def test_quality_options_of_the_dataset_on_the_command_line(trained, capsys, tmp
     cfg = _evaluate(
         root,
         f"run={run}",
-        "dataset=interchange",
-        f"dataset.loader.path={user}",
-        "dataset.quality.max_speed=5",
+        "data=interchange",
+        f"data.loader.path={user}",
+        "data.quality.max_speed=5",
     )
     status, message = exit_and_message(capsys, evaluate_main, cfg)
     assert_one_line(status, message, "user.csv", "exceeds quality.max_speed = 5 m/s")
@@ -135,12 +135,8 @@ def test_unchanged_training_data_needs_no_override(tmp_path, capsys):
     assert "training data fingerprint" not in json.loads((out / "provenance.json").read_text())
 
 
-def test_every_data_config_is_a_dataset_of_evaluate():
-    """configs/dataset/<name>.yaml selects configs/data/<name>.yaml, for every data config."""
-    from cpidlm.entrypoints import CONFIG_DIR
-
-    data = {p.stem for p in (CONFIG_DIR / "data").glob("*.yaml")}
-    aliases = {p.stem: p.read_text() for p in (CONFIG_DIR / "dataset").glob("*.yaml")}
-    assert set(aliases) == data
-    for name, text in aliases.items():
-        assert f"- /data/{name}@_here_" in text and "- /quality@quality: default" in text
+def test_data_and_dataset_together_are_refused(trained, capsys):
+    root, run = trained
+    cfg = _evaluate(root, f"run={run}", "data=synthetic", "dataset=synthetic")
+    status, message = exit_and_message(capsys, evaluate_main, cfg)
+    assert_one_line(status, message, "give data=<name> or dataset=synthetic, not both")

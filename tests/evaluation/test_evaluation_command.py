@@ -214,9 +214,7 @@ def test_evaluating_on_another_dataset_uses_that_datasets_split(trained, tmp_pat
         text=True,
         timeout=600,
     )
-    # a config group: Hydra names the option and lists the data configs, no traceback
-    assert bad.returncode == 1 and "Could not find 'dataset/no_such_data'" in bad.stderr
-    assert "ngsim_i80_platoons" in bad.stderr and "Traceback" not in bad.stderr
+    assert bad.returncode == 2 and "no such data config" in bad.stderr
 
 
 def test_branch_rows_of_a_fused_model(tmp_path):
