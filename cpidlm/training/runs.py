@@ -94,6 +94,11 @@ def write_error(path: Path, err: BaseException) -> OSError:
     return OSError(errno.EIO, f"cannot write ({err})", str(path))
 
 
+def _first_sentence(err: BaseException, limit: int = 120) -> str:
+    text = (str(err).strip().splitlines() or [""])[0].split(". ")[0]
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
     """``torch.load`` of a checkpoint; a missing, truncated or foreign file raises
     :class:`DataError` naming it."""
@@ -105,7 +110,7 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     except Exception as err:  # noqa: BLE001 - truncated zip, pickle errors, ...: one line
         raise DataError(
             path,
-            f"cannot read the checkpoint ({type(err).__name__}: {str(err).splitlines()[0]}): "
+            f"cannot read the checkpoint ({type(err).__name__}: {_first_sentence(err)}): "
             "the file is truncated or not a cpidlm checkpoint; retrain, or for last.pt "
             "restore it (checkpoint.pt keeps the best weights)",
         ) from None
