@@ -214,14 +214,14 @@ def _check_lengths(platoons: list[Platoon], cfg: QualityConfig) -> None:
             raise DataError(
                 p.where,
                 f"vehicle {p.vehicle_ids[i]} has length {p.length[i]:g} m, more than "
-                f"quality.max_length = {cfg.max_length:g} m: are the lengths in feet or cm?",
+                f"data.quality.max_length = {cfg.max_length:g} m: are the lengths in feet or cm?",
             )
     lengths = np.concatenate([p.length for p in platoons]) if platoons else np.zeros(0)
     if len(lengths) and np.median(lengths) > cfg.max_median_length:
         raise DataError(
             platoons[0].source or "data",
             f"median vehicle length {np.median(lengths):.1f} m is implausible in metres (cars "
-            f"are 4-5 m; quality.max_median_length = {cfg.max_median_length:g} m): are "
+            f"are 4-5 m; data.quality.max_median_length = {cfg.max_median_length:g} m): are "
             "positions and lengths in feet? convert them to metres (or set the units)",
         )
 
@@ -238,7 +238,7 @@ def _check_standstill_gaps(platoons: list[Platoon], cfg: QualityConfig) -> None:
             platoons[0].source or "data",
             f"median net gap of standing followers (v < {STANDSTILL_SPEED:g} m/s, "
             f"{len(gaps)} samples) is {np.median(gaps):.1f} m; queues keep 2-5 m "
-            f"(quality.max_standstill_gap = {cfg.max_standstill_gap:g} m): are the "
+            f"(data.quality.max_standstill_gap = {cfg.max_standstill_gap:g} m): are the "
             "positions in feet? convert them to metres",
         )
 
@@ -263,7 +263,7 @@ def _unwrap_laps(p: Platoon, cfg: QualityConfig, report: LoadReport) -> Platoon:
     if not (n_wraps or shifts):
         return p
     report.note(
-        f"quality.lap_length = {lap:g} m: {p.platoon_id}: {n_wraps} lap wraps unwrapped, "
+        f"data.quality.lap_length = {lap:g} m: {p.platoon_id}: {n_wraps} lap wraps unwrapped, "
         f"{shifts} vehicles moved by whole laps to sit behind their leaders"
     )
     return Platoon(
@@ -289,8 +289,8 @@ def _check_positions(p: Platoon, cfg: QualityConfig) -> None:
         raise DataError(
             p.where,
             f"{_at(p, i, t + 1)}: position jumps by {step[i, t]:+.1f} m beyond v*dt "
-            f"(quality.max_position_jump = {cfg.max_position_jump:g} m): on a ring road set "
-            "quality.lap_length=<lap in m>; else split the file there or fix the ids",
+            f"(data.quality.max_position_jump = {cfg.max_position_jump:g} m): on a ring road set "
+            "data.quality.lap_length=<lap in m>; else split the file there or fix the ids",
         )
     if p.n_vehicles > 1:
         gap = p.gap
@@ -300,8 +300,8 @@ def _check_positions(p: Platoon, cfg: QualityConfig) -> None:
             raise DataError(
                 p.where,
                 f"{_at(p, i + 1, t)}: net gap {gap[i, t]:.1f} m to {p.vehicle_ids[i]} exceeds "
-                f"quality.max_gap = {cfg.max_gap:g} m: a vehicle a lap off on a ring road "
-                "(set quality.lap_length), positions in another unit, or no car following",
+                f"data.quality.max_gap = {cfg.max_gap:g} m: a vehicle a lap off on a ring road "
+                "(set data.quality.lap_length), positions in another unit, or no car following",
             )
 
 
@@ -311,7 +311,7 @@ def _check_speeds(p: Platoon, cfg: QualityConfig, report: LoadReport) -> Platoon
         i, t = _first(fast)
         raise DataError(
             p.where,
-            f"{_at(p, i, t)}: speed {p.v[i, t]:.4g} m/s exceeds quality.max_speed = "
+            f"{_at(p, i, t)}: speed {p.v[i, t]:.4g} m/s exceeds data.quality.max_speed = "
             f"{cfg.max_speed:g} m/s: is the speed in km/h or ft/s, or the value corrupt?",
         )
     hard = np.abs(p.a) > cfg.max_acceleration
@@ -319,7 +319,7 @@ def _check_speeds(p: Platoon, cfg: QualityConfig, report: LoadReport) -> Platoon
         i, t = _first(hard)
         raise DataError(
             p.where,
-            f"{_at(p, i, t)}: acceleration {p.a[i, t]:.4g} m/s^2 exceeds quality."
+            f"{_at(p, i, t)}: acceleration {p.a[i, t]:.4g} m/s^2 exceeds data.quality."
             f"max_acceleration = {cfg.max_acceleration:g} m/s^2: wrong unit or corrupt value",
         )
     slightly = (p.v < 0) & (p.v >= cfg.min_speed)
@@ -336,11 +336,11 @@ def _check_speeds(p: Platoon, cfg: QualityConfig, report: LoadReport) -> Platoon
         raise DataError(
             p.where,
             f"{_at(p, i, t)}: speed {p.v[i, t]:.3g} m/s, {int(negative.sum())} speeds below "
-            f"quality.min_speed = {cfg.min_speed:g} m/s: is the direction of travel reversed? "
-            "fix the file, or set quality.negative_speeds=clip to set them to 0",
+            f"data.quality.min_speed = {cfg.min_speed:g} m/s: is the direction of travel reversed? "
+            "fix the file, or set data.quality.negative_speeds=clip to set them to 0",
         )
     report.note(
-        f"quality.negative_speeds=clip: {p.platoon_id}: {int(negative.sum())} speeds below "
+        f"data.quality.negative_speeds=clip: {p.platoon_id}: {int(negative.sum())} speeds below "
         f"{cfg.min_speed:g} m/s set to 0"
     )
     return Platoon(
@@ -382,7 +382,7 @@ def _check_speed_against_positions(p: Platoon, cfg: QualityConfig) -> None:
             f"{_at(p, i, t)}: over {n * p.dt:.1f} s the speeds integrate to {by_speed[i, t]:.1f} "
             f"m but the position moves {by_position[i, t]:.1f} m (ratio {ratio[i, t]:.2f}; 3.6 "
             "means km/h, 3.28 ft/s beside m): convert speeds and positions to one unit "
-            f"(quality.speed_ratio = {cfg.speed_ratio:g})",
+            f"(data.quality.speed_ratio = {cfg.speed_ratio:g})",
         )
 
 
@@ -420,7 +420,7 @@ def _check_repeated_ids(platoons: list[Platoon], cfg: QualityConfig) -> None:
                         p.where,
                         f"{_at(p, i, int(ip[k]))}: the same id in platoon {q.platoon_id} is "
                         f"at x = {q.x[j, iq[k]]:.2f} m, here at {p.x[i, ip[k]]:.2f} m: ids "
-                        "must be unique across the file; set quality.repeated_ids=namespace "
+                        "must be unique across the file; set data.quality.repeated_ids=namespace "
                         "(distinct vehicles) or same_vehicle (files with their own clocks)",
                     )
             seen.setdefault(vid, []).append((p, i))
@@ -461,9 +461,9 @@ def check_platoons(
     _check_standstill_gaps(out, cfg)
     if cfg.repeated_ids == "namespace":
         out = [_namespace_ids(p) for p in out]
-        report.note("quality.repeated_ids=namespace: vehicle ids are <platoon>/<id>")
+        report.note("data.quality.repeated_ids=namespace: vehicle ids are <platoon>/<id>")
     elif cfg.repeated_ids == "check":
         _check_repeated_ids(out, cfg)
     else:
-        report.note("quality.repeated_ids=same_vehicle: a repeated id is one vehicle")
+        report.note("data.quality.repeated_ids=same_vehicle: a repeated id is one vehicle")
     return out

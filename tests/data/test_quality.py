@@ -72,7 +72,7 @@ BAD_DATA = [
     (
         "one speed of 1e12 m/s",
         lambda df: _set(df, _steps(df, 3.0, 3.1), v=1e12),
-        ["vehicle a:1 at t = 3.0 s", "speed 1e+12 m/s exceeds quality.max_speed"],
+        ["vehicle a:1 at t = 3.0 s", "speed 1e+12 m/s exceeds data.quality.max_speed"],
     ),
     (
         "accelerations of 1e12 m/s^2",

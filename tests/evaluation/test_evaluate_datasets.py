@@ -99,7 +99,7 @@ def test_quality_options_of_the_dataset_on_the_command_line(trained, capsys, tmp
         "data.quality.max_speed=5",
     )
     status, message = exit_and_message(capsys, evaluate_main, cfg)
-    assert_one_line(status, message, "user.csv", "exceeds quality.max_speed = 5 m/s")
+    assert_one_line(status, message, "user.csv", "exceeds data.quality.max_speed = 5 m/s")
 
 
 def test_changed_training_data_is_refused_unless_allowed(tmp_path, capsys):
