@@ -102,11 +102,16 @@ class QualityConfig:
             unwrapped, and a vehicle whose gap to its leader is a lap too long is moved
             forward by a lap. None: no ring road, every jump is an error.
         max_gap: m; net gaps above this are not car following (or a vehicle is a lap off).
+        max_standstill_gap: m; the median net gap of followers below 1 m/s over the whole
+            dataset (when it has 50 such samples) must not exceed this: standing queues
+            keep 2-5 m, so a larger median means positions in feet (or cm), even when
+            the traffic is too slow for the speeds to look wrong.
         repeated_ids: a vehicle id in several platoons is ``check`` (one vehicle: its
-            speeds must agree at the times the platoons share), ``same_vehicle`` (trusted
-            as one vehicle without comparing, for files that each have their own clock),
-            or ``namespace`` (distinct vehicles: ids become ``<platoon>/<id>``).
-        repeated_id_tolerance: m/s, the largest speed difference of one vehicle between
+            positions must agree at the times the platoons share; two vehicles are never
+            at one place at once), ``same_vehicle`` (trusted as one vehicle without
+            comparing, for files that each have their own clock and position origin), or
+            ``namespace`` (distinct vehicles: ids become ``<platoon>/<id>``).
+        repeated_id_tolerance: m, the largest position difference of one vehicle between
             two platoons at a shared time under ``check``.
     """
 
@@ -122,6 +127,7 @@ class QualityConfig:
     max_position_jump: float = 5.0
     lap_length: float | None = None
     max_gap: float = 200.0
+    max_standstill_gap: float = 8.0
     repeated_ids: RepeatedIdPolicy = "check"
     repeated_id_tolerance: float = 1.0
 
@@ -168,6 +174,7 @@ class QualityConfig:
             "min_displacement",
             "max_position_jump",
             "max_gap",
+            "max_standstill_gap",
             "repeated_id_tolerance",
         ):
             if not (np.isfinite(getattr(self, key)) and getattr(self, key) > 0):
@@ -207,15 +214,32 @@ def _check_lengths(platoons: list[Platoon], cfg: QualityConfig) -> None:
             raise DataError(
                 p.where,
                 f"vehicle {p.vehicle_ids[i]} has length {p.length[i]:g} m, more than "
-                f"quality.max_length = {cfg.max_length:g} m: are the lengths in feet or cm?",
+                f"data.quality.max_length = {cfg.max_length:g} m: are the lengths in feet or cm?",
             )
     lengths = np.concatenate([p.length for p in platoons]) if platoons else np.zeros(0)
     if len(lengths) and np.median(lengths) > cfg.max_median_length:
         raise DataError(
             platoons[0].source or "data",
             f"median vehicle length {np.median(lengths):.1f} m is implausible in metres (cars "
-            f"are 4-5 m; quality.max_median_length = {cfg.max_median_length:g} m): are "
+            f"are 4-5 m; data.quality.max_median_length = {cfg.max_median_length:g} m): are "
             "positions and lengths in feet? convert them to metres (or set the units)",
+        )
+
+
+STANDSTILL_SPEED = 1.0  # m/s: followers slower than this are standing in a queue
+STANDSTILL_SAMPLES = 50  # standstill samples needed before their median gap is judged
+
+
+def _check_standstill_gaps(platoons: list[Platoon], cfg: QualityConfig) -> None:
+    gaps = [p.gap[p.v[1:] < STANDSTILL_SPEED] for p in platoons if p.n_vehicles > 1]
+    gaps = np.concatenate(gaps) if gaps else np.zeros(0)
+    if len(gaps) >= STANDSTILL_SAMPLES and np.median(gaps) > cfg.max_standstill_gap:
+        raise DataError(
+            platoons[0].source or "data",
+            f"median net gap of standing followers (v < {STANDSTILL_SPEED:g} m/s, "
+            f"{len(gaps)} samples) is {np.median(gaps):.1f} m; queues keep 2-5 m "
+            f"(data.quality.max_standstill_gap = {cfg.max_standstill_gap:g} m): are the "
+            "positions in feet? convert them to metres",
         )
 
 
@@ -239,7 +263,7 @@ def _unwrap_laps(p: Platoon, cfg: QualityConfig, report: LoadReport) -> Platoon:
     if not (n_wraps or shifts):
         return p
     report.note(
-        f"quality.lap_length = {lap:g} m: {p.platoon_id}: {n_wraps} lap wraps unwrapped, "
+        f"data.quality.lap_length = {lap:g} m: {p.platoon_id}: {n_wraps} lap wraps unwrapped, "
         f"{shifts} vehicles moved by whole laps to sit behind their leaders"
     )
     return Platoon(
@@ -265,8 +289,8 @@ def _check_positions(p: Platoon, cfg: QualityConfig) -> None:
         raise DataError(
             p.where,
             f"{_at(p, i, t + 1)}: position jumps by {step[i, t]:+.1f} m beyond v*dt "
-            f"(quality.max_position_jump = {cfg.max_position_jump:g} m): on a ring road set "
-            "quality.lap_length=<lap in m>; else split the file there or fix the ids",
+            f"(data.quality.max_position_jump = {cfg.max_position_jump:g} m): on a ring road set "
+            "data.quality.lap_length=<lap in m>; else split the file there or fix the ids",
         )
     if p.n_vehicles > 1:
         gap = p.gap
@@ -276,8 +300,8 @@ def _check_positions(p: Platoon, cfg: QualityConfig) -> None:
             raise DataError(
                 p.where,
                 f"{_at(p, i + 1, t)}: net gap {gap[i, t]:.1f} m to {p.vehicle_ids[i]} exceeds "
-                f"quality.max_gap = {cfg.max_gap:g} m: a vehicle a lap off on a ring road "
-                "(set quality.lap_length), positions in another unit, or no car following",
+                f"data.quality.max_gap = {cfg.max_gap:g} m: a vehicle a lap off on a ring road "
+                "(set data.quality.lap_length), positions in another unit, or no car following",
             )
 
 
@@ -287,7 +311,7 @@ def _check_speeds(p: Platoon, cfg: QualityConfig, report: LoadReport) -> Platoon
         i, t = _first(fast)
         raise DataError(
             p.where,
-            f"{_at(p, i, t)}: speed {p.v[i, t]:.4g} m/s exceeds quality.max_speed = "
+            f"{_at(p, i, t)}: speed {p.v[i, t]:.4g} m/s exceeds data.quality.max_speed = "
             f"{cfg.max_speed:g} m/s: is the speed in km/h or ft/s, or the value corrupt?",
         )
     hard = np.abs(p.a) > cfg.max_acceleration
@@ -295,7 +319,7 @@ def _check_speeds(p: Platoon, cfg: QualityConfig, report: LoadReport) -> Platoon
         i, t = _first(hard)
         raise DataError(
             p.where,
-            f"{_at(p, i, t)}: acceleration {p.a[i, t]:.4g} m/s^2 exceeds quality."
+            f"{_at(p, i, t)}: acceleration {p.a[i, t]:.4g} m/s^2 exceeds data.quality."
             f"max_acceleration = {cfg.max_acceleration:g} m/s^2: wrong unit or corrupt value",
         )
     slightly = (p.v < 0) & (p.v >= cfg.min_speed)
@@ -312,11 +336,11 @@ def _check_speeds(p: Platoon, cfg: QualityConfig, report: LoadReport) -> Platoon
         raise DataError(
             p.where,
             f"{_at(p, i, t)}: speed {p.v[i, t]:.3g} m/s, {int(negative.sum())} speeds below "
-            f"quality.min_speed = {cfg.min_speed:g} m/s: is the direction of travel reversed? "
-            "fix the file, or set quality.negative_speeds=clip to set them to 0",
+            f"data.quality.min_speed = {cfg.min_speed:g} m/s: is the direction of travel reversed? "
+            "fix the file, or set data.quality.negative_speeds=clip to set them to 0",
         )
     report.note(
-        f"quality.negative_speeds=clip: {p.platoon_id}: {int(negative.sum())} speeds below "
+        f"data.quality.negative_speeds=clip: {p.platoon_id}: {int(negative.sum())} speeds below "
         f"{cfg.min_speed:g} m/s set to 0"
     )
     return Platoon(
@@ -358,7 +382,7 @@ def _check_speed_against_positions(p: Platoon, cfg: QualityConfig) -> None:
             f"{_at(p, i, t)}: over {n * p.dt:.1f} s the speeds integrate to {by_speed[i, t]:.1f} "
             f"m but the position moves {by_position[i, t]:.1f} m (ratio {ratio[i, t]:.2f}; 3.6 "
             "means km/h, 3.28 ft/s beside m): convert speeds and positions to one unit "
-            f"(quality.speed_ratio = {cfg.speed_ratio:g})",
+            f"(data.quality.speed_ratio = {cfg.speed_ratio:g})",
         )
 
 
@@ -379,7 +403,7 @@ def _namespace_ids(p: Platoon) -> Platoon:
 
 
 def _check_repeated_ids(platoons: list[Platoon], cfg: QualityConfig) -> None:
-    """One vehicle id in several platoons must have the same speeds at shared times."""
+    """One vehicle id in several platoons must be at the same place at shared times."""
     seen: dict[str, list[tuple[Platoon, int]]] = {}
     for p in platoons:
         steps = np.round(p.t0 / p.dt).astype(np.int64) + np.arange(p.n_steps)
@@ -389,14 +413,14 @@ def _check_repeated_ids(platoons: list[Platoon], cfg: QualityConfig) -> None:
                 common, ip, iq = np.intersect1d(steps, q_steps, return_indices=True)
                 if not len(common):
                     continue
-                diff = np.abs(p.v[i, ip] - q.v[j, iq])
+                diff = np.abs(p.x[i, ip] - q.x[j, iq])
                 if diff.max() > cfg.repeated_id_tolerance:
                     k = int(np.argmax(diff > cfg.repeated_id_tolerance))
                     raise DataError(
                         p.where,
-                        f"{_at(p, i, int(ip[k]))}: the same id in platoon {q.platoon_id} has "
-                        f"speed {q.v[j, iq[k]]:.2f} m/s, here {p.v[i, ip[k]]:.2f} m/s: ids "
-                        "must be unique across the file; set quality.repeated_ids=namespace "
+                        f"{_at(p, i, int(ip[k]))}: the same id in platoon {q.platoon_id} is "
+                        f"at x = {q.x[j, iq[k]]:.2f} m, here at {p.x[i, ip[k]]:.2f} m: ids "
+                        "must be unique across the file; set data.quality.repeated_ids=namespace "
                         "(distinct vehicles) or same_vehicle (files with their own clocks)",
                     )
             seen.setdefault(vid, []).append((p, i))
@@ -434,11 +458,12 @@ def check_platoons(
         _check_positions(p, cfg)
         _check_speed_against_positions(p, cfg)
         out.append(p)
+    _check_standstill_gaps(out, cfg)
     if cfg.repeated_ids == "namespace":
         out = [_namespace_ids(p) for p in out]
-        report.note("quality.repeated_ids=namespace: vehicle ids are <platoon>/<id>")
+        report.note("data.quality.repeated_ids=namespace: vehicle ids are <platoon>/<id>")
     elif cfg.repeated_ids == "check":
         _check_repeated_ids(out, cfg)
     else:
-        report.note("quality.repeated_ids=same_vehicle: a repeated id is one vehicle")
+        report.note("data.quality.repeated_ids=same_vehicle: a repeated id is one vehicle")
     return out

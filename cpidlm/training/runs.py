@@ -5,6 +5,9 @@ weights, the model config, the normaliser, the data fingerprint), ``last.pt`` (t
 resume from), ``split.json``, ``data_report.txt``, ``train_summary.json`` and
 ``tensorboard/``.
 
+While ``train.py`` writes a run folder it holds an ``flock`` on ``<run>/.lock``, so a
+second writer (a second resume of the same run) refuses instead of mixing checkpoints.
+
 ``python train.py resume=<run folder>`` continues a run in its own folder with its own
 config; the Hydra resolvers below point Hydra's output folder there (and keep the run's
 ``.hydra/config.yaml``: the resume command's composition goes to
@@ -91,6 +94,11 @@ def write_error(path: Path, err: BaseException) -> OSError:
     return OSError(errno.EIO, f"cannot write ({err})", str(path))
 
 
+def _first_sentence(err: BaseException, limit: int = 120) -> str:
+    text = (str(err).strip().splitlines() or [""])[0].split(". ")[0]
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
     """``torch.load`` of a checkpoint; a missing, truncated or foreign file raises
     :class:`DataError` naming it."""
@@ -102,7 +110,7 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     except Exception as err:  # noqa: BLE001 - truncated zip, pickle errors, ...: one line
         raise DataError(
             path,
-            f"cannot read the checkpoint ({type(err).__name__}: {str(err).splitlines()[0]}): "
+            f"cannot read the checkpoint ({type(err).__name__}: {_first_sentence(err)}): "
             "the file is truncated or not a cpidlm checkpoint; retrain, or for last.pt "
             "restore it (checkpoint.pt keeps the best weights)",
         ) from None
