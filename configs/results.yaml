@@ -15,7 +15,10 @@ intro: >-
   predicts through the driver response lag of the shared rollout; the training time of
   every run is listed with the tables. Sections whose runs are not on disk at the
   revision of this file say "not run yet" with their command: the models changed
-  (response lag, objective) and the tables are regenerated as their runs are redone. Mean +- sample standard deviation over training seeds where a
+  (response lag, objective) and the tables are regenerated as their runs are redone. The
+  group-split CPIDLM and CPIDLM-I rows (Tables 1-3) were trained with the CPIDLM
+  configuration before the data branch's linear highway and gate bound 1.0 (each run's
+  config is in its provenance); the peer section uses the current one. Mean +- sample standard deviation over training seeds where a
   model has several runs; one seed otherwise. The two reference rows need no training.
 # row order: CPIDLM, the paper's baselines, its ablations, then the reference rows
 model_order: [cpidlm, "cpidlm (physics branch)", "cpidlm (data branch)", lstm, lnn, transformer, idm, pl_idm, pt_idm, pn_idm, pil_idm, pit_idm,
@@ -25,7 +28,9 @@ train_commands:
   - python train.py -m experiment=table2 model=cpidlm,lstm seed=0,1,2
   - python train.py -m experiment=table2 model=cpidlm_i seed=0
   - python train.py -m experiment=table2    # all 17 models, seed 0: not yet redone for this revision
-  - python train.py -m experiment=peer model=cpidlm seed=0 hydra.sweep.dir=multirun/peer
+  - python train.py experiment=peer model=cpidlm seed=0 hydra.run.dir=multirun/peer_highway/cpidlm_seed0
+  - python train.py experiment=peer model=lstm seed=0 hydra.run.dir=multirun/peer_highway/lstm_seed0
+  - python train.py -m experiment=peer model=cpidlm seed=0 hydra.sweep.dir=multirun/peer    # the previous CPIDLM configuration
   - python -m cpidlm.training.leader experiment=peer hydra.run.dir=outputs/leaders/peer
 sections:
   - id: table1
@@ -51,7 +56,25 @@ sections:
       (validation: 0.2 of them by vehicle groups), `experiment=peer`. The CPIDLM paper's public
       code, measured on the same windows with its own learned leader model, gave 0.072 at
       K = 10 and 0.221 at K = 20 (its CGAT-LSTM-IDM branch alone 0.088, its liquid branch
-      alone 0.076 at K = 10); training it took 33-54 min on one CPU thread.
+      alone 0.076 at K = 10); training it took 33-54 min on one CPU thread. CPIDLM here is
+      the current `configs/model/cpidlm.yaml` (data branch with the linear highway, gate bound
+      k_max 1.0), trained as `+model.net.data_branch.highway={history:50,future:50}
+      model.net.gate.k_max=1.0` over the configuration before it; the LSTM is the plain
+      baseline of `configs/model/lstm.yaml`. One seed each.
+    combine:
+      "true leader":
+        evaluate: python evaluate.py runs_dir=multirun/peer_highway eval.setting=pair eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.out_dir=multirun/peer_highway/eval/pair-test
+        eval_dir: multirun/peer_highway/eval/pair-test
+      "learned leader":
+        evaluate: python evaluate.py runs_dir=multirun/peer_highway eval.setting=pair-predicted-leader eval.leader_model=outputs/leaders/peer eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.out_dir=multirun/peer_highway/eval/pair-predicted-leader-test
+        eval_dir: multirun/peer_highway/eval/pair-predicted-leader-test
+    tables: [speed_rmse]
+    columns: [h=1, h=5, h=10, h=20]
+  - id: peer_previous
+    title: "The peer comparison with the previous CPIDLM configuration (no highway, k_max 0.4): follower speed RMSE (m/s) pooled over steps 1..K on every pair window (stride 1) of the peer split's 15 test platoons"
+    about: >-
+      The same windows and protocol as the section above, with the CPIDLM configuration before
+      the highway (seed 0, `multirun/peer`).
     combine:
       "true leader":
         evaluate: python evaluate.py runs_dir=multirun/peer eval.setting=pair eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.out_dir=multirun/peer/eval/pair-test
@@ -63,14 +86,14 @@ sections:
     columns: [h=1, h=5, h=10, h=20]
   - id: peer_leader
     title: "The learned leader model (paper eq. 1) on the peer split's test platoons: the leader's own speed RMSE (m/s), pooled over steps 1..h"
-    evaluate: python evaluate.py runs_dir=multirun/peer eval.setting=pair-predicted-leader eval.leader_model=outputs/leaders/peer eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.out_dir=multirun/peer/eval/pair-predicted-leader-test
-    eval_dir: multirun/peer/eval/pair-predicted-leader-test
+    evaluate: python evaluate.py runs_dir=multirun/peer_highway eval.setting=pair-predicted-leader eval.leader_model=outputs/leaders/peer eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.out_dir=multirun/peer_highway/eval/pair-predicted-leader-test
+    eval_dir: multirun/peer_highway/eval/pair-predicted-leader-test
     tables: [leader_model_rmse]
     counts: false   # leader models, not training runs
     table_titles: {leader_model_rmse: "leader speed RMSE, m/s (learned: `python -m cpidlm.training.leader experiment=peer`)"}
     columns: [speed h=1, speed h=5, speed h=10, speed h=20]
   - id: accuracy_choices
-    title: "Choices made on the peer split's validation platoons (CPIDLM, seed 0; speed RMSE pooled over steps 1..h)"
+    title: "Choices made on the peer split's validation platoons (CPIDLM unless named, seed 0; speed RMSE pooled over steps 1..h)"
     about: >-
       Score: the horizon-balanced objective on validation (mean over h = 1, 5, 10, 20, 30, 50
       of pooled MSE / constant acceleration's, speed plus gap; lower is better; the F = 20 run
@@ -89,6 +112,11 @@ sections:
       "constant + acceleration ahead + residual output (chosen)": outputs/runs/2026-12-17_05-03-49-595448_ngsim_i80_platoons_cpidlm
       "chosen, trained on F = 20 steps only": outputs/runs/2026-12-17_05-12-00-361310_ngsim_i80_platoons_cpidlm
       "chosen, gate bound k_max 1.0 (the gate sits at its bound 0.4)": outputs/runs/peer_cpidlm_kmax1_seed0
+      "chosen + data-branch highway (k_max 0.4)": outputs/runs/peer_cpidlm_hw_seed0
+      "chosen + data-branch highway + k_max 1.0 (the current default)": multirun/peer_highway/cpidlm_seed0
+      "lstm baseline (for reference)": multirun/peer_highway/lstm_seed0
+      "lstm + acceleration ahead + residual output": outputs/runs/peer_lstm_ar_seed0
+      "lstm + acceleration ahead + residual output + highway": outputs/runs/peer_lstm_hw_seed0
   - id: objective_choice
     title: "The training objective, chosen on the group split's validation platoons (LSTM, seed 0, `experiment=paper`; speed RMSE pooled over steps 1..h)"
     about: >-
