@@ -13,6 +13,7 @@ def main() -> float | None:
     # hydra and the package are imported here, not at the top, so that --help is instant
     import hydra
 
+    import cpidlm.training.runs  # noqa: F401  (registers the run-folder resolvers of the config)
     from cpidlm.cli import train_main
 
     @hydra.main(version_base="1.3", config_path="configs", config_name="config")
