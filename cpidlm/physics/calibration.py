@@ -543,6 +543,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--window", type=int, default=None, help="window length, steps")
     parser.add_argument("--max-units", type=int, default=None, help="random subset size")
     parser.add_argument("--direct-maxfun", type=int, default=1500)
+    parser.add_argument("--slsqp-maxiter", type=int, default=200, help="SLSQP iteration cap")
     parser.add_argument("--per-driver", action="store_true")
     parser.add_argument(
         "--out", type=Path, default=Path("outputs/calibration/idm_ngsim_train.json")
@@ -560,7 +561,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except DataError as err:
         print(f"error: {err}")
         return 2
-    kwargs = {"objective": args.objective, "direct_maxfun": args.direct_maxfun}
+    kwargs = {
+        "objective": args.objective,
+        "direct_maxfun": args.direct_maxfun,
+        "slsqp_maxiter": args.slsqp_maxiter,
+    }
     if not args.per_driver:
         kwargs["progress"] = True
     if args.per_driver:

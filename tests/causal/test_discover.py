@@ -57,6 +57,7 @@ def test_training_samples_are_every_follower_step_in_feature_order():
         training_samples([])
 
 
+@pytest.mark.slow
 def test_matrix_comes_from_the_training_split_and_is_cached(tmp_path, monkeypatch):
     data = _small_data()
     seen = {}

@@ -223,6 +223,7 @@ def test_acyclicity_is_zero_for_a_dag_and_positive_for_a_cycle(kind):
     assert float(acyclicity(two_cycle, "none")) == 0.0
 
 
+@pytest.mark.slow
 def test_same_seed_gives_the_same_matrix_and_another_seed_a_different_one():
     data = _data()
     first = fit_sam(data, ("x0", "x1", "x2"), SAMConfig(**TINY, seed=3))
@@ -244,6 +245,7 @@ def test_same_seed_gives_the_same_matrix_and_another_seed_a_different_one():
     assert torch.equal(torch.rand(1), expected)
 
 
+@pytest.mark.slow
 def test_dependent_pair_is_linked_and_independent_variable_is_not():
     # x0 -> x1 strongly; x2 independent of both. Direction aside, SAM must link x0 and x1.
     cfg = SAMConfig(
@@ -446,6 +448,7 @@ def _sin_pair(n=2000, seed=5, cause_first=True):
     return np.column_stack([x, y] if cause_first else [y, x])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cause_first", [True, False])
 def test_residual_objective_with_pairwise_orientation_orients_a_sin_edge(cause_first):
     # The adversarial objective orients tanh and sin edges backwards in most runs
@@ -459,6 +462,7 @@ def test_residual_objective_with_pairwise_orientation_orients_a_sin_edge(cause_f
     assert forward > 0.8 and reverse < 0.2, m
 
 
+@pytest.mark.slow
 def test_residual_objective_is_reproducible_and_validates_its_settings():
     cfg = SAMConfig(**TINY, objective="residual", orientation="pairwise")
     first = fit_sam(_data(), ("x0", "x1", "x2"), cfg).matrix
@@ -475,6 +479,7 @@ def test_residual_objective_is_reproducible_and_validates_its_settings():
         SAMConfig(orientation="symmetric")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("objective", ["adversarial", "residual"])
 def test_gate_benefits_are_positive_between_dependent_variables_only(objective):
     cfg = SAMConfig(**{**TINY, "train_steps": 400, "average_steps": 200}, objective=objective)

@@ -207,6 +207,7 @@ def _corrupted_tables(draw):
     return raw.drop(index=raw.index[drop])
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(_corrupted_tables(), st.sampled_from([0.0, 0.5, 1.0]))
 def test_every_platoon_satisfies_the_chain_invariants_on_corrupted_tables(raw, overlap):

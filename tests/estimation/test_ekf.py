@@ -164,6 +164,7 @@ def test_fading_reopens_an_overconfident_filter_only():
     ids=["default", "interpolated", "natural", "trapezoid"],
 )
 @pytest.mark.parametrize("interval", [0.5, (0.1, 1.0)])
+@pytest.mark.slow
 def test_filter_converges_on_an_exciting_leader_and_stays_in_bounds(config, interval):
     true = np.array([[25.0, 1.4, 1.2, 2.0, 2.0], [30.0, 0.9, 2.0, 3.0, 3.5]])
     runs = [_follower_behind_wave(t, steps=3200, seed=i) for i, t in enumerate(true)]

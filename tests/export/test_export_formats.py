@@ -44,6 +44,7 @@ def test_sequences_round_trip_exactly(tmp_path, suffix):
     pd.testing.assert_frame_equal(back, df[list(SEQUENCE_COLUMNS)], check_exact=True)
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None)
 @given(
     st.lists(

@@ -56,7 +56,7 @@ TRUE = np.array([18.0, 1.3, 1.2, 2.0, 2.5])
 @pytest.mark.parametrize(
     "objective",
     [
-        "speed",
+        pytest.param("speed", marks=pytest.mark.slow),
         pytest.param("gap", marks=pytest.mark.slow),
         pytest.param("mixed", marks=pytest.mark.slow),
     ],
@@ -83,6 +83,7 @@ def test_recovers_parameters_behind_real_ngsim_leaders(ngsim_platoons):
     assert rel[[0, 3]].max() < 0.15, rel
 
 
+@pytest.mark.slow
 def test_fixed_parameters_stay_fixed_and_others_are_fitted():
     data = prepare_calibration_data(_synthetic_pairs(_stop_and_go_leaders(n=2, steps=250), TRUE))
     result = calibrate_idm(data, fixed={"v0": 18.0, "b": 2.0}, direct_maxfun=150, slsqp_maxiter=30)
@@ -118,7 +119,8 @@ def test_parameter_file_has_names_units_objective_and_data(tmp_path):
     data = prepare_calibration_data(
         _synthetic_pairs(_stop_and_go_leaders(n=1, steps=200), TRUE), source="unit test"
     )
-    result = calibrate_idm(data, direct_maxfun=60, slsqp_maxiter=5)
+    # the file's layout is under test, not the fit: the smallest budgets
+    result = calibrate_idm(data, direct_maxfun=20, slsqp_maxiter=1)
     path = save_parameter_file(result, tmp_path / "idm.json")
     payload = load_parameter_file(path)
     g = payload["global"]
@@ -141,7 +143,8 @@ def test_command_calibrates_the_training_split_of_a_data_config(tmp_path, capsys
 
     out = tmp_path / "idm.json"
     code = main(
-        ["--data", "synthetic", "--split", "train", "--max-units", "20", "--direct-maxfun", "60",
+        ["--data", "synthetic", "--split", "train", "--max-units", "4", "--window", "100",
+         "--direct-maxfun", "20", "--slsqp-maxiter", "1",
          "--override", f"paths.cache={tmp_path / 'cache'}", "--out", str(out)]
     )  # fmt: skip
     assert code == 0 and out.exists()

@@ -63,6 +63,7 @@ def test_gradcheck_idm_float64():
 unit = st.floats(0.0, 1.0, allow_nan=False)
 
 
+@pytest.mark.slow
 @settings(max_examples=1000, deadline=None)
 @given(
     v=st.floats(0.0, 40.0),

@@ -92,6 +92,7 @@ def test_emergency_stop_of_leader_never_gives_negative_speed_or_nan():
     assert torch.isfinite(traj.x).all() and (traj.v >= 0).all()
 
 
+@pytest.mark.slow
 def test_gradcheck_50_step_platoon_rollout():
     initial, lx, lv, la = _scenario(batch=2, n=3, steps=50)
     raw = torch.randn(2, 2, 5, dtype=torch.float64) * 0.3

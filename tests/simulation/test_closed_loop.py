@@ -65,6 +65,7 @@ def test_wrong_parameters_give_errors_that_grow_upstream(platoon):
     np.testing.assert_allclose(err.loc["2", "gap_rmse"], np.sqrt(np.mean(gap[1, 50:] ** 2)))
 
 
+@pytest.mark.slow
 @settings(max_examples=8, deadline=None)
 @given(horizon=st.integers(1, 50), replan_frac=st.floats(0.01, 1.0))
 def test_markov_model_is_independent_of_horizon_and_replanning(platoon, horizon, replan_frac):

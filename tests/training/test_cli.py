@@ -15,16 +15,27 @@ def _run(args, cwd=REPO):
     return subprocess.run([sys.executable, *args], cwd=cwd, capture_output=True, text=True)
 
 
-def test_default_config_composes_with_every_data_and_model_config():
+def _compose_pairs(pairs):
     with initialize_config_dir(config_dir=str(REPO / "configs"), version_base="1.3"):
         cfg = compose(config_name="config")
         assert cfg.data.name == "synthetic" and cfg.model.name == "lstm"
-        for data in (REPO / "configs" / "data").glob("*.yaml"):
-            for model in (REPO / "configs" / "model").glob("*.yaml"):
-                c = compose(
-                    config_name="config", overrides=[f"data={data.stem}", f"model={model.stem}"]
-                )
-                assert c.data.loader._target_ and c.model.net._target_
+        for data, model in pairs:
+            c = compose(config_name="config", overrides=[f"data={data}", f"model={model}"])
+            assert c.data.loader._target_ and c.model.net._target_, (data, model)
+
+
+DATA_CONFIGS = sorted(p.stem for p in (REPO / "configs" / "data").glob("*.yaml"))
+MODEL_CONFIGS = sorted(p.stem for p in (REPO / "configs" / "model").glob("*.yaml"))
+
+
+def test_every_data_config_and_every_model_config_composes():
+    """Each file once, beside the default of the other group (the product is slow)."""
+    _compose_pairs([(d, "lstm") for d in DATA_CONFIGS] + [("synthetic", m) for m in MODEL_CONFIGS])
+
+
+@pytest.mark.slow
+def test_default_config_composes_with_every_data_and_model_config():
+    _compose_pairs([(d, m) for d in DATA_CONFIGS for m in MODEL_CONFIGS])
 
 
 @pytest.mark.slow
@@ -75,6 +86,7 @@ def test_train_then_evaluate_prints_the_table(tmp_path):
     assert len(pos) == 6  # header + followers 1..5
 
 
+@pytest.mark.slow
 def test_user_errors_are_one_line_with_exit_status_2(tmp_path):
     missing = _run(["evaluate.py", f"run={tmp_path}"])
     assert missing.returncode == 2
