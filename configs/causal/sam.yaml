@@ -1,4 +1,4 @@
-# Structural Agnostic Modeling (cpidlm/causal/sam.py; Kalainathan et al., JMLR 2022).
+# Structural Agnostic Modeling (cpidlm/causal/sam/; Kalainathan et al., JMLR 2022).
 # A[i, j] = strength of edge i -> j = mean gate probability over the last average_steps,
 # averaged over nruns runs seeded seed, seed + 1, ...
 # Defaults chosen on the "dev" and "dev_extra" graphs of benchmarks/sam_recovery.py (never
@@ -25,7 +25,7 @@ generator_activation: tanh  # tanh | leaky_relu | elu
 noise_dim: 1
 generator_noise: joint     # joint: noise is an MLP input | additive: f(parents) + n(noise)
 noise_hidden: 8           # hidden units of the noise MLP n (additive)
-objective: residual      # adversarial (SAM) | residual (CPIDLM eq. 5, see cpidlm/causal/sam.py)
+objective: residual      # adversarial (SAM) | residual (CPIDLM eq. 5, see cpidlm/causal/sam/objectives.py)
 reconstruction: nll       # residual: nll (mixture density of the residual) | log_mse | mse
 residual_components: 5    # residual, nll: Gaussians per variable (scales >= instance_noise)
 lambda_dependence: 1.0    # residual: weight of the residual-input dependence term
@@ -36,7 +36,7 @@ lambda_sparsity: 0.03     # weight of the expected number of edges
 dag_penalty: expm         # expm: tr(exp(P)) - d | poly: sum_k tr(P^k)/k! | none
 dag_start: 0.3            # fraction of train_steps before the acyclicity weight grows
 dag_increase: 0.01        # acyclicity weight added per step after dag_start
-gate_estimator: score     # score | straight_through | relaxed (see cpidlm/causal/sam.py)
+gate_estimator: score     # score | straight_through | relaxed (see cpidlm/causal/sam/orientation.py)
 score_loss_clip: 5.0      # nats (null: none); bounds a gate's benefit under the score estimator
 instance_noise: 0.05      # std of noise on the discriminator's inputs (standardised units)
 gate_temperature: 1.0     # Gumbel-sigmoid temperature (straight_through, relaxed)

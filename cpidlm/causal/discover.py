@@ -38,7 +38,7 @@ from cpidlm.evaluation.tables import git_revision
 
 log = logging.getLogger(__name__)
 
-SAM_IMPLEMENTATION_VERSION = 1  # bump when a change to sam.py changes the matrices
+SAM_IMPLEMENTATION_VERSION = 1  # bump when a change to cpidlm/causal/sam/ changes the matrices
 
 
 def training_samples(platoons: Sequence[Platoon], where: str = "training split") -> np.ndarray:

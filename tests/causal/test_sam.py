@@ -6,22 +6,13 @@ import numpy as np
 import pytest
 import torch
 
-from cpidlm.causal.sam import (
-    BatchedLinear,
-    Discriminator,
-    GatedGenerators,
-    ResidualDensity,
-    SAMConfig,
-    TensorAdam,
-    acyclicity,
-    dependence_samples,
-    exact_dependencies,
-    fit_sam,
-    gate_benefits,
-    gate_loss_differences,
-    mixed_samples,
-    subsample,
-)
+from cpidlm.causal.sam import SAMConfig, fit_sam, gate_benefits
+from cpidlm.causal.sam.densities import ResidualDensity
+from cpidlm.causal.sam.generators import GatedGenerators
+from cpidlm.causal.sam.inputs import exact_dependencies, subsample
+from cpidlm.causal.sam.networks import BatchedLinear
+from cpidlm.causal.sam.objectives import Discriminator, dependence_samples, mixed_samples
+from cpidlm.causal.sam.orientation import TensorAdam, acyclicity, gate_loss_differences
 from cpidlm.data.errors import DataError
 
 TINY = {
