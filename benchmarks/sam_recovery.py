@@ -21,20 +21,14 @@ import logging
 import sys
 from pathlib import Path
 
-import yaml
-
-from cpidlm.causal.recovery import GRAPH_SETS, default_sam_config, format_table, run_recovery
+from cpidlm.causal.recovery import (
+    GRAPH_SETS,
+    default_sam_config,
+    format_table,
+    parse_overrides,
+    run_recovery,
+)
 from cpidlm.evaluation.tables import git_revision
-
-
-def _parse_overrides(items: list[str]) -> dict:
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise SystemExit(f"--set needs key=value, got {item!r}")
-        out[key] = yaml.safe_load(value)
-    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -50,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING)
 
-    overrides = {"n_samples": None, **_parse_overrides(args.set)}
+    overrides = {"n_samples": None, **parse_overrides(args.set)}
     if args.nruns is not None:
         overrides["nruns"] = args.nruns
     cfg = default_sam_config(overrides)

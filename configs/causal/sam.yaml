@@ -43,4 +43,9 @@ gate_temperature: 1.0     # Gumbel-sigmoid temperature (straight_through, relaxe
 gate_init: 2.0            # initial gate logit (pairwise: P = sigmoid(2) / 2 = 0.44)
 threshold: 0.5            # fixed: edges are strengths >= threshold
 standardise: true
-num_threads: 1            # torch threads while training; null keeps the current setting
+num_threads: 1            # torch threads while training (per worker); null keeps the current setting
+workers: 1                # processes the nruns independent runs are spread over (same matrix)
+# which samples of car-following data SAM sees (cpidlm/causal/car_following.py)
+samples:
+  exact_relation: keep    # keep: discover on all five | implied: on v, a, gap, dv, plus v_lead -> dv, v -> dv
+  response_lag: 0.0       # s; a at t + response_lag against the other variables at t

@@ -19,45 +19,26 @@ from __future__ import annotations
 import logging
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from cpidlm.causal.car_following import CarFollowingSamples
 from cpidlm.causal.graph import CausalGraph
 from cpidlm.causal.sam import SAMConfig, fit_sam
 from cpidlm.data.cache import combine, fingerprint_config, fingerprint_platoons
 from cpidlm.data.datamodule import PreparedData, prepare_data
 from cpidlm.data.errors import DataError
-from cpidlm.data.platoon import FEATURES, Platoon
+from cpidlm.data.platoon import FEATURES
 from cpidlm.entrypoints import hydra_command
 from cpidlm.evaluation.tables import git_revision
 
 log = logging.getLogger(__name__)
 
-SAM_IMPLEMENTATION_VERSION = 1  # bump when a change to cpidlm/causal/sam/ changes the matrices
-
-
-def training_samples(platoons: Sequence[Platoon], where: str = "training split") -> np.ndarray:
-    """Every follower time step of ``platoons`` as one row of the five variables.
-
-    Returns:
-        Shape (sum over platoons of n_followers * T, 5), columns in :data:`FEATURES` order.
-
-    Raises:
-        DataError: when there is no platoon or no follower.
-    """
-    parts = [p.features().reshape(-1, len(FEATURES)) for p in platoons if p.n_vehicles > 1]
-    if not parts:
-        raise DataError(
-            where,
-            "no follower samples: SAM's causal matrix is learned on the training split only "
-            "(PROTOCOL.md), and it is empty or has no leader-follower pair",
-        )
-    return np.concatenate(parts, axis=0)
+SAM_IMPLEMENTATION_VERSION = 2  # bump when a change to cpidlm/causal/sam/ changes the matrices
 
 
 def _plain(cfg: Any) -> dict[str, Any]:
@@ -68,9 +49,12 @@ def _plain(cfg: Any) -> dict[str, Any]:
     return dict(cfg)
 
 
-def cache_key(train_fingerprint: str, sam_cfg: SAMConfig) -> str:
+def cache_key(
+    train_fingerprint: str, sam_cfg: SAMConfig, spec: CarFollowingSamples | None = None
+) -> str:
     """16 hex digits from the training data and every setting that changes the matrix."""
-    settings = {k: v for k, v in sam_cfg.to_dict().items() if k != "threshold"}
+    settings = {k: v for k, v in sam_cfg.to_dict().items() if k not in ("threshold", "workers")}
+    settings["samples"] = (spec or CarFollowingSamples()).to_dict()
     return combine(
         train_fingerprint, fingerprint_config(settings), f"sam-v{SAM_IMPLEMENTATION_VERSION}"
     )
@@ -95,12 +79,18 @@ def causal_matrix_for(
         :class:`CausalGraph` over :data:`FEATURES`; ``matrix[i, j]`` is the strength of
         ``FEATURES[i] -> FEATURES[j]``.
     """
-    cfg = sam_cfg if isinstance(sam_cfg, SAMConfig) else SAMConfig.from_mapping(_plain(sam_cfg))
+    if isinstance(sam_cfg, SAMConfig):
+        cfg, spec = sam_cfg, CarFollowingSamples()
+    else:
+        plain = _plain(sam_cfg)
+        cfg = SAMConfig.from_mapping(plain)
+        spec = CarFollowingSamples.from_mapping(plain.get("samples"))
     train = data.splits.get("train", [])
     where = f"{data.name} [train split]"
-    samples = training_samples(train, where)
+    samples = spec.rows(train, where)
     train_fp = fingerprint_platoons(train)[:16]
-    key = cache_key(train_fp, cfg)
+    key = cache_key(train_fp, cfg, spec)
+    config = {**cfg.to_dict(), "samples": spec.to_dict()}
     entry = Path(cache_root) / "causal" / f"{data.name}-{key}" if cache_root else None
     if entry is not None and not force and (entry / "causal_graph.json").exists():
         graph = CausalGraph.load(entry)
@@ -109,7 +99,7 @@ def causal_matrix_for(
                 entry, f"cached graph is over {graph.names}, not {FEATURES}; delete the folder"
             )
         graph.threshold = cfg.threshold
-        graph.config = cfg.to_dict()
+        graph.config = config
         graph.provenance["cache_dir"] = str(entry)
         log.info("causal graph of %s: cache hit %s", data.name, entry)
         return graph
@@ -120,12 +110,12 @@ def causal_matrix_for(
         len(train),
         cfg.nruns,
     )
-    result = fit_sam(samples, FEATURES, cfg, where=where)
+    result = fit_sam(samples, spec.names, cfg, where=where)
     graph = CausalGraph(
         names=FEATURES,
-        matrix=result.matrix,
+        matrix=spec.full_matrix(result.matrix),
         threshold=cfg.threshold,
-        config=cfg.to_dict(),
+        config=config,
         provenance={
             "data": data.name,
             "data_fingerprint": data.fingerprint,
@@ -142,7 +132,7 @@ def causal_matrix_for(
             "computed_at": time.strftime("%Y-%m-%dT%H:%M:%S"),
             "cache_key": key,
         },
-        runs=result.runs,
+        runs=spec.full_matrix(result.runs),
         notes=result.notes,
     )
     if entry is not None:

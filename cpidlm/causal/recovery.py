@@ -46,6 +46,19 @@ def default_sam_config(overrides: Mapping[str, Any] | None = None) -> SAMConfig:
     return SAMConfig.from_mapping({**values, **(overrides or {})})
 
 
+def parse_overrides(items: Iterable[str]) -> dict[str, Any]:
+    """``["key=value", ...]`` (values read as YAML) as a dict; SystemExit on a bad item."""
+    import yaml
+
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise SystemExit(f"--set needs key=value, got {item!r}")
+        out[key] = yaml.safe_load(value)
+    return out
+
+
 def run_recovery(
     graphs: Iterable[tuple[int, int]], cfg: SAMConfig, n_samples: int = N_SAMPLES
 ) -> list[dict[str, Any]]:
@@ -116,4 +129,93 @@ def format_table(rows: list[dict[str, Any]], title: str) -> str:
         + ("met" if met else "NOT met")
         + f" (recall {m['recall']:.1%}, FDR {m['fdr']:.1%}).",
     ]
+    return "\n".join(lines)
+
+
+# -- car-following ground truth ---------------------------------------------------------
+
+CAR_FOLLOWING_SEEDS: dict[str, tuple[int, ...]] = {
+    # seeds of cpidlm.data.synthetic.generate_platoons; "dev" chooses settings, "holdout"
+    # judges them once
+    "dev": (1, 2),
+    "holdout": (11, 12, 13),
+}
+PARENTS_OF_A = ("v", "gap", "dv")
+"""The IDM's arguments: the true parents of the follower's acceleration ``a``."""
+
+
+def car_following_scores(matrix: np.ndarray, threshold: float) -> dict[str, Any]:
+    """Score the edges into and out of ``a`` of a (5, 5) matrix over ``FEATURES``.
+
+    The synthetic platoons' ``a`` is the IDM acceleration of ``v, gap, dv`` plus noise and
+    drives nothing at the same step, so the truth is known for the edges of ``a`` only
+    (``v_lead`` reaches ``a`` through ``dv``): recall is the share of ``PARENTS_OF_A``
+    found; false edges are ``v_lead -> a`` and every edge out of ``a``. The edges among
+    ``v_lead, v, gap, dv`` arise from the dynamics over time (``gap`` integrates ``dv``),
+    which no graph of one time step states, and are not scored.
+
+    Returns:
+        ``{"<cause> -> a": strength, ..., "recall_into_a", "false_edges_of_a"}``.
+    """
+    from cpidlm.data.platoon import FEATURES
+
+    a = FEATURES.index("a")
+    out: dict[str, Any] = {f"{c} -> a": float(matrix[FEATURES.index(c), a]) for c in FEATURES
+                           if c != "a"}
+    out["max a -> x"] = float(np.delete(matrix[a], a).max())
+    found = [matrix[FEATURES.index(c), a] >= threshold for c in PARENTS_OF_A]
+    out["recall_into_a"] = float(np.mean(found))
+    false = [matrix[FEATURES.index("v_lead"), a] >= threshold]
+    false += [matrix[a, j] >= threshold for j in range(len(FEATURES)) if j != a]
+    out["false_edges_of_a"] = int(np.sum(false))
+    return out
+
+
+def run_car_following_recovery(
+    seeds: Iterable[int], cfg: SAMConfig, spec: Any = None
+) -> list[dict[str, Any]]:
+    """SAM on synthetic IDM platoons (``generate_platoons(seed=...)``, default settings),
+    scored by :func:`car_following_scores`.
+
+    Args:
+        seeds: platoon generator seeds.
+        cfg: SAM settings (``cfg.n_samples`` subsamples the follower steps).
+        spec: :class:`~cpidlm.causal.car_following.CarFollowingSamples` (None: defaults).
+
+    Returns:
+        One row per seed: the scores, ``seed``, ``seconds`` and the (5, 5) matrix.
+    """
+    from cpidlm.causal.car_following import CarFollowingSamples
+    from cpidlm.data.synthetic import generate_platoons
+
+    spec = spec or CarFollowingSamples()
+    rows = []
+    for seed in seeds:
+        platoons = generate_platoons(seed=seed).platoons
+        samples = spec.rows(platoons, f"synthetic platoons seed={seed}")
+        started = time.perf_counter()
+        result = fit_sam(samples, spec.names, cfg, where=f"synthetic platoons seed={seed}")
+        matrix = spec.full_matrix(result.matrix)
+        rows.append(
+            {
+                "seed": seed,
+                **car_following_scores(matrix, cfg.threshold),
+                "seconds": time.perf_counter() - started,
+                "matrix": matrix,
+            }
+        )
+    return rows
+
+
+def format_car_following_table(rows: list[dict[str, Any]], title: str) -> str:
+    """Markdown table of :func:`run_car_following_recovery` rows with a mean line."""
+    keys = ["v -> a", "gap -> a", "dv -> a", "v_lead -> a", "max a -> x", "recall_into_a",
+            "false_edges_of_a"]
+    lines = [f"### {title}", "", "| seed | " + " | ".join(keys) + " | s |",
+             "|---" * (len(keys) + 2) + "|"]
+    for r in rows:
+        lines.append(f"| {r['seed']} | " + " | ".join(f"{r[k]:.2f}" for k in keys)
+                     + f" | {r['seconds']:.0f} |")
+    lines.append("| **mean** | " + " | ".join(f"{np.mean([r[k] for r in rows]):.2f}" for k in keys)
+                 + f" | {sum(r['seconds'] for r in rows):.0f} |")
     return "\n".join(lines)

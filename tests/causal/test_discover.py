@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import cpidlm.causal.discover as discover
-from cpidlm.causal.discover import causal_matrix_for, training_samples
+from cpidlm.causal.car_following import CarFollowingSamples, training_samples
+from cpidlm.causal.discover import causal_matrix_for
 from cpidlm.causal.graph import CausalGraph
 from cpidlm.causal.sam import SAMConfig
 from cpidlm.data.datamodule import prepare_data
@@ -69,7 +70,7 @@ def test_matrix_comes_from_the_training_split_and_is_cached(tmp_path, monkeypatc
     monkeypatch.setattr(discover, "fit_sam", spy)
     graph = causal_matrix_for(data, TINY_SAM, cache_root=tmp_path)
     assert graph.names == FEATURES and graph.matrix.shape == (5, 5)
-    assert np.array_equal(seen["samples"], training_samples(data.splits["train"]))
+    assert np.array_equal(seen["samples"], CarFollowingSamples().rows(data.splits["train"]))
     val_test = training_samples(data.splits["val"] + data.splits["test"])
     assert len(seen["samples"]) != len(val_test) or not np.array_equal(seen["samples"], val_test)
     assert graph.provenance["split"] == "train"

@@ -476,3 +476,19 @@ def test_gate_benefits_are_positive_between_dependent_variables_only(objective):
     assert max(abs(b) for b in independent) < 0.5 * min(benefit[0, 1], benefit[1, 0]), benefit
     with pytest.raises(ValueError, match="probability must be in"):
         gate_benefits(_data(), cfg, probability=1.0)
+
+
+@pytest.mark.slow
+def test_runs_in_worker_processes_give_the_same_matrix():
+    # spawning two workers costs a few seconds (each imports torch), hence slow
+    cfg = SAMConfig(**{**TINY, "nruns": 2})
+    one = fit_sam(_data(), ["x0", "x1", "x2"], cfg)
+    two = fit_sam(_data(), ["x0", "x1", "x2"], SAMConfig(**{**TINY, "nruns": 2, "workers": 2}))
+    assert np.array_equal(one.matrix, two.matrix)
+    assert np.array_equal(one.runs, two.runs)
+    assert [t.seed for t in two.traces] == [0, 1]
+
+
+def test_workers_must_be_positive():
+    with pytest.raises(DataError, match="causal.workers must be >= 1"):
+        SAMConfig(workers=0)

@@ -99,6 +99,9 @@ class SAMConfig:
         num_threads: torch CPU threads during training (restored afterwards); None keeps
             the current setting. One thread is nearly as fast for these small layers and
             does not stall when other jobs share the cores.
+        workers: processes the ``nruns`` independent runs are spread over (1: all in
+            this process). Every run is seeded by its index alone, so the matrix does not
+            depend on it.
     """
 
     nruns: int = 8
@@ -138,6 +141,7 @@ class SAMConfig:
     threshold: float = 0.5
     standardise: bool = True
     num_threads: int | None = 1
+    workers: int = 1
 
     def __post_init__(self) -> None:
         where = "causal config"
@@ -151,6 +155,7 @@ class SAMConfig:
             "noise_hidden",
             "discriminator_hidden",
             "residual_components",
+            "workers",
         )
         for name in positive:
             if int(getattr(self, name)) < 1:
@@ -194,13 +199,15 @@ class SAMConfig:
 
     @classmethod
     def from_mapping(cls, cfg: Mapping[str, Any]) -> SAMConfig:
-        """Build from a plain mapping (e.g. the Hydra ``causal`` node); ``name`` is ignored.
+        """Build from a plain mapping (e.g. the Hydra ``causal`` node); ``name`` and
+        ``samples`` are ignored.
 
         Raises:
             DataError: for a key that is not a SAM hyperparameter.
         """
         known = {f.name for f in dataclasses.fields(cls)}
-        values = {k: v for k, v in cfg.items() if k != "name"}
+        # "samples" is the car-following sample node (cpidlm.causal.car_following)
+        values = {k: v for k, v in cfg.items() if k not in ("name", "samples")}
         unknown = sorted(set(values) - known)
         if unknown:
             raise DataError(

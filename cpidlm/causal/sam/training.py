@@ -10,9 +10,12 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import multiprocessing
 import time
 from collections.abc import Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
+from itertools import repeat
 
 import numpy as np
 import torch
@@ -183,6 +186,14 @@ def torch_settings(cfg: SAMConfig) -> Iterator[None]:
 
 
 
+def _run_with_settings(
+    samples: torch.Tensor, cfg: SAMConfig, seed: int
+) -> tuple[np.ndarray, SAMRunTrace]:
+    """:func:`train_sam_run` under :func:`torch_settings` (one run in a worker process)."""
+    with torch_settings(cfg):
+        return train_sam_run(samples, cfg, seed)
+
+
 def fit_sam(
     samples: np.ndarray,
     names: Sequence[str],
@@ -221,21 +232,30 @@ def fit_sam(
         log.warning("%s: %s", where, note)
     x = torch.as_tensor(standardise(samples) if cfg.standardise else samples, dtype=torch.float32)
     start = time.perf_counter()
+    seeds = [cfg.seed + k for k in range(cfg.nruns)]
+    workers = min(cfg.workers, cfg.nruns)
+    if workers > 1:
+        # spawned (not forked) processes: a fork of a process whose torch thread pool is
+        # running can hang
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(workers, mp_context=context) as pool:
+            outputs = list(pool.map(_run_with_settings, repeat(x), repeat(cfg), seeds))
+    else:
+        with torch_settings(cfg):
+            outputs = [train_sam_run(x, cfg, seed) for seed in seeds]
     runs, traces = [], []
-    with torch_settings(cfg):
-        for k in range(cfg.nruns):
-            adjacency, trace = train_sam_run(x, cfg, cfg.seed + k)
-            log.info(
-                "SAM run %d/%d (seed %d): %.1f s, adversarial loss %.3f, acyclicity %.3g",
-                k + 1,
-                cfg.nruns,
-                trace.seed,
-                trace.seconds,
-                trace.adversarial_loss,
-                trace.acyclicity,
-            )
-            runs.append(adjacency)
-            traces.append(trace)
+    for k, (adjacency, trace) in enumerate(outputs):
+        log.info(
+            "SAM run %d/%d (seed %d): %.1f s, adversarial loss %.3f, acyclicity %.3g",
+            k + 1,
+            cfg.nruns,
+            trace.seed,
+            trace.seconds,
+            trace.adversarial_loss,
+            trace.acyclicity,
+        )
+        runs.append(adjacency)
+        traces.append(trace)
     stacked = np.stack(runs)
     return SAMResult(
         names=names,
