@@ -22,6 +22,7 @@ import sys
 from pathlib import Path
 
 from cpidlm.causal.recovery import (
+    DENSE_GRAPH_SETS,
     GRAPH_SETS,
     default_sam_config,
     format_table,
@@ -35,7 +36,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--graphs", choices=[*GRAPH_SETS, "all"], default="all")
+    parser.add_argument("--graphs", choices=[*GRAPH_SETS, *DENSE_GRAPH_SETS, "all"],
+                        default="all", help="all: the four sets of GRAPH_SETS")
     parser.add_argument("--nruns", type=int, default=None, help="default: the config's")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a SAM setting of configs/causal/sam.yaml")
@@ -56,10 +58,13 @@ def main(argv: list[str] | None = None) -> int:
     print("\n".join(blocks), flush=True)
     results = {}
     for name in names:
-        rows = run_recovery(GRAPH_SETS[name], cfg)
+        dense = name in DENSE_GRAPH_SETS
+        rows = run_recovery({**GRAPH_SETS, **DENSE_GRAPH_SETS}[name], cfg, dense=dense)
         label = {
             "holdout": "held-out graphs (holdout)",
             "test": "earlier held-out graphs (test, seen by two earlier candidates)",
+            "dense_holdout": "held-out dense graphs (dense_holdout, >= 1.5 edges per variable)",
+            "dense_dev": "dense tuning graphs (dense_dev, >= 1.5 edges per variable)",
         }.get(name, f"tuning graphs ({name})")
         table = format_table(rows, f"{label}, nruns = {cfg.nruns}, threshold = {cfg.threshold}")
         print(table + "\n", flush=True)

@@ -4,8 +4,8 @@
 # Defaults chosen on the "dev" and "dev_extra" graphs of benchmarks/sam_recovery.py (never
 # per dataset) and judged once on the fresh "holdout" graphs: the residual objective
 # (CPIDLM eq. 5) with pairwise orientation and gates held for the first 30 % of the steps.
-# The causal models (configs/model/c*.yaml) pin the adversarial settings their published
-# runs were trained with. generator_noise applies to objective: adversarial only.
+# generator_noise applies to objective: adversarial only. workers does not change the
+# matrix (every run is seeded by its index), so it is not part of the cache key.
 name: sam
 nruns: 8
 seed: 0
@@ -45,7 +45,16 @@ threshold: 0.5            # fixed: edges are strengths >= threshold
 standardise: true
 num_threads: 1            # torch threads while training (per worker); null keeps the current setting
 workers: 1                # processes the nruns independent runs are spread over (same matrix)
-# which samples of car-following data SAM sees (cpidlm/causal/car_following.py)
+# Which samples of car-following data SAM sees (cpidlm/causal/car_following.py).
+# exact_relation: dv = v_lead - v makes each of the three an exact function of the other
+# two, so dv and v_lead are interchangeable inputs of a's generator. With keep (all five
+# variables) nothing entered a on ngsim_i80_pairs (2 runs: gap -> a 0.04, dv -> a 0.00,
+# v -> a 0.02, and a -> v 0.49 backwards); with implied (discover on v, a, gap, dv, the
+# IDM's arguments and output, then add v_lead -> dv and v -> dv of the definition):
+# dv -> a 0.98, gap -> a 0.19, v -> a 0.00, gap -> v 1.00
+# (results/causal/ngsim_variants/).
+# response_lag: a at t + 1 s against the state at t reversed a's edges on the same data
+# (a -> dv 1.00, a -> v 0.57, dv -> a 0.00), so the default keeps a at t.
 samples:
-  exact_relation: keep    # keep: discover on all five | implied: on v, a, gap, dv, plus v_lead -> dv, v -> dv
+  exact_relation: implied # keep | implied (see above)
   response_lag: 0.0       # s; a at t + response_lag against the other variables at t

@@ -1,12 +1,15 @@
 """Causal discovery over the car-following variables: SAM, graph I/O and plots.
 
 - :mod:`cpidlm.causal.sam`: Structural Agnostic Modeling (``fit_sam``, ``SAMConfig``).
+- :mod:`cpidlm.causal.car_following`: which samples of car-following data SAM sees
+  (the exact relation ``dv = v_lead - v``, a response lag) and the (5, 5) matrix it gives.
 - :mod:`cpidlm.causal.graph`: :class:`CausalGraph` (CSV/JSON) and the Fig. 7 style drawing.
 - :mod:`cpidlm.causal.discover`: the matrix of a dataset's training split, cached
   (``causal_matrix_for``), and the command ``python -m cpidlm.causal.discover`` (not
   imported here, so running it as a module does not import it twice).
 - :mod:`cpidlm.causal.synthetic_dags`, :mod:`cpidlm.causal.metrics`,
-  :mod:`cpidlm.causal.recovery`: known non-linear DAGs and scores, for checking SAM.
+  :mod:`cpidlm.causal.recovery`: known non-linear DAGs, synthetic IDM platoons with a
+  known mechanism of ``a``, and scores, for checking SAM.
 
 Orientation everywhere: ``A[i, j]`` is the strength of the edge ``names[i] -> names[j]``.
 """

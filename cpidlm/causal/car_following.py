@@ -49,7 +49,7 @@ class CarFollowingSamples:
         response_lag: ``a`` at ``t + response_lag`` against the rest at ``t``, s (>= 0).
     """
 
-    exact_relation: str = "keep"
+    exact_relation: str = "implied"
     response_lag: float = 0.0
 
     def __post_init__(self) -> None:

@@ -10,6 +10,7 @@ every graph.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -32,6 +33,15 @@ GRAPH_SETS: dict[str, tuple[tuple[int, int], ...]] = {
     # candidate settings (revision 23c9811), so it no longer judges a setting chosen after them
     "holdout": ((5, 201), (6, 202), (7, 203), (8, 204), (7, 205), (8, 206)),
 }
+DENSE_GRAPH_SETS: dict[str, tuple[tuple[int, int], ...]] = {
+    # dense graphs with hubs (expected degree 3, at least 1.5 edges per variable), where
+    # an independent check once found most edges of a 6-variable graph reversed; fixed
+    # before any run on them
+    "dense_dev": ((6, 301), (7, 302), (8, 303)),
+    "dense_holdout": ((6, 401), (7, 402), (8, 403), (6, 404), (7, 405), (8, 406)),
+}
+DENSE_DEGREE = 3.0
+DENSE_EDGES_PER_VARIABLE = 1.5
 N_SAMPLES = 2000
 TARGET_RECALL = 0.8
 TARGET_FDR = 0.2
@@ -60,7 +70,10 @@ def parse_overrides(items: Iterable[str]) -> dict[str, Any]:
 
 
 def run_recovery(
-    graphs: Iterable[tuple[int, int]], cfg: SAMConfig, n_samples: int = N_SAMPLES
+    graphs: Iterable[tuple[int, int]],
+    cfg: SAMConfig,
+    n_samples: int = N_SAMPLES,
+    dense: bool = False,
 ) -> list[dict[str, Any]]:
     """Fit SAM on each graph's samples and score the thresholded matrix.
 
@@ -68,6 +81,9 @@ def run_recovery(
         graphs: ``(n_variables, seed)`` pairs.
         cfg: SAM settings (``cfg.threshold`` thresholds every graph).
         n_samples: samples per graph.
+        dense: draw the graphs with expected degree ``DENSE_DEGREE`` and at least
+            ``DENSE_EDGES_PER_VARIABLE * d`` edges (``DENSE_GRAPH_SETS``) instead of
+            degree 2 and at least ``d - 1`` edges.
 
     Returns:
         One row per graph: the :class:`~cpidlm.causal.metrics.EdgeScores` fields plus
@@ -75,7 +91,11 @@ def run_recovery(
     """
     rows = []
     for d, seed in graphs:
-        dag = sample_nonlinear_dag(d, n_samples, seed, min_edges=d - 1)
+        if dense:
+            min_edges = math.ceil(DENSE_EDGES_PER_VARIABLE * d)
+            dag = sample_nonlinear_dag(d, n_samples, seed, DENSE_DEGREE, min_edges)
+        else:
+            dag = sample_nonlinear_dag(d, n_samples, seed, min_edges=d - 1)
         started = time.perf_counter()
         result = fit_sam(dag.samples, dag.names, cfg, where=f"graph d={d} seed={seed}")
         scores = score_graph(dag.adjacency, result.matrix >= cfg.threshold)

@@ -173,10 +173,17 @@ def test_ngsim_training_split_gives_a_graph_over_the_five_variables(data_root, t
             overrides=["data=ngsim_i80_platoons", f"paths.data_root={data_root}"],
         )
     data = prepare_data(cfg.data)
-    graph = causal_matrix_for(data, TINY_SAM, cache_root=None)
+    keep = {**TINY_SAM, "samples": {"exact_relation": "keep"}}
+    graph = causal_matrix_for(data, keep, cache_root=None)
     assert graph.names == FEATURES and graph.matrix.shape == (5, 5)
     assert np.all(np.diag(graph.matrix) == 0)
     assert graph.provenance["train_platoons"] == len(data.splits["train"]) > 0
     # dv = v_lead - v exactly: reported as a note
     assert graph.notes == [n for n in graph.notes if "'v_lead', 'v'" in n and "'dv'" in n]
     assert len(graph.notes) == 1
+    # the default discovers without v_lead and adds the edges of the definition of dv
+    implied = causal_matrix_for(data, TINY_SAM, cache_root=None)
+    assert implied.notes == []
+    i = {n: FEATURES.index(n) for n in FEATURES}
+    assert implied.matrix[i["v_lead"], i["dv"]] == implied.matrix[i["v"], i["dv"]] == 1.0
+    assert implied.config["samples"] == {"exact_relation": "implied", "response_lag": 0.0}

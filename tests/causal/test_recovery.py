@@ -46,3 +46,21 @@ def test_table_reports_the_target_verdict():
     assert "): met (recall 100.0%, FDR 0.0%)" in format_table([row], "t")
     bad = {**row, "recall": 0.5, "fdr": 0.5, "precision": 0.5}
     assert "NOT met" in format_table([row, bad], "t")
+
+
+def test_dense_graph_sets_have_at_least_one_and_a_half_edges_per_variable():
+    import math
+
+    from cpidlm.causal.recovery import (
+        DENSE_DEGREE,
+        DENSE_EDGES_PER_VARIABLE,
+        DENSE_GRAPH_SETS,
+    )
+    from cpidlm.causal.synthetic_dags import sample_nonlinear_dag
+
+    seeds = [s for graphs in (*GRAPH_SETS.values(), *DENSE_GRAPH_SETS.values()) for _, s in graphs]
+    assert len(set(seeds)) == len(seeds)
+    assert len(DENSE_GRAPH_SETS["dense_holdout"]) == 6
+    for d, seed in DENSE_GRAPH_SETS["dense_holdout"]:
+        dag = sample_nonlinear_dag(d, 10, seed, DENSE_DEGREE, math.ceil(1.5 * d))
+        assert dag.n_edges >= DENSE_EDGES_PER_VARIABLE * d
