@@ -55,6 +55,10 @@ workers: 1                # processes the nruns independent runs are spread over
 # (results/causal/ngsim_variants/).
 # response_lag: a at t + 1 s against the state at t reversed a's edges on the same data
 # (a -> dv 1.00, a -> v 0.57, dv -> a 0.00), so the default keeps a at t.
+# a_sink: a at t changes v (and gap) only from t + dt on, so it drives nothing within one
+# step; every a -> x is forbidden. Without it ngsim_i80_platoons (8 runs) gave a -> dv 0.74,
+# dv -> a 0.25, gap -> a 0.11; with it (2 runs) dv -> a 0.99, gap -> a 0.75, v -> a 0.07.
 samples:
   exact_relation: implied # keep | implied (see above)
+  a_sink: true            # forbid every edge out of a
   response_lag: 0.0       # s; a at t + response_lag against the other variables at t

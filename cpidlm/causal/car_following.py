@@ -13,6 +13,10 @@ things:
   arguments and its output) and adds the edges of the definition, ``v_lead -> dv`` and
   ``v -> dv``, with strength 1; the leader's speed then reaches the follower only through
   ``dv`` (every other edge of ``v_lead`` is 0) and ``dv -> v`` is 0.
+- ``a_sink``: the acceleration at ``t`` changes the speed (and through it the gap) only
+  from ``t + dt`` on, so in a graph of one time step it drives nothing: every edge out of
+  ``a`` is forbidden and the direction of the edges of ``a`` is no longer left to the
+  data. (Without it, on NGSIM platoons ``a -> dv`` took 0.74 against ``dv -> a`` 0.25.)
 - ``response_lag`` (s): the acceleration ``a`` at ``t + response_lag`` against the other
   variables at ``t`` (a driver responds to the state after a reaction time); 0 uses the
   same step.
@@ -47,10 +51,12 @@ class CarFollowingSamples:
         exact_relation: ``keep`` (discover on all five variables) or ``implied`` (discover
             on ``v, a, gap, dv`` and add the edges of ``dv = v_lead - v``).
         response_lag: ``a`` at ``t + response_lag`` against the rest at ``t``, s (>= 0).
+        a_sink: forbid every edge out of ``a`` (:attr:`forbidden`).
     """
 
     exact_relation: str = "implied"
     response_lag: float = 0.0
+    a_sink: bool = True
 
     def __post_init__(self) -> None:
         if self.exact_relation not in EXACT_RELATIONS:
@@ -88,6 +94,13 @@ class CarFollowingSamples:
         if self.exact_relation == "implied":
             return tuple(n for n in FEATURES if n != NOT_DISCOVERED)
         return FEATURES
+
+    @property
+    def forbidden(self) -> tuple[tuple[str, str], ...]:
+        """Edges SAM may not open: with ``a_sink``, every ``a -> x``."""
+        if not self.a_sink:
+            return ()
+        return tuple(("a", n) for n in self.names if n != "a")
 
     def rows(self, platoons: Sequence[Platoon], where: str = "training split") -> np.ndarray:
         """One row per follower step of ``platoons``, columns :attr:`names`.

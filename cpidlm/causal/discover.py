@@ -110,7 +110,7 @@ def causal_matrix_for(
         len(train),
         cfg.nruns,
     )
-    result = fit_sam(samples, spec.names, cfg, where=where)
+    result = fit_sam(samples, spec.names, cfg, where=where, forbidden=spec.forbidden)
     graph = CausalGraph(
         names=FEATURES,
         matrix=spec.full_matrix(result.matrix),

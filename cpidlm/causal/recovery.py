@@ -214,7 +214,8 @@ def run_car_following_recovery(
         platoons = generate_platoons(seed=seed).platoons
         samples = spec.rows(platoons, f"synthetic platoons seed={seed}")
         started = time.perf_counter()
-        result = fit_sam(samples, spec.names, cfg, where=f"synthetic platoons seed={seed}")
+        where = f"synthetic platoons seed={seed}"
+        result = fit_sam(samples, spec.names, cfg, where=where, forbidden=spec.forbidden)
         matrix = spec.full_matrix(result.matrix)
         rows.append(
             {

@@ -76,3 +76,9 @@ def test_car_following_scores_count_the_edges_of_a():
     assert scores["recall_into_a"] == pytest.approx(2 / 3)
     assert scores["false_edges_of_a"] == 1
     assert scores["gap -> a"] == 0.9 and scores["max a -> x"] == 0.7
+
+
+def test_a_sink_forbids_every_edge_out_of_a():
+    spec = CarFollowingSamples(a_sink=True)
+    assert spec.forbidden == (("a", "v"), ("a", "gap"), ("a", "dv"))
+    assert CarFollowingSamples(a_sink=False).forbidden == ()

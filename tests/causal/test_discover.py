@@ -63,9 +63,9 @@ def test_matrix_comes_from_the_training_split_and_is_cached(tmp_path, monkeypatc
     seen = {}
     real_fit = discover.fit_sam
 
-    def spy(samples, names, cfg, where):
+    def spy(samples, names, cfg, where, forbidden=()):
         seen["samples"] = samples
-        return real_fit(samples, names, cfg, where=where)
+        return real_fit(samples, names, cfg, where=where, forbidden=forbidden)
 
     monkeypatch.setattr(discover, "fit_sam", spy)
     graph = causal_matrix_for(data, TINY_SAM, cache_root=tmp_path)

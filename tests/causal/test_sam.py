@@ -492,3 +492,12 @@ def test_runs_in_worker_processes_give_the_same_matrix():
 def test_workers_must_be_positive():
     with pytest.raises(DataError, match="causal.workers must be >= 1"):
         SAMConfig(workers=0)
+
+
+def test_forbidden_edges_stay_closed_and_unknown_names_are_errors():
+    cfg = SAMConfig(**{**TINY, "nruns": 1})
+    result = fit_sam(_data(), ["x0", "x1", "x2"], cfg, forbidden=[("x0", "x1"), ("x0", "x2")])
+    assert (result.matrix[0] == 0).all()
+    assert result.matrix[1:, 0].max() > 0  # the reverse edges may still open
+    with pytest.raises(DataError, match=r"unknown variables \['y'\]"):
+        fit_sam(_data(), ["x0", "x1", "x2"], cfg, forbidden=[("y", "x1")])

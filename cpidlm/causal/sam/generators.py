@@ -58,6 +58,7 @@ class GatedGenerators(nn.Module):
         orientation: str = "independent",
         residual_components: int = 0,
         residual_min_scale: float = 0.0,
+        allowed: torch.Tensor | None = None,
     ) -> None:
         super().__init__()
         if noise not in (*CHOICES["generator_noise"], "none"):
@@ -76,7 +77,12 @@ class GatedGenerators(nn.Module):
         self.omega = (
             nn.Parameter(torch.zeros(n_vars, n_vars)) if orientation == "pairwise" else None
         )
-        self.register_buffer("offdiag", 1.0 - torch.eye(n_vars))
+        # gates that may open: off the diagonal and, with ``allowed`` (d, d) of 0/1, where
+        # allowed[i, j] = 1 (a forbidden edge i -> j keeps probability 0)
+        offdiag = 1.0 - torch.eye(n_vars)
+        if allowed is not None:
+            offdiag = offdiag * allowed.to(offdiag.dtype)
+        self.register_buffer("offdiag", offdiag)
         self.register_buffer("upper", torch.triu(torch.ones(n_vars, n_vars), diagonal=1))
         joint = noise == "joint"
         self.net = BatchedMLP(

@@ -44,7 +44,7 @@ class SAMRunTrace:
 
 
 def build_sam(
-    d: int, cfg: SAMConfig
+    d: int, cfg: SAMConfig, allowed: torch.Tensor | None = None
 ) -> tuple[
     GatedGenerators,
     Discriminator,
@@ -53,7 +53,8 @@ def build_sam(
     torch.optim.Optimizer,
 ]:
     """Generators, discriminator and their optimisers (generator weights, gate logits,
-    discriminator) for ``d`` variables, initialised from torch's current random state."""
+    discriminator) for ``d`` variables, initialised from torch's current random state;
+    ``allowed`` (d, d) of 0/1 closes the gates of forbidden edges for good."""
     generators = GatedGenerators(
         d,
         cfg.generator_hidden,
@@ -67,6 +68,7 @@ def build_sam(
         cfg.residual_components if cfg.objective == "residual" and cfg.reconstruction == "nll"
         else 0,
         cfg.instance_noise,  # the residual density's smallest scale, like the instance noise
+        allowed,
     )
     discriminator = Discriminator(
         d, cfg.discriminator_hidden, cfg.discriminator_layers, cfg.discriminator
@@ -83,7 +85,11 @@ def build_sam(
 
 
 def train_sam_run(
-    samples: torch.Tensor, cfg: SAMConfig, seed: int, snapshot_every: int = 0
+    samples: torch.Tensor,
+    cfg: SAMConfig,
+    seed: int,
+    snapshot_every: int = 0,
+    allowed: torch.Tensor | None = None,
 ) -> tuple[np.ndarray, SAMRunTrace]:
     """One SAM run on standardised samples.
 
@@ -92,6 +98,8 @@ def train_sam_run(
         cfg: hyperparameters.
         seed: seeds parameter initialisation, batches, gates and noise.
         snapshot_every: keep the gate probabilities every this many steps (0: never).
+        allowed: (d, d) of 0/1, ``allowed[i, j] = 0`` forbids the edge ``i -> j``; None
+            allows every edge.
 
     Returns:
         The run's adjacency, shape (d, d), ``A[i, j]`` = mean probability of the gate
@@ -102,7 +110,7 @@ def train_sam_run(
     batch_size = cfg.batch_size
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
-        generators, discriminator, opt_g, opt_gates, opt_d = build_sam(d, cfg)
+        generators, discriminator, opt_g, opt_gates, opt_d = build_sam(d, cfg, allowed)
         gates_from = int(cfg.gate_warmup * cfg.train_steps)
         dag_from = int(cfg.dag_start * cfg.train_steps)
         average_from = cfg.train_steps - cfg.average_steps
@@ -187,11 +195,11 @@ def torch_settings(cfg: SAMConfig) -> Iterator[None]:
 
 
 def _run_with_settings(
-    samples: torch.Tensor, cfg: SAMConfig, seed: int
+    samples: torch.Tensor, cfg: SAMConfig, seed: int, allowed: torch.Tensor | None
 ) -> tuple[np.ndarray, SAMRunTrace]:
     """:func:`train_sam_run` under :func:`torch_settings` (one run in a worker process)."""
     with torch_settings(cfg):
-        return train_sam_run(samples, cfg, seed)
+        return train_sam_run(samples, cfg, seed, allowed=allowed)
 
 
 def fit_sam(
@@ -199,6 +207,7 @@ def fit_sam(
     names: Sequence[str],
     cfg: SAMConfig | None = None,
     where: str = "SAM input",
+    forbidden: Sequence[tuple[str, str]] = (),
 ) -> SAMResult:
     """Run SAM ``cfg.nruns`` times and average the adjacencies (eq. 6).
 
@@ -207,6 +216,8 @@ def fit_sam(
         names: variable names, length d.
         cfg: hyperparameters (defaults of :class:`SAMConfig` when None).
         where: what the samples are, for error messages.
+        forbidden: edges ``(cause, effect)`` of ``names`` that SAM may not open (known
+            from outside the data); their strength is 0.
 
     Returns:
         :class:`SAMResult`; the same inputs and ``cfg`` (seed included) give the same
@@ -231,6 +242,14 @@ def fit_sam(
     for note in notes:
         log.warning("%s: %s", where, note)
     x = torch.as_tensor(standardise(samples) if cfg.standardise else samples, dtype=torch.float32)
+    allowed = None
+    if forbidden:
+        unknown = sorted({n for edge in forbidden for n in edge} - set(names))
+        if unknown:
+            raise DataError(where, f"forbidden edges name unknown variables {unknown}")
+        allowed = torch.ones(len(names), len(names))
+        for cause, effect in forbidden:
+            allowed[names.index(cause), names.index(effect)] = 0.0
     start = time.perf_counter()
     seeds = [cfg.seed + k for k in range(cfg.nruns)]
     workers = min(cfg.workers, cfg.nruns)
@@ -239,10 +258,12 @@ def fit_sam(
         # running can hang
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(workers, mp_context=context) as pool:
-            outputs = list(pool.map(_run_with_settings, repeat(x), repeat(cfg), seeds))
+            outputs = list(
+                pool.map(_run_with_settings, repeat(x), repeat(cfg), seeds, repeat(allowed))
+            )
     else:
         with torch_settings(cfg):
-            outputs = [train_sam_run(x, cfg, seed) for seed in seeds]
+            outputs = [train_sam_run(x, cfg, seed, allowed=allowed) for seed in seeds]
     runs, traces = [], []
     for k, (adjacency, trace) in enumerate(outputs):
         log.info(
