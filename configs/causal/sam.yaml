@@ -57,7 +57,8 @@ workers: 1                # processes the nruns independent runs are spread over
 # (a -> dv 1.00, a -> v 0.57, dv -> a 0.00), so the default keeps a at t.
 # a_sink: a at t changes v (and gap) only from t + dt on, so it drives nothing within one
 # step; every a -> x is forbidden. Without it ngsim_i80_platoons (8 runs) gave a -> dv 0.74,
-# dv -> a 0.25, gap -> a 0.11; with it (2 runs) dv -> a 0.99, gap -> a 0.75, v -> a 0.07.
+# dv -> a 0.25, gap -> a 0.11; with it (2 runs) dv -> a 0.99, gap -> a 0.75, v -> a 0.07;
+# on ngsim_i80_pairs (2 runs) dv -> a 0.99, gap -> a 0.89, v -> a 0.03.
 samples:
   exact_relation: implied # keep | implied (see above)
   a_sink: true            # forbid every edge out of a

@@ -186,4 +186,7 @@ def test_ngsim_training_split_gives_a_graph_over_the_five_variables(data_root, t
     assert implied.notes == []
     i = {n: FEATURES.index(n) for n in FEATURES}
     assert implied.matrix[i["v_lead"], i["dv"]] == implied.matrix[i["v"], i["dv"]] == 1.0
-    assert implied.config["samples"] == {"exact_relation": "implied", "response_lag": 0.0}
+    assert implied.config["samples"] == {
+        "exact_relation": "implied", "response_lag": 0.0, "a_sink": True
+    }
+    assert not implied.matrix[i["a"]].any()  # a drives nothing within one step
