@@ -70,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     print(table)
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "sam_car_following.md").write_text("\n".join(header) + table + "\n")
+        (args.out / "sam_car_following.md").write_text("\n".join(header) + "\n" + table + "\n")
         payload = {
             "config": cfg.to_dict(),
             "samples": spec.to_dict(),

@@ -4,8 +4,13 @@ Fixed sets of random graphs (:mod:`cpidlm.causal.synthetic_dags`, 2,000 samples 
 ``dev`` and ``dev_extra`` were used while choosing SAM's default hyperparameters.
 ``test`` was held out until two candidate settings had been judged on it; ``holdout``
 was fixed before any run on it and judges the settings chosen after that, so its scores
-are the honest ones. The threshold is the fixed ``threshold`` of the config, the same for
-every graph.
+are the honest ones. ``DENSE_GRAPH_SETS`` hold denser graphs (at least 1.5 edges per
+variable). The threshold is the fixed ``threshold`` of the config, the same for every
+graph.
+
+Car-following ground truth (``benchmarks/sam_car_following.py``): synthetic IDM platoons,
+whose acceleration is a known function of ``v, gap, dv``; ``CAR_FOLLOWING_SEEDS`` split
+the generator seeds into ``dev`` and ``holdout``.
 """
 
 from __future__ import annotations

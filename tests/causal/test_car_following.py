@@ -29,7 +29,8 @@ def test_implied_discovers_without_v_lead_and_lag_takes_a_later():
     full = platoon.features()[0]
     assert np.array_equal(rows[:35, 2], full[:35, FEATURES.index("gap")])
     # no lag, all five: the plain follower steps
-    assert np.array_equal(CarFollowingSamples().rows([platoon]), training_samples([platoon]))
+    keep = CarFollowingSamples(exact_relation="keep")
+    assert np.array_equal(keep.rows([platoon]), training_samples([platoon]))
 
 
 def test_full_matrix_adds_the_edges_of_the_definition_of_dv():
