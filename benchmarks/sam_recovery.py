@@ -21,41 +21,32 @@ import logging
 import sys
 from pathlib import Path
 
-import yaml
-
-from cpidlm.causal.recovery import GRAPH_SETS, default_sam_config, format_table, run_recovery
+from cpidlm.causal.recovery import (
+    DENSE_GRAPH_SETS,
+    GRAPH_SETS,
+    default_sam_config,
+    format_table,
+    parse_overrides,
+    run_recovery,
+)
 from cpidlm.reporting import git_revision
-
-
-def _parse_overrides(items: list[str]) -> dict:
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise SystemExit(f"--set needs key=value, got {item!r}")
-        out[key] = yaml.safe_load(value)
-    return out
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--graphs", choices=[*GRAPH_SETS, "all"], default="all")
+    parser.add_argument("--graphs", choices=[*GRAPH_SETS, *DENSE_GRAPH_SETS, "all"],
+                        default="all", help="all: the four sets of GRAPH_SETS")
     parser.add_argument("--nruns", type=int, default=None, help="default: the config's")
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a SAM setting of configs/causal/sam.yaml",
-    )
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a SAM setting of configs/causal/sam.yaml")
     parser.add_argument("--out", type=Path, default=None, help="folder for tables and JSON")
     parser.add_argument("-v", "--verbose", action="store_true", help="log every SAM run")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING)
 
-    overrides = {"n_samples": None, **_parse_overrides(args.set)}
+    overrides = {"n_samples": None, **parse_overrides(args.set)}
     if args.nruns is not None:
         overrides["nruns"] = args.nruns
     cfg = default_sam_config(overrides)
@@ -67,10 +58,13 @@ def main(argv: list[str] | None = None) -> int:
     print("\n".join(blocks), flush=True)
     results = {}
     for name in names:
-        rows = run_recovery(GRAPH_SETS[name], cfg)
+        dense = name in DENSE_GRAPH_SETS
+        rows = run_recovery({**GRAPH_SETS, **DENSE_GRAPH_SETS}[name], cfg, dense=dense)
         label = {
             "holdout": "held-out graphs (holdout)",
             "test": "earlier held-out graphs (test, seen by two earlier candidates)",
+            "dense_holdout": "held-out dense graphs (dense_holdout, >= 1.5 edges per variable)",
+            "dense_dev": "dense tuning graphs (dense_dev, >= 1.5 edges per variable)",
         }.get(name, f"tuning graphs ({name})")
         table = format_table(rows, f"{label}, nruns = {cfg.nruns}, threshold = {cfg.threshold}")
         print(table + "\n", flush=True)

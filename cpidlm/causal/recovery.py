@@ -4,12 +4,18 @@ Fixed sets of random graphs (:mod:`cpidlm.causal.synthetic_dags`, 2,000 samples 
 ``dev`` and ``dev_extra`` were used while choosing SAM's default hyperparameters.
 ``test`` was held out until two candidate settings had been judged on it; ``holdout``
 was fixed before any run on it and judges the settings chosen after that, so its scores
-are the honest ones. The threshold is the fixed ``threshold`` of the config, the same for
-every graph.
+are the honest ones. ``DENSE_GRAPH_SETS`` hold denser graphs (at least 1.5 edges per
+variable). The threshold is the fixed ``threshold`` of the config, the same for every
+graph.
+
+Car-following ground truth (``benchmarks/sam_car_following.py``): synthetic IDM platoons,
+whose acceleration is a known function of ``v, gap, dv``; ``CAR_FOLLOWING_SEEDS`` split
+the generator seeds into ``dev`` and ``holdout``.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -32,6 +38,15 @@ GRAPH_SETS: dict[str, tuple[tuple[int, int], ...]] = {
     # candidate settings (revision 23c9811), so it no longer judges a setting chosen after them
     "holdout": ((5, 201), (6, 202), (7, 203), (8, 204), (7, 205), (8, 206)),
 }
+DENSE_GRAPH_SETS: dict[str, tuple[tuple[int, int], ...]] = {
+    # dense graphs with hubs (expected degree 3, at least 1.5 edges per variable), where
+    # an independent check once found most edges of a 6-variable graph reversed; fixed
+    # before any run on them
+    "dense_dev": ((6, 301), (7, 302), (8, 303)),
+    "dense_holdout": ((6, 401), (7, 402), (8, 403), (6, 404), (7, 405), (8, 406)),
+}
+DENSE_DEGREE = 3.0
+DENSE_EDGES_PER_VARIABLE = 1.5
 N_SAMPLES = 2000
 TARGET_RECALL = 0.8
 TARGET_FDR = 0.2
@@ -46,8 +61,24 @@ def default_sam_config(overrides: Mapping[str, Any] | None = None) -> SAMConfig:
     return SAMConfig.from_mapping({**values, **(overrides or {})})
 
 
+def parse_overrides(items: Iterable[str]) -> dict[str, Any]:
+    """``["key=value", ...]`` (values read as YAML) as a dict; SystemExit on a bad item."""
+    import yaml
+
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise SystemExit(f"--set needs key=value, got {item!r}")
+        out[key] = yaml.safe_load(value)
+    return out
+
+
 def run_recovery(
-    graphs: Iterable[tuple[int, int]], cfg: SAMConfig, n_samples: int = N_SAMPLES
+    graphs: Iterable[tuple[int, int]],
+    cfg: SAMConfig,
+    n_samples: int = N_SAMPLES,
+    dense: bool = False,
 ) -> list[dict[str, Any]]:
     """Fit SAM on each graph's samples and score the thresholded matrix.
 
@@ -55,6 +86,9 @@ def run_recovery(
         graphs: ``(n_variables, seed)`` pairs.
         cfg: SAM settings (``cfg.threshold`` thresholds every graph).
         n_samples: samples per graph.
+        dense: draw the graphs with expected degree ``DENSE_DEGREE`` and at least
+            ``DENSE_EDGES_PER_VARIABLE * d`` edges (``DENSE_GRAPH_SETS``) instead of
+            degree 2 and at least ``d - 1`` edges.
 
     Returns:
         One row per graph: the :class:`~cpidlm.causal.metrics.EdgeScores` fields plus
@@ -62,7 +96,11 @@ def run_recovery(
     """
     rows = []
     for d, seed in graphs:
-        dag = sample_nonlinear_dag(d, n_samples, seed, min_edges=d - 1)
+        if dense:
+            min_edges = math.ceil(DENSE_EDGES_PER_VARIABLE * d)
+            dag = sample_nonlinear_dag(d, n_samples, seed, DENSE_DEGREE, min_edges)
+        else:
+            dag = sample_nonlinear_dag(d, n_samples, seed, min_edges=d - 1)
         started = time.perf_counter()
         result = fit_sam(dag.samples, dag.names, cfg, where=f"graph d={d} seed={seed}")
         scores = score_graph(dag.adjacency, result.matrix >= cfg.threshold)
@@ -116,4 +154,94 @@ def format_table(rows: list[dict[str, Any]], title: str) -> str:
         + ("met" if met else "NOT met")
         + f" (recall {m['recall']:.1%}, FDR {m['fdr']:.1%}).",
     ]
+    return "\n".join(lines)
+
+
+# -- car-following ground truth ---------------------------------------------------------
+
+CAR_FOLLOWING_SEEDS: dict[str, tuple[int, ...]] = {
+    # seeds of cpidlm.data.synthetic.generate_platoons; "dev" chooses settings, "holdout"
+    # judges them once
+    "dev": (1, 2),
+    "holdout": (11, 12, 13),
+}
+PARENTS_OF_A = ("v", "gap", "dv")
+"""The IDM's arguments: the true parents of the follower's acceleration ``a``."""
+
+
+def car_following_scores(matrix: np.ndarray, threshold: float) -> dict[str, Any]:
+    """Score the edges into and out of ``a`` of a (5, 5) matrix over ``FEATURES``.
+
+    The synthetic platoons' ``a`` is the IDM acceleration of ``v, gap, dv`` plus noise and
+    drives nothing at the same step, so the truth is known for the edges of ``a`` only
+    (``v_lead`` reaches ``a`` through ``dv``): recall is the share of ``PARENTS_OF_A``
+    found; false edges are ``v_lead -> a`` and every edge out of ``a``. The edges among
+    ``v_lead, v, gap, dv`` arise from the dynamics over time (``gap`` integrates ``dv``),
+    which no graph of one time step states, and are not scored.
+
+    Returns:
+        ``{"<cause> -> a": strength, ..., "recall_into_a", "false_edges_of_a"}``.
+    """
+    from cpidlm.data.platoon import FEATURES
+
+    a = FEATURES.index("a")
+    out: dict[str, Any] = {f"{c} -> a": float(matrix[FEATURES.index(c), a]) for c in FEATURES
+                           if c != "a"}
+    out["max a -> x"] = float(np.delete(matrix[a], a).max())
+    found = [matrix[FEATURES.index(c), a] >= threshold for c in PARENTS_OF_A]
+    out["recall_into_a"] = float(np.mean(found))
+    false = [matrix[FEATURES.index("v_lead"), a] >= threshold]
+    false += [matrix[a, j] >= threshold for j in range(len(FEATURES)) if j != a]
+    out["false_edges_of_a"] = int(np.sum(false))
+    return out
+
+
+def run_car_following_recovery(
+    seeds: Iterable[int], cfg: SAMConfig, spec: Any = None
+) -> list[dict[str, Any]]:
+    """SAM on synthetic IDM platoons (``generate_platoons(seed=...)``, default settings),
+    scored by :func:`car_following_scores`.
+
+    Args:
+        seeds: platoon generator seeds.
+        cfg: SAM settings (``cfg.n_samples`` subsamples the follower steps).
+        spec: :class:`~cpidlm.causal.car_following.CarFollowingSamples` (None: defaults).
+
+    Returns:
+        One row per seed: the scores, ``seed``, ``seconds`` and the (5, 5) matrix.
+    """
+    from cpidlm.causal.car_following import CarFollowingSamples
+    from cpidlm.data.synthetic import generate_platoons
+
+    spec = spec or CarFollowingSamples()
+    rows = []
+    for seed in seeds:
+        platoons = generate_platoons(seed=seed).platoons
+        samples = spec.rows(platoons, f"synthetic platoons seed={seed}")
+        started = time.perf_counter()
+        where = f"synthetic platoons seed={seed}"
+        result = fit_sam(samples, spec.names, cfg, where=where, forbidden=spec.forbidden)
+        matrix = spec.full_matrix(result.matrix)
+        rows.append(
+            {
+                "seed": seed,
+                **car_following_scores(matrix, cfg.threshold),
+                "seconds": time.perf_counter() - started,
+                "matrix": matrix,
+            }
+        )
+    return rows
+
+
+def format_car_following_table(rows: list[dict[str, Any]], title: str) -> str:
+    """Markdown table of :func:`run_car_following_recovery` rows with a mean line."""
+    keys = ["v -> a", "gap -> a", "dv -> a", "v_lead -> a", "max a -> x", "recall_into_a",
+            "false_edges_of_a"]
+    lines = [f"### {title}", "", "| seed | " + " | ".join(keys) + " | s |",
+             "|---" * (len(keys) + 2) + "|"]
+    for r in rows:
+        lines.append(f"| {r['seed']} | " + " | ".join(f"{r[k]:.2f}" for k in keys)
+                     + f" | {r['seconds']:.0f} |")
+    lines.append("| **mean** | " + " | ".join(f"{np.mean([r[k] for r in rows]):.2f}" for k in keys)
+                 + f" | {sum(r['seconds'] for r in rows):.0f} |")
     return "\n".join(lines)

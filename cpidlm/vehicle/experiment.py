@@ -38,7 +38,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from cpidlm.data.errors import DataError
 from cpidlm.entrypoints import hydra_command, set_threads
-from cpidlm.evaluation.tables import git_revision
+from cpidlm.reporting import git_revision
 from cpidlm.vehicle.closed_loop import (
     ENVIRONMENTS,
     SUBSETS,
@@ -338,7 +338,7 @@ def write_tables_markdown(
 
 
 def _markdown(df: pd.DataFrame) -> str:
-    from cpidlm.evaluation.tables import to_markdown
+    from cpidlm.reporting import to_markdown
 
     return to_markdown(_fmt(df))
 

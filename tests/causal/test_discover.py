@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import cpidlm.causal.discover as discover
-from cpidlm.causal.discover import causal_matrix_for, training_samples
+from cpidlm.causal.car_following import CarFollowingSamples, training_samples
+from cpidlm.causal.discover import causal_matrix_for
 from cpidlm.causal.graph import CausalGraph
 from cpidlm.causal.sam import SAMConfig
 from cpidlm.data.datamodule import prepare_data
@@ -63,14 +64,14 @@ def test_matrix_comes_from_the_training_split_and_is_cached(tmp_path, monkeypatc
     seen = {}
     real_fit = discover.fit_sam
 
-    def spy(samples, names, cfg, where):
+    def spy(samples, names, cfg, where, forbidden=()):
         seen["samples"] = samples
-        return real_fit(samples, names, cfg, where=where)
+        return real_fit(samples, names, cfg, where=where, forbidden=forbidden)
 
     monkeypatch.setattr(discover, "fit_sam", spy)
     graph = causal_matrix_for(data, TINY_SAM, cache_root=tmp_path)
     assert graph.names == FEATURES and graph.matrix.shape == (5, 5)
-    assert np.array_equal(seen["samples"], training_samples(data.splits["train"]))
+    assert np.array_equal(seen["samples"], CarFollowingSamples().rows(data.splits["train"]))
     val_test = training_samples(data.splits["val"] + data.splits["test"])
     assert len(seen["samples"]) != len(val_test) or not np.array_equal(seen["samples"], val_test)
     assert graph.provenance["split"] == "train"
@@ -173,10 +174,20 @@ def test_ngsim_training_split_gives_a_graph_over_the_five_variables(data_root, t
             overrides=["data=ngsim_i80_platoons", f"paths.data_root={data_root}"],
         )
     data = prepare_data(cfg.data)
-    graph = causal_matrix_for(data, TINY_SAM, cache_root=None)
+    keep = {**TINY_SAM, "samples": {"exact_relation": "keep"}}
+    graph = causal_matrix_for(data, keep, cache_root=None)
     assert graph.names == FEATURES and graph.matrix.shape == (5, 5)
     assert np.all(np.diag(graph.matrix) == 0)
     assert graph.provenance["train_platoons"] == len(data.splits["train"]) > 0
     # dv = v_lead - v exactly: reported as a note
     assert graph.notes == [n for n in graph.notes if "'v_lead', 'v'" in n and "'dv'" in n]
     assert len(graph.notes) == 1
+    # the default discovers without v_lead and adds the edges of the definition of dv
+    implied = causal_matrix_for(data, TINY_SAM, cache_root=None)
+    assert implied.notes == []
+    i = {n: FEATURES.index(n) for n in FEATURES}
+    assert implied.matrix[i["v_lead"], i["dv"]] == implied.matrix[i["v"], i["dv"]] == 1.0
+    assert implied.config["samples"] == {
+        "exact_relation": "implied", "response_lag": 0.0, "a_sink": True
+    }
+    assert not implied.matrix[i["a"]].any()  # a drives nothing within one step

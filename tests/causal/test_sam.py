@@ -6,22 +6,13 @@ import numpy as np
 import pytest
 import torch
 
-from cpidlm.causal.sam import (
-    BatchedLinear,
-    Discriminator,
-    GatedGenerators,
-    ResidualDensity,
-    SAMConfig,
-    TensorAdam,
-    acyclicity,
-    dependence_samples,
-    exact_dependencies,
-    fit_sam,
-    gate_benefits,
-    gate_loss_differences,
-    mixed_samples,
-    subsample,
-)
+from cpidlm.causal.sam import SAMConfig, fit_sam, gate_benefits
+from cpidlm.causal.sam.densities import ResidualDensity
+from cpidlm.causal.sam.generators import GatedGenerators
+from cpidlm.causal.sam.inputs import exact_dependencies, subsample
+from cpidlm.causal.sam.networks import BatchedLinear
+from cpidlm.causal.sam.objectives import Discriminator, dependence_samples, mixed_samples
+from cpidlm.causal.sam.orientation import TensorAdam, acyclicity, gate_loss_differences
 from cpidlm.data.errors import DataError
 
 TINY = {
@@ -490,3 +481,28 @@ def test_gate_benefits_are_positive_between_dependent_variables_only(objective):
     assert max(abs(b) for b in independent) < 0.5 * min(benefit[0, 1], benefit[1, 0]), benefit
     with pytest.raises(ValueError, match="probability must be in"):
         gate_benefits(_data(), cfg, probability=1.0)
+
+
+@pytest.mark.slow
+def test_runs_in_worker_processes_give_the_same_matrix():
+    # spawning two workers costs a few seconds (each imports torch), hence slow
+    cfg = SAMConfig(**{**TINY, "nruns": 2})
+    one = fit_sam(_data(), ["x0", "x1", "x2"], cfg)
+    two = fit_sam(_data(), ["x0", "x1", "x2"], SAMConfig(**{**TINY, "nruns": 2, "workers": 2}))
+    assert np.array_equal(one.matrix, two.matrix)
+    assert np.array_equal(one.runs, two.runs)
+    assert [t.seed for t in two.traces] == [0, 1]
+
+
+def test_workers_must_be_positive():
+    with pytest.raises(DataError, match="causal.workers must be >= 1"):
+        SAMConfig(workers=0)
+
+
+def test_forbidden_edges_stay_closed_and_unknown_names_are_errors():
+    cfg = SAMConfig(**{**TINY, "nruns": 1})
+    result = fit_sam(_data(), ["x0", "x1", "x2"], cfg, forbidden=[("x0", "x1"), ("x0", "x2")])
+    assert (result.matrix[0] == 0).all()
+    assert result.matrix[1:, 0].max() > 0  # the reverse edges may still open
+    with pytest.raises(DataError, match=r"unknown variables \['y'\]"):
+        fit_sam(_data(), ["x0", "x1", "x2"], cfg, forbidden=[("y", "x1")])
