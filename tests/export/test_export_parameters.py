@@ -81,7 +81,8 @@ def test_gate_weight_k_of_cpidlm_like_fusion(data):
     cfg["net"]["physics"]["causal"] = None  # no SAM in a unit test; the gate is what matters
     model = build_model(cfg, dt=0.1, normalizer=data.normalizer)
     df = parameter_sequences(model, data, "test", stride=25)
-    assert ((df["k"] > 0) & (df["k"] <= 0.4)).all()
+    assert ((df["k"] > 0) & (df["k"] <= model.k_max + 1e-7)).all()
+    assert df["k"].std() > 0  # the gate varies over windows and steps
 
 
 def test_models_without_idm_parameters_are_refused(data):
