@@ -13,7 +13,6 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
-import cpidlm.cli
 from cpidlm.cli import evaluate_main, train_main
 from cpidlm.data.cache import atomic_write
 from cpidlm.data.datamodule import prepare_data
@@ -136,7 +135,7 @@ def test_ctrl_c_says_how_to_resume(tmp_path, capsys, monkeypatch):
     def interrupted(cfg):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cpidlm.cli, "train_session", interrupted)
+    monkeypatch.setattr("cpidlm.training.session.train_session", interrupted)
     cfg = composed("config", [f"paths.runs={tmp_path}"], run_dir=run)
     status, message = exit_and_message(capsys, train_main, cfg)
     assert_one_line(status, message, f"python train.py resume={run}", expected=130)
@@ -148,7 +147,7 @@ def test_ctrl_c_before_training_started(tmp_path, capsys, monkeypatch):
     def interrupted(cfg):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cpidlm.cli, "train_session", interrupted)
+    monkeypatch.setattr("cpidlm.training.session.train_session", interrupted)
     cfg = composed("config", [f"paths.runs={tmp_path}"], run_dir=run)
     status, message = exit_and_message(capsys, train_main, cfg)
     assert_one_line(status, message, "nothing to resume", expected=130)
