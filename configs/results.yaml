@@ -15,20 +15,17 @@ intro: >-
   predicts through the driver response lag of the shared rollout; the training time of
   every run is listed with the tables. Sections whose runs are not on disk at the
   revision of this file say "not run yet" with their command: the models changed
-  (response lag, objective) and the tables are regenerated as their runs are redone. The
-  group-split CPIDLM and CPIDLM-I rows (Tables 1-3) were trained with the CPIDLM
-  configuration before the data branch's linear highway and gate bound 1.0 (each run's
-  config is in its provenance); the peer section uses the current one. Mean +- sample standard deviation over training seeds where a
+  (response lag, objective) and the tables are regenerated as their runs are redone. Mean +- sample standard deviation over training seeds where a
   model has several runs; one seed otherwise. The two reference rows need no training.
 # row order: CPIDLM, the paper's baselines, its ablations, then the reference rows
 model_order: [cpidlm, "cpidlm (physics branch)", "cpidlm (data branch)", lstm, lnn, transformer, idm, pl_idm, pt_idm, pn_idm, pil_idm, pit_idm,
-  cpl_idm, cpt_idm, cpl_idm_r, cpl_idm_p, cpidlm_t, cpidlm_l, cpidlm_a, cpidlm_i, constant_speed,
+  cpl_idm, cpt_idm, cpl_idm_r, cpl_idm_p, cpidlm_t, cpidlm_l, cpidlm_a, cpidlm_i, cpidlm_h, constant_speed,
   constant_acceleration]
 train_commands:
   - python train.py -m experiment=table2 model=cpidlm,lstm seed=0,1,2
   - python train.py -m experiment=table2 model=cpidlm_i seed=0
   - python train.py -m experiment=table2    # all 17 models, seed 0: not yet redone for this revision
-  - python train.py experiment=peer model=cpidlm seed=0 hydra.run.dir=multirun/peer_highway/cpidlm_seed0
+  - python train.py experiment=peer model=cpidlm_h seed=0 hydra.run.dir=multirun/peer_highway/cpidlm_seed0    # run as model=cpidlm with the two overrides of cpidlm_h
   - python train.py experiment=peer model=lstm seed=0 hydra.run.dir=multirun/peer_highway/lstm_seed0
   - python train.py -m experiment=peer model=cpidlm seed=0 hydra.sweep.dir=multirun/peer    # the previous CPIDLM configuration
   - python -m cpidlm.training.leader experiment=peer hydra.run.dir=outputs/leaders/peer
@@ -56,11 +53,12 @@ sections:
       (validation: 0.2 of them by vehicle groups), `experiment=peer`. The CPIDLM paper's public
       code, measured on the same windows with its own learned leader model, gave 0.072 at
       K = 10 and 0.221 at K = 20 (its CGAT-LSTM-IDM branch alone 0.088, its liquid branch
-      alone 0.076 at K = 10); training it took 33-54 min on one CPU thread. CPIDLM here is
-      the current `configs/model/cpidlm.yaml` (data branch with the linear highway, gate bound
-      k_max 1.0), trained as `+model.net.data_branch.highway={history:50,future:50}
-      model.net.gate.k_max=1.0` over the configuration before it; the LSTM is the plain
-      baseline of `configs/model/lstm.yaml`. One seed each.
+      alone 0.076 at K = 10); training it took 33-54 min on one CPU thread. CPIDLM here has
+      the data branch's linear highway and the gate bound k_max 1.0 (trained as `model=cpidlm
+      +model.net.data_branch.highway={history:50,future:50} model.net.gate.k_max=1.0`, what
+      `configs/model/cpidlm_h.yaml` now names), chosen on this split's validation platoons;
+      the default CPIDLM is in the next section. The LSTM is the plain baseline of
+      `configs/model/lstm.yaml`. One seed each.
     combine:
       "true leader":
         evaluate: python evaluate.py runs_dir=multirun/peer_highway eval.setting=pair eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.out_dir=multirun/peer_highway/eval/pair-test
@@ -71,10 +69,10 @@ sections:
     tables: [speed_rmse]
     columns: [h=1, h=5, h=10, h=20]
   - id: peer_previous
-    title: "The peer comparison with the previous CPIDLM configuration (no highway, k_max 0.4): follower speed RMSE (m/s) pooled over steps 1..K on every pair window (stride 1) of the peer split's 15 test platoons"
+    title: "The peer comparison with the default CPIDLM (no highway, k_max 0.4): follower speed RMSE (m/s) pooled over steps 1..K on every pair window (stride 1) of the peer split's 15 test platoons"
     about: >-
-      The same windows and protocol as the section above, with the CPIDLM configuration before
-      the highway (seed 0, `multirun/peer`).
+      The same windows and protocol as the section above, with the default
+      `configs/model/cpidlm.yaml` (seed 0, `multirun/peer`).
     combine:
       "true leader":
         evaluate: python evaluate.py runs_dir=multirun/peer eval.setting=pair eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.out_dir=multirun/peer/eval/pair-test
@@ -113,7 +111,7 @@ sections:
       "chosen, trained on F = 20 steps only": outputs/runs/2026-12-17_05-12-00-361310_ngsim_i80_platoons_cpidlm
       "chosen, gate bound k_max 1.0 (the gate sits at its bound 0.4)": outputs/runs/peer_cpidlm_kmax1_seed0
       "chosen + data-branch highway (k_max 0.4)": outputs/runs/peer_cpidlm_hw_seed0
-      "chosen + data-branch highway + k_max 1.0 (the current default)": multirun/peer_highway/cpidlm_seed0
+      "chosen + data-branch highway + k_max 1.0 (cpidlm_h)": multirun/peer_highway/cpidlm_seed0
       "lstm baseline (for reference)": multirun/peer_highway/lstm_seed0
       "lstm + acceleration ahead + residual output": outputs/runs/peer_lstm_ar_seed0
       "lstm + acceleration ahead + residual output + highway": outputs/runs/peer_lstm_hw_seed0
@@ -127,6 +125,20 @@ sections:
     validation_runs:
       "horizon_balanced": multirun/table2/lstm_seed0
       "mean over steps": outputs/runs/lstm_objective_mean_seed0
+  - id: highway_group_choice
+    title: "The data branch's highway on the group split's validation platoons (`experiment=paper`; speed RMSE pooled over steps 1..h)"
+    about: >-
+      CPIDLM (the default) against CPIDLM-H (`configs/model/cpidlm_h.yaml`: the linear highway
+      and k_max 1.0), each seed selecting its best epoch by the validation score. On this
+      larger validation set CPIDLM-H is worse beyond h = 1, so it is not the default.
+    horizons: [1, 5, 10, 20, 30, 50]
+    validation_runs:
+      "cpidlm, seed 0": multirun/table2/cpidlm_seed0
+      "cpidlm, seed 1": multirun/table2/cpidlm_seed1
+      "cpidlm, seed 2": multirun/table2/cpidlm_seed2
+      "cpidlm_h, seed 0": multirun/table2_highway/cpidlm_seed0
+      "cpidlm_h, seed 1": multirun/table2_highway/cpidlm_seed1
+      "cpidlm_h, seed 2": multirun/table2_highway/cpidlm_seed2
   - id: table2_predicted_leader
     title: "`platoon-predicted-leader` setting (leader extrapolated from its history)"
     evaluate: python evaluate.py runs_dir=multirun/table2 eval.setting=platoon-predicted-leader

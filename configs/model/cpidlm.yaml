@@ -13,17 +13,11 @@ net:
           # the adversarial SAM graph the published runs were trained with
           objective: adversarial, orientation: independent, gate_init: 0.0,
           gate_warmup: 0.1}
-  # the data branch also reads the acceleration of the vehicle ahead, outputs a change to the
-  # present acceleration, and adds a linear highway; the gate may give it the whole command
-  # (k_max 1.0). Peer-split validation score (seed 0): 0.713 without the first two, 0.697
-  # with them, 0.722 with k_max 1.0 alone, 0.667 with the highway at k_max 0.4, 0.648 with
-  # both (RESULTS.md, "choices made on the peer split's validation platoons")
+  # the data branch also reads the acceleration of the vehicle ahead, and outputs a change
+  # to the present acceleration (peer-split validation score 0.697 against 0.713 without)
   data_branch: {kind: liquid, hidden_size: 64, layers: 2, dt: 0.1,
-                leader_acceleration: true, output: residual,
-                # a linear forecast of the first 5 s from the last 5 s, fitted by ridge least
-                # squares on the training split before training (cpidlm/nn/highway.py)
-                highway: {history: 50, future: 50, ridge: 1.0}}
+                leader_acceleration: true, output: residual}
   fusion: gate
-  gate: {hidden_size: 16, k_max: 1.0}
+  gate: {hidden_size: 16, k_max: 0.4}
   # each branch's own rollout is trained too, so the gate fuses two usable predictors
   branch_loss: {physics: 0.3, data: 0.3}
