@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -266,19 +266,7 @@ def _unwrap_laps(p: Platoon, cfg: QualityConfig, report: LoadReport) -> Platoon:
         f"data.quality.lap_length = {lap:g} m: {p.platoon_id}: {n_wraps} lap wraps unwrapped, "
         f"{shifts} vehicles moved by whole laps to sit behind their leaders"
     )
-    return Platoon(
-        platoon_id=p.platoon_id,
-        vehicle_ids=p.vehicle_ids,
-        x=x,
-        v=p.v,
-        a=p.a,
-        length=p.length,
-        dt=p.dt,
-        t0=p.t0,
-        source=p.source,
-        lane=p.lane,
-        meta=dict(p.meta),
-    )
+    return replace(p, x=x, meta=dict(p.meta))
 
 
 def _check_positions(p: Platoon, cfg: QualityConfig) -> None:
@@ -343,19 +331,7 @@ def _check_speeds(p: Platoon, cfg: QualityConfig, report: LoadReport) -> Platoon
         f"data.quality.negative_speeds=clip: {p.platoon_id}: {int(negative.sum())} speeds below "
         f"{cfg.min_speed:g} m/s set to 0"
     )
-    return Platoon(
-        platoon_id=p.platoon_id,
-        vehicle_ids=p.vehicle_ids,
-        x=p.x,
-        v=np.where(negative, 0.0, p.v),
-        a=p.a,
-        length=p.length,
-        dt=p.dt,
-        t0=p.t0,
-        source=p.source,
-        lane=p.lane,
-        meta=dict(p.meta),
-    )
+    return replace(p, v=np.where(negative, 0.0, p.v), meta=dict(p.meta))
 
 
 def _check_speed_against_positions(p: Platoon, cfg: QualityConfig) -> None:
@@ -387,18 +363,8 @@ def _check_speed_against_positions(p: Platoon, cfg: QualityConfig) -> None:
 
 
 def _namespace_ids(p: Platoon) -> Platoon:
-    return Platoon(
-        platoon_id=p.platoon_id,
-        vehicle_ids=tuple(f"{p.platoon_id}/{v}" for v in p.vehicle_ids),
-        x=p.x,
-        v=p.v,
-        a=p.a,
-        length=p.length,
-        dt=p.dt,
-        t0=p.t0,
-        source=p.source,
-        lane=p.lane,
-        meta=dict(p.meta),
+    return replace(
+        p, vehicle_ids=tuple(f"{p.platoon_id}/{v}" for v in p.vehicle_ids), meta=dict(p.meta)
     )
 
 

@@ -97,7 +97,8 @@ def test_inconsistent_configs_are_refused():
 
 
 @pytest.mark.slow
-def test_setup_sets_the_causal_prior_from_the_training_split(tmp_path):
+def _tiny_prepared(tmp_path):
+    """Six synthetic platoons split by vehicle groups, cached under ``tmp_path``."""
     from cpidlm.data.datamodule import prepare_data
 
     data = prepare_data(
@@ -113,6 +114,11 @@ def test_setup_sets_the_causal_prior_from_the_training_split(tmp_path):
         },  # fmt: skip
         cache_root=tmp_path / "cache",
     )
+    return data
+
+
+def test_setup_sets_the_causal_prior_from_the_training_split(tmp_path):
+    data = _tiny_prepared(tmp_path)
     sam = {"nruns": 2, "n_samples": 2000, "train_steps": 200, "average_steps": 50, "seed": 0}
     priors = {}
     for name in ("cpl_idm", "cpl_idm_r", "cpl_idm_p"):
@@ -301,21 +307,7 @@ def test_fitted_highway_makes_the_data_branch_a_ridge_forecast(tmp_path, respons
     the commands that reproduce the recorded speeds (solved here again in NumPy, with the
     driver response inverted by hand), and it forecasts better than holding the present
     acceleration."""
-    from cpidlm.data.datamodule import prepare_data
-
-    data = prepare_data(
-        {
-            "name": "tiny",
-            "history": 50,
-            "loader": {
-                "_target_": "cpidlm.data.synthetic.generate_platoons",
-                "n_platoons": 6,
-                "duration": 20.0,
-            },
-            "split": {"method": "groups", "seed": 0},
-        },  # fmt: skip
-        cache_root=tmp_path / "cache",
-    )
+    data = _tiny_prepared(tmp_path)
     future, history, ridge, dt = 10, 20, 3.0, 0.1
     cfg = OmegaConf.to_container(OmegaConf.load(MODEL_DIR / "lstm.yaml"))
     cfg["net"]["data_branch"].update(
