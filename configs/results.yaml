@@ -129,8 +129,9 @@ sections:
     title: "The data branch's highway on the group split's validation platoons (`experiment=paper`; speed RMSE pooled over steps 1..h)"
     about: >-
       CPIDLM (the default) against CPIDLM-H (`configs/model/cpidlm_h.yaml`: the linear highway
-      and k_max 1.0), each seed selecting its best epoch by the validation score. On this
-      larger validation set CPIDLM-H is worse beyond h = 1, so it is not the default.
+      and k_max 1.0), each seed selecting its best epoch by the validation score. CPIDLM-H's
+      mean score is lower, but two of its seeds stop at epoch 1-3 with higher speed errors
+      at h = 5-20 than every CPIDLM seed: too spread to replace the default yet.
     horizons: [1, 5, 10, 20, 30, 50]
     validation_runs:
       "cpidlm, seed 0": multirun/table2/cpidlm_seed0
