@@ -203,7 +203,7 @@ def figure(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from cpidlm.evaluation.figures import write_png
+    from cpidlm.reporting import write_png
 
     picks = [(f"subset {s}: {SUBSET_NAMES[s]}", Cell(environment, s, seed)) for s in subsets]
     picks.append(("subset 3, adaptive filter", Cell(environment, 3, seed, adaptive=True)))
