@@ -13,6 +13,9 @@ reference_rows: true # constant speed and constant acceleration rows in every ta
 # extra rows of fused models (gate or fixed fusion) predicting with one branch alone, the
 # same weights: physics (k = 0) and/or data (k = 1), e.g. eval.branches=[physics,data]
 branches: []
+# an extra row per model with two or more runs: the mean trajectory of its runs (the seeds),
+# "<model> (ensemble of N)" (cpidlm/models/ensemble.py); it costs N trainings
+ensemble: false
 out_dir: null        # default: <run, runs_dir or the runs' parent>/eval/<setting>-<split>[-<regime>]
 # platoon-predicted-leader and pair-predicted-leader only: f_1 of paper eq. 1, the leader's
 # future from its own history. constant_speed | constant_acceleration, the run folder (or

@@ -64,6 +64,7 @@ from cpidlm.evaluation.regimes import (
 )
 from cpidlm.evaluation.tables import grouped_table, horizon_table, per_step_table, position_table
 from cpidlm.models.base import Predictor
+from cpidlm.models.ensemble import SeedEnsemble
 from cpidlm.models.hybrid import BRANCHES, branch_view
 from cpidlm.models.reference import (
     ConstantAcceleration,
@@ -290,6 +291,8 @@ def _branches(ev: DictConfig) -> list[str]:
 
 
 def _check_settings(ev: DictConfig) -> list[int]:
+    if not isinstance(ev.get("ensemble", False), bool):
+        raise DataError("eval.ensemble", f"must be true or false, got {ev.ensemble!r}")
     if ev.setting not in WINDOW_KINDS:
         raise DataError("eval.setting", f"must be one of {list(WINDOW_KINDS)}, got {ev.setting!r}")
     _branches(ev)
@@ -347,6 +350,11 @@ def run_evaluation(cfg: DictConfig) -> dict[str, list[dict[str, dict[int, float]
     models: dict[str, list[Predictor]] = {}
     for r in runs:
         models.setdefault(r.name, []).append(r.model)
+    if ev.get("ensemble", False):  # eval.ensemble: the mean trajectory of each model's seeds
+        for name, members in list(models.items()):
+            if len(members) > 1:
+                ensemble = SeedEnsemble(members, name=f"{name} (ensemble of {len(members)})")
+                models[ensemble.name] = [ensemble]
     for name, members in list(models.items()):  # eval.branches: branch-alone rows
         for branch in _branches(ev):
             if branch in getattr(members[0], "branches", ()):

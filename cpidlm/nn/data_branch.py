@@ -35,7 +35,9 @@ class DataBranch(nn.Module):
     "future": F, "ridge": r, "stride": s}`` adds a :class:`~cpidlm.nn.highway.LinearHighway`
     of the last L input steps to the command at each of the first F steps (none after them:
     the closed loop alone carries the longer horizons), fitted by ridge least squares
-    on the training split in :meth:`HybridPredictor.setup` (the head then starts at zero).
+    on the training split in :meth:`HybridPredictor.setup` (the head then starts at zero);
+    ``"train": false`` keeps the fitted map fixed, so training only learns what the
+    network adds to it.
     """
 
     def __init__(
@@ -61,14 +63,22 @@ class DataBranch(nn.Module):
         self.highway: LinearHighway | None = None
         self.highway_cfg = dict(highway or {})
         if highway:
-            unknown = sorted(set(self.highway_cfg) - {"history", "future", "ridge", "stride"})
+            known = {"history", "future", "ridge", "stride", "train", "inputs"}
+            unknown = sorted(set(self.highway_cfg) - known)
             if unknown:
                 raise ValueError(f"model.net.data_branch.highway: unknown keys {unknown}")
             self.highway = LinearHighway(
                 n_inputs,
                 history=int(self.highway_cfg.get("history", 50)),
                 future=int(self.highway_cfg.get("future", 50)),
+                inputs=str(self.highway_cfg.get("inputs", "relative")),
             )
+            train = self.highway_cfg.get("train", True)
+            if not isinstance(train, bool):
+                raise ValueError(
+                    f"model.net.data_branch.highway.train must be true or false, got {train!r}"
+                )
+            self.highway.requires_grad_(train)
 
     def encode(self, history: torch.Tensor):
         return self.sequence.encode(history)

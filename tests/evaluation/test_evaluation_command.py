@@ -229,3 +229,25 @@ def test_branch_rows_of_a_fused_model(tmp_path):
     assert plain["cpidlm"][0]["speed_rmse"][20] == pytest.approx(speeds["cpidlm"], rel=1e-12)
     with pytest.raises(DataError, match="eval.branches"):
         run_evaluation(_cfg(cache, [*overrides, "eval.branches=[liquid]"]))
+
+
+def test_seed_ensemble_row(trained, tmp_path):
+    """eval.ensemble=true adds the mean trajectory of a model's seeds as a row of its own;
+    its squared error is at most the seeds' mean squared error (the mean of predictions is
+    never worse than the mean of their errors), and a single-run model gets no such row."""
+    root, runs, cache = trained
+    out = tmp_path / "ensemble"
+    summary = run_evaluation(
+        _cfg(cache, [f"runs_dir={runs}", "eval.ensemble=true", f"eval.out_dir={out}"])
+    )
+    name = "lstm (ensemble of 2)"
+    assert set(summary) == {"lstm", "pl_idm", name} | REFERENCES
+    for metric in ("speed_rmse", "gap_rmse"):
+        for h in (5, 20):
+            members = [s[metric][h] for s in summary["lstm"]]
+            ensemble = summary[name][0][metric][h]
+            assert ensemble <= np.sqrt(np.mean(np.square(members))) + 1e-9
+            assert ensemble < max(members)
+    assert name in pd.read_csv(out / "speed_rmse.csv", index_col=0).index
+    with pytest.raises(DataError, match="eval.ensemble"):
+        run_evaluation(_cfg(cache, [f"runs_dir={runs}", "eval.ensemble=3"]))

@@ -328,7 +328,10 @@ def test_fitted_highway_makes_the_data_branch_a_ridge_forecast(tmp_path, respons
     p, n = batch.history, len(batch.x)
     feats = model.normalise(batch.history_features())[:, 0].double()  # (N, P, 5)
     a_lead = (batch.a[:, 0, :p].double() - model.feature_mean[2]) / model.feature_std[2]
-    x = torch.cat([feats, a_lead[..., None]], dim=-1)[:, -history:].reshape(n, -1).numpy()
+    recent = torch.cat([feats, a_lead[..., None]], dim=-1)[:, -history:].numpy()  # (N, L, 6)
+    # the highway reads the present values and the past ones relative to them
+    present = recent[:, -1:]
+    x = np.concatenate([recent[:, :-1] - present, present], axis=1).reshape(n, -1)
     z = (x - x.mean(0)) / x.std(0, ddof=1)
     v = batch.v[:, 1].double().numpy()
     applied = np.diff(v[:, p - 1 :], axis=1) / dt  # (N, F)
@@ -367,3 +370,57 @@ def test_highway_drives_only_its_first_steps(tiny):
     expected = a0[:, None] + torch.cat([steps.cumsum(0), steps.sum().expand(15)])
     # (no follower comes near a standstill in these windows: the speed floor is not met)
     assert torch.allclose(applied, expected, atol=1e-5)
+
+
+@pytest.mark.parametrize("train", [True, False])
+def test_a_fixed_highway_keeps_its_fit_while_the_network_trains(tiny, train):
+    norm, pair_batch, _ = tiny
+    cfg = OmegaConf.to_container(OmegaConf.load(MODEL_DIR / "lstm.yaml"))
+    cfg["net"]["data_branch"].update(
+        output="residual", highway={"history": 10, "future": 5, "train": train}
+    )
+    torch.manual_seed(0)
+    model = build_model(cfg, dt=0.1, normalizer=norm)
+    with torch.no_grad():
+        model.data_branch.highway.linear.bias.copy_(torch.tensor([0.5, -0.2, 0.1, 0.3, -0.4]))
+    before = {k: v.clone() for k, v in model.data_branch.state_dict().items()}
+    optimiser = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=1e-2)
+    for _ in range(3):
+        loss = (model(pair_batch).trajectory.v[:, 1] ** 2).mean()
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+    after = model.data_branch.state_dict()
+    moved = {k for k in before if not torch.equal(before[k], after[k])}
+    assert any(k.startswith("head.") for k in moved)  # the network trains either way
+    assert any(k.startswith("highway.") for k in moved) is train
+
+
+def test_highway_train_must_be_a_boolean(tiny):
+    norm, _, _ = tiny
+    cfg = OmegaConf.to_container(OmegaConf.load(MODEL_DIR / "lstm.yaml"))
+    cfg["net"]["data_branch"].update(highway={"history": 10, "future": 5, "train": "no"})
+    with pytest.raises(ValueError, match="highway.train must be true or false"):
+        build_model(cfg, dt=0.1, normalizer=norm)
+
+
+def test_relative_and_level_inputs_differ_only_through_the_penalty():
+    """Past values relative to the present ones span the same space as the levels: without
+    a penalty both fits give the same forecast; with one, the relative form (which the
+    penalty does not push away from the differences) fits a random-walk-like signal
+    better."""
+    from cpidlm.nn.highway import LinearHighway
+
+    gen = torch.Generator().manual_seed(0)
+    walk = torch.randn(400, 30, 2, generator=gen).cumsum(1)  # (N, P, d) random walks
+    # the target: the next change continues the last one (a difference of the levels)
+    target = (walk[:, -1, :1] - walk[:, -2, :1]) + 0.05 * torch.randn(400, 1, generator=gen)
+    fits = {}
+    for ridge in (0.0, 30.0):
+        for inputs in ("relative", "levels"):
+            hw = LinearHighway(2, history=10, future=1, inputs=inputs)
+            fits[inputs, ridge] = (hw.fit(walk, target, ridge=ridge), hw(walk))
+    assert torch.allclose(fits["relative", 0.0][1], fits["levels", 0.0][1], atol=1e-4)
+    assert fits["relative", 30.0][0] < 0.8 * fits["levels", 30.0][0]
+    with pytest.raises(ValueError, match="relative or levels"):
+        LinearHighway(2, history=10, future=1, inputs="diff")
