@@ -2,14 +2,18 @@
 # the first 5 s from the last 5 s, fitted by ridge least squares on the training split
 # before training) and a gate that may give the data branch the whole command (k_max 1.0).
 # Everything else is configs/model/cpidlm.yaml.
-# Validation (seed 0 unless stated; the horizon-balanced score, lower is better):
-#   peer split:  0.648 against CPIDLM's 0.697 (k_max 1.0 alone 0.722, the highway at
-#                k_max 0.4 0.667); pair speed RMSE at K = 10 / 20: 0.074 / 0.172 against
-#                0.077 / 0.184.
-#   group split: 0.955, 0.812 and 0.932 (seeds 0-2, mean 0.900) against CPIDLM's 0.943,
-#                0.897 and 0.961 (mean 0.934); but two of its seeds stop at epoch 1-3, and
-#                their speed RMSE at h = 10 is 0.075-0.076 against CPIDLM's 0.070-0.071.
-#                Too spread to replace the default until its early stopping is settled.
+# Validation on the peer split (the horizon-balanced score, lower is better; pair speed
+# RMSE pooled over steps 1..K, stride 1):
+#   the highway reading past values relative to the present ones (inputs: relative, the
+#   default): score 0.567 and 0.570 (seeds 0, 1), K = 10 / 20: 0.0719 / 0.174 and
+#   0.0724 / 0.175; the mean trajectory of both seeds 0.0712 / 0.171.
+#   the same, highway held fixed at its fit (train: false): 0.578 and 0.622, K = 10
+#   0.0717 and 0.0739: less steady, so the highway trains with the network.
+#   the highway reading the levels (inputs: levels): 0.648 (seed 0), 0.074 / 0.172.
+#   CPIDLM without the highway: 0.697, 0.077 / 0.184.
+# Group split (levels inputs, before relative inputs existed): 0.955, 0.812 and 0.932
+# (seeds 0-2) against CPIDLM's 0.943, 0.897 and 0.961, with two of its seeds stopping at
+# epoch 1-3; the relative inputs are not yet measured there, so CPIDLM stays the default.
 defaults:
   - cpidlm
   - _self_
@@ -17,5 +21,5 @@ defaults:
 name: cpidlm_h
 net:
   data_branch:
-    highway: {history: 50, future: 50, ridge: 1.0}
+    highway: {history: 50, future: 50, ridge: 1.0, inputs: relative, train: true}
   gate: {hidden_size: 16, k_max: 1.0}
