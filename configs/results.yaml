@@ -25,7 +25,10 @@ train_commands:
   - python train.py -m experiment=table2 model=cpidlm,lstm seed=0,1,2
   - python train.py -m experiment=table2 model=cpidlm_i seed=0
   - python train.py -m experiment=table2    # all 17 models, seed 0: not yet redone for this revision
-  - python train.py experiment=peer model=cpidlm_h seed=0 hydra.run.dir=multirun/peer_highway/cpidlm_seed0    # run as model=cpidlm with the two overrides of cpidlm_h
+  - python train.py experiment=peer model=cpidlm_h seed=0 hydra.run.dir=multirun/peer_relative/cpidlm_h_seed0    # and seed=1, seed=2 into cpidlm_h_seed1, cpidlm_h_seed2
+  - python train.py experiment=peer model=lstm seed=1 hydra.run.dir=multirun/peer_relative/lstm_seed1    # and seed=2; lstm_seed0 is multirun/peer_highway/lstm_seed0
+  - python train.py experiment=peer model=cpidlm_h seed=0 model.net.data_branch.highway.train=false hydra.run.dir=outputs/runs/peer_cpidlm_h_fixed_seed0    # and seed=1: the highway held at its fit (validation only)
+  - python train.py experiment=peer model=cpidlm_h seed=0 model.net.data_branch.highway.inputs=levels hydra.run.dir=multirun/peer_highway/cpidlm_seed0    # the highway's earlier level inputs (run as model=cpidlm with the two overrides of cpidlm_h)
   - python train.py experiment=peer model=lstm seed=0 hydra.run.dir=multirun/peer_highway/lstm_seed0
   - python train.py -m experiment=peer model=cpidlm seed=0 hydra.sweep.dir=multirun/peer    # the previous CPIDLM configuration
   - python -m cpidlm.training.leader experiment=peer hydra.run.dir=outputs/leaders/peer
@@ -53,12 +56,28 @@ sections:
       (validation: 0.2 of them by vehicle groups), `experiment=peer`. The CPIDLM paper's public
       code, measured on the same windows with its own learned leader model, gave 0.072 at
       K = 10 and 0.221 at K = 20 (its CGAT-LSTM-IDM branch alone 0.088, its liquid branch
-      alone 0.076 at K = 10); training it took 33-54 min on one CPU thread. CPIDLM here has
-      the data branch's linear highway and the gate bound k_max 1.0 (trained as `model=cpidlm
-      +model.net.data_branch.highway={history:50,future:50} model.net.gate.k_max=1.0`, what
-      `configs/model/cpidlm_h.yaml` now names), chosen on this split's validation platoons;
-      the default CPIDLM is in the next section. The LSTM is the plain baseline of
-      `configs/model/lstm.yaml`. One seed each.
+      alone 0.076 at K = 10); training it took 33-54 min on one CPU thread. CPIDLM here is
+      `configs/model/cpidlm_h.yaml`: the data branch's linear highway with relative inputs and
+      the gate bound k_max 1.0, chosen on this split's validation platoons (next sections);
+      the LSTM is the plain baseline of `configs/model/lstm.yaml`. Three seeds each (mean ±
+      sample std), and each model's seed ensemble (`eval.ensemble=true`: the mean trajectory
+      of its three runs, three trainings). The test platoons were read once with this
+      configuration.
+    combine:
+      "true leader":
+        evaluate: python evaluate.py runs_dir=multirun/peer_relative eval.setting=pair eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.ensemble=true eval.out_dir=multirun/peer_relative/eval/pair-test
+        eval_dir: multirun/peer_relative/eval/pair-test
+      "learned leader":
+        evaluate: python evaluate.py runs_dir=multirun/peer_relative eval.setting=pair-predicted-leader eval.leader_model=outputs/leaders/peer eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.ensemble=true eval.out_dir=multirun/peer_relative/eval/pair-predicted-leader-test
+        eval_dir: multirun/peer_relative/eval/pair-predicted-leader-test
+    tables: [speed_rmse]
+    columns: [h=1, h=5, h=10, h=20]
+    training_times: true
+  - id: peer_levels
+    title: "The peer comparison with the highway's earlier level inputs (seed 0): follower speed RMSE (m/s) pooled over steps 1..K on every pair window (stride 1) of the peer split's 15 test platoons"
+    about: >-
+      The same windows and protocol, with `cpidlm_h` as it was before its highway read
+      relative inputs (`model.net.data_branch.highway.inputs=levels`), and the LSTM's seed 0.
     combine:
       "true leader":
         evaluate: python evaluate.py runs_dir=multirun/peer_highway eval.setting=pair eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.out_dir=multirun/peer_highway/eval/pair-test
@@ -84,8 +103,8 @@ sections:
     columns: [h=1, h=5, h=10, h=20]
   - id: peer_leader
     title: "The learned leader model (paper eq. 1) on the peer split's test platoons: the leader's own speed RMSE (m/s), pooled over steps 1..h"
-    evaluate: python evaluate.py runs_dir=multirun/peer_highway eval.setting=pair-predicted-leader eval.leader_model=outputs/leaders/peer eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.out_dir=multirun/peer_highway/eval/pair-predicted-leader-test
-    eval_dir: multirun/peer_highway/eval/pair-predicted-leader-test
+    evaluate: python evaluate.py runs_dir=multirun/peer_relative eval.setting=pair-predicted-leader eval.leader_model=outputs/leaders/peer eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.ensemble=true eval.out_dir=multirun/peer_relative/eval/pair-predicted-leader-test
+    eval_dir: multirun/peer_relative/eval/pair-predicted-leader-test
     tables: [leader_model_rmse]
     counts: false   # leader models, not training runs
     table_titles: {leader_model_rmse: "leader speed RMSE, m/s (learned: `python -m cpidlm.training.leader experiment=peer`)"}
@@ -111,7 +130,11 @@ sections:
       "chosen, trained on F = 20 steps only": outputs/runs/2026-12-17_05-12-00-361310_ngsim_i80_platoons_cpidlm
       "chosen, gate bound k_max 1.0 (the gate sits at its bound 0.4)": outputs/runs/peer_cpidlm_kmax1_seed0
       "chosen + data-branch highway (k_max 0.4)": outputs/runs/peer_cpidlm_hw_seed0
-      "chosen + data-branch highway + k_max 1.0 (cpidlm_h)": multirun/peer_highway/cpidlm_seed0
+      "chosen + data-branch highway (level inputs) + k_max 1.0": multirun/peer_highway/cpidlm_seed0
+      "cpidlm_h: highway with relative inputs + k_max 1.0 (chosen), seed 0": multirun/peer_relative/cpidlm_h_seed0
+      "cpidlm_h, seed 1": multirun/peer_relative/cpidlm_h_seed1
+      "cpidlm_h, highway held at its fit, seed 0": outputs/runs/peer_cpidlm_h_fixed_seed0
+      "cpidlm_h, highway held at its fit, seed 1": outputs/runs/peer_cpidlm_h_fixed_seed1
       "lstm baseline (for reference)": multirun/peer_highway/lstm_seed0
       "lstm + acceleration ahead + residual output": outputs/runs/peer_lstm_ar_seed0
       "lstm + acceleration ahead + residual output + highway": outputs/runs/peer_lstm_hw_seed0

@@ -331,6 +331,13 @@ def combined_section(sec: Mapping[str, Any], parts: list[str]) -> str:
                     cells.append(cell(mean.loc[model, c], s))
             rows.append([model, *cells])
         parts += [f"**{metric.split('_')[0]} RMSE, {unit}**", "", markdown_table(header, rows), ""]
+    if sec.get("training_times"):  # the same runs under every label: read the first
+        parts += [
+            "**Training time per model** (this machine, 1 torch thread)",
+            "",
+            training_times(next(iter(present.values()))),
+            "",
+        ]
     for label, eval_dir in present.items():
         parts += [f"Provenance ({label}):", "", provenance_block(eval_dir), ""]
     return "\n".join(parts)

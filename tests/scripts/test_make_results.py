@@ -167,3 +167,26 @@ def test_validation_rows_of_the_horizon_balanced_objective(tmp_path):
     text = out.read_text()
     assert "| val speed RMSE h=10 | val speed RMSE h=20 | val speed RMSE h=50 |" in text
     assert f"| constant lr | `{run}` | 0.076 | 0.180 | 0.400 | 0.700 | 0.713 | 13 (358 s) |" in text
+
+
+def test_a_combined_section_lists_its_runs_training_times_once(tmp_path):
+    _eval_dir(tmp_path, "true", 0.1)
+    _eval_dir(tmp_path, "learned", 0.2)
+    section = {
+        "id": "peer",
+        "title": "Peer",
+        "combine": {
+            label: {"evaluate": f"python evaluate.py {label}", "eval_dir": str(tmp_path / label)}
+            for label in ("true", "learned")
+        },
+        "tables": ["speed_rmse"],
+        "columns": ["h=1"],
+    }
+    for flag in (True, False):
+        cfg = {"title": "T", "intro": "I", "sections": [{**section, "training_times": flag}]}
+        (tmp_path / "results.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+        text = main(
+            ["--config", str(tmp_path / "results.yaml"), "--out", str(tmp_path / "R.md")]
+        ).read_text()
+        assert "| cpidlm | 0.100 ± 0.010 | 0.200 ± 0.010 |" in text
+        assert text.count("| cpidlm | 1 | 301 | 8 | 512 |") == int(flag)
