@@ -30,9 +30,10 @@ vehicle:
   drag_coefficient: 0.36
   frontal_area: 2.06          # m^2
   air_density: 1.29           # kg/m^3 (as printed: dry air near 0 degC)
-  # printed "0.2 m"; 0.3 m is a typical car rolling radius and matches the paper's own
-  # indirect x-velocity error, R^2 var(omega) / 2 = 0.17 against 0.18 in its Table 6
-  wheel_radius: 0.3
+  # as printed. The paper's own tables confirm it: its filters' rear wheel rolls freely at
+  # vx / R, so the rear-spin estimate error is the vx estimate error / R^2, and its Tables
+  # 6-7 give ratios of 24.6-27 (1 / 0.2^2 = 25; 0.3 m would give 11)
+  wheel_radius: 0.2
   rolling_resistance: 0.012   # not in the paper: a typical car tyre on asphalt
   slip_speed_floor: 1.0       # m/s, slip denominators near standstill
   spin_speed_scale: 1.0       # rad/s, rolling resistance fades in below this spin
@@ -50,9 +51,11 @@ manoeuvre:
   duration: 25.0              # s
   initial_speed: 10.0         # m/s
   target_speed: 25.0          # m/s, the paper's steady speed
-  speed_gain: 300.0           # N m per m/s
-  torque_min: -300.0          # N m
-  torque_max: 700.0           # N m: about 0.85 of the front grip mu F_zf R
+  speed_gain: 200.0           # N m per m/s (1 kN of traction per m/s)
+  torque_min: -200.0          # N m
+  torque_max: 467.0           # N m: 2.3 kN of traction, 0.86 of the static front grip mu_s F_zf
+                              # and 0.94 of the Fiala peak (2.49 kN): the front wheels do not spin
+                              # (the paper gives no limit; see docs/vehicle_estimation.md)
   turn_start: 10.0            # s, right-hand turn once at speed
   turn_ramp: 1.0              # s
   turn_yaw_rate: 0.2          # rad/s reference; the P driver reaches about 0.15, a turn at the

@@ -281,15 +281,17 @@ def simulate(
 def derived_measurements(traj: Trajectories, cells: list[Cell], veh: VehicleParams) -> np.ndarray:
     """The state as each cell's sensors give it, (N, K + 1, 5).
 
-    Direct cells measure the state. Indirect cells derive it: ``vx = R (omega_f +
-    omega_r) / 2`` from the measured wheel spins, ``vy`` by integrating the measured
-    ``a_y - vx r`` from the known start (dead reckoning), yaw rate and spins as measured.
+    Direct cells measure the state. Indirect cells derive it: ``vx = R omega_r`` from the
+    measured spin of the undriven rear wheels (the driven front wheels slip under the
+    drive torque; wheel-speed reference speeds use the free-rolling wheels), ``vy`` by
+    integrating the measured ``a_y - vx r`` from the known start (dead reckoning), yaw
+    rate and spins as measured.
     """
     col = {c: i for i, c in enumerate(MEASUREMENT)}
     meas = traj.measured
     out = meas[..., : len(STATE)].copy()
     dt = float(traj.time[1] - traj.time[0])
-    vx = 0.5 * veh.wheel_radius * (meas[..., col["omega_f"]] + meas[..., col["omega_r"]])
+    vx = veh.wheel_radius * meas[..., col["omega_r"]]
     rate = meas[..., col["a_y"]] - vx * meas[..., col["yaw_rate"]]
     vy = traj.true[:, :1, 1] + np.concatenate(
         [np.zeros_like(rate[:, :1]), np.cumsum(0.5 * (rate[:, 1:] + rate[:, :-1]) * dt, axis=1)],

@@ -49,9 +49,9 @@ class Manoeuvre:
     duration: float = 25.0
     initial_speed: float = 10.0
     target_speed: float = 25.0
-    speed_gain: float = 300.0
-    torque_min: float = -300.0
-    torque_max: float = 700.0
+    speed_gain: float = 200.0
+    torque_min: float = -200.0
+    torque_max: float = 467.0
     turn_start: float = 10.0
     turn_ramp: float = 1.0
     turn_yaw_rate: float = 0.2

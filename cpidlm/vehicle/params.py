@@ -71,7 +71,7 @@ class VehicleParams:
     drag_coefficient: float = 0.36
     frontal_area: float = 2.06
     air_density: float = 1.29
-    wheel_radius: float = 0.3
+    wheel_radius: float = 0.2
     rolling_resistance: float = 0.012
     slip_speed_floor: float = 1.0
     spin_speed_scale: float = 1.0

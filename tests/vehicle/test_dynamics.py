@@ -73,7 +73,7 @@ def test_coast_down_matches_drag_and_rolling_resistance():
 @given(speed=st.floats(5.0, 30.0), steer=st.floats(-0.05, 0.05))
 def test_mirror_symmetry_of_the_lateral_dynamics(speed, steer):
     """Steering left is steering right mirrored: vy, r and a_y change sign, the rest not."""
-    x = torch.tensor([[speed, 0.1, 0.02, speed / 0.3, speed / 0.3]], dtype=F64)
+    x = torch.tensor([[speed, 0.1, 0.02, speed / VEH.wheel_radius, speed / VEH.wheel_radius]], dtype=F64)
     u = torch.tensor([[200.0, steer, 0.3 * steer]], dtype=F64)
     flip = torch.tensor([1.0, -1.0, -1.0, 1.0, 1.0], dtype=F64)
     uflip = torch.tensor([1.0, -1.0, -1.0], dtype=F64)
@@ -89,8 +89,8 @@ def test_mirror_symmetry_of_the_lateral_dynamics(speed, steer):
 def test_semi_implicit_integration_agrees_with_fine_rk4():
     """The default scheme at the filter's 5 ms step against RK4 at 0.5 ms over an
     accelerating, turning second."""
-    x0 = torch.tensor([[12.0, 0.0, 0.0, 40.0, 40.0]] * 2, dtype=F64)
-    u = torch.tensor([[600.0, 0.03, 0.0]] * 2, dtype=F64)
+    x0 = torch.tensor([[12.0, 0.0, 0.0, 60.0, 60.0]] * 2, dtype=F64)
+    u = torch.tensor([[400.0, 0.03, 0.0]] * 2, dtype=F64)
     mask = torch.tensor([False, True])
     a, b = x0.clone(), x0.clone()
     for _ in range(25):

@@ -76,7 +76,7 @@ def test_channel_mask_and_unmeasured_channels_leave_the_estimate_alone():
     with pytest.raises(KeyError):
         channel_mask(("speed",), 1)
     model = FilterModel(VEH, TYRE.tensor(1), torch.tensor([True]))
-    x0 = _t(20.0, 0.0, 0.0, 20 / 0.3, 20 / 0.3)[None]
+    x0 = _t(20.0, 0.0, 0.0, 20 / VEH.wheel_radius, 20 / VEH.wheel_radius)[None]
     ekf = VehicleEKF(
         model,
         x0,
