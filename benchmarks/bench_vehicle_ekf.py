@@ -32,7 +32,13 @@ def make_filter(batch: int, adaptive: bool) -> tuple[VehicleEKF, torch.Tensor, t
     )
     speed = 10.0 + 15.0 * torch.rand(batch, generator=gen, dtype=f64)
     x0 = torch.stack(
-        [speed, torch.zeros_like(speed), 0.05 * torch.ones_like(speed), speed / veh.wheel_radius, speed / veh.wheel_radius],
+        [
+            speed,
+            torch.zeros_like(speed),
+            0.05 * torch.ones_like(speed),
+            speed / veh.wheel_radius,
+            speed / veh.wheel_radius,
+        ],
         -1,
     )
     ekf = VehicleEKF(

@@ -3,11 +3,12 @@ augmented with tyre parameters (the adaptive filter).
 
 Prediction integrates the non-linear model over the sampling step
 (:func:`cpidlm.vehicle.dynamics.propagate`). The covariance follows the model linearised
-at every step, as in the paper (on-line Jacobians): ``A = df/dx`` and ``B = df/du`` of the
-continuous model by autograd at the current estimate, discretised exactly for that
-linearisation with one matrix exponential (Van Loan),
-``expm([[A, B], [0, 0]] dt) = [[F, G], [0, I]]``, and the input noise (drive torque,
-steer) enters through ``G``: ``Q_k = diag(q) dt + G diag(sigma_u^2) G^T``.
+at every step, as in the paper (on-line Jacobians): ``F = dz'/dz`` and ``G = dz'/du`` of
+that discrete step, by autograd through the integrator's sub-steps at the current
+estimate (the exact linearisation of the filter's own prediction; see
+:meth:`FilterModel.linearised_transition` for why not the continuous Jacobian), and the
+input noise (drive torque, steer) enters through ``G``:
+``Q_k = diag(q) dt + G diag(sigma_u^2) G^T``.
 Correction uses the channels of
 :data:`MEASUREMENT` each vehicle measures: the full state (GPS/INS-like, direct) or
 lateral acceleration, yaw rate and both wheel spins (indirect). The lateral acceleration
@@ -99,17 +100,9 @@ class FilterModel:
         scales = torch.stack(factor, dim=-1)
         return self.tyre * scales
 
-    def rates(self, zu: torch.Tensor) -> torch.Tensor:
-        """Continuous-time derivative of the filter state from ``[z, u]`` (N, n + 3),
-        (N, n): the vehicle model, and zero for the tyre scales (constant but for the
-        random walk in ``Q``)."""
-        n = self.n_state
-        z, u = zu[..., :n], zu[..., n:]
-        dx, _ = derivative(z[..., : len(STATE)], u, self.vehicle, self.tyre_of(z), self.fiala)
-        return torch.cat([dx, torch.zeros_like(z[..., len(STATE) :])], dim=-1)
-
     def transition(self, z: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        """Filter state after one sampling step with inputs ``u`` (N, 3) held, (N, n)."""
+        """Filter state after one sampling step with inputs ``u`` (N, 3) held, (N, n); the
+        tyre scales are constant (but for the random walk in ``Q``)."""
         x = propagate(
             z[..., : len(STATE)],
             u,
@@ -122,18 +115,27 @@ class FilterModel:
         )
         return torch.cat([x, z[..., len(STATE) :]], dim=-1)
 
-    def discrete_jacobians(
+    def linearised_transition(
         self, z: torch.Tensor, u: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        """``(F, G)`` of the model linearised at ``(z, u)``, (N, n, n) and (N, n, 3)."""
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """:meth:`transition` and its Jacobians ``F = dz'/dz`` and ``G = dz'/du`` at
+        ``(z, u)``: (N, n), (N, n, n) and (N, n, 3).
+
+        The Jacobians are those of the discrete step itself, by autograd through the
+        integrator's sub-steps, not of the continuous model at the start of the step: the
+        wheel spins relax within about a millisecond, so at a wheel that starts the step
+        off its equilibrium slip the continuous Jacobian holds sensitivities (to the
+        friction, say) that the 20 ms step no longer has, and an adaptive filter would
+        read them as information.
+        """
         n = self.n_state
+
+        def step(zu: torch.Tensor) -> torch.Tensor:
+            return self.transition(zu[..., :n], zu[..., n:])
+
         with torch.enable_grad():
-            _, jac = kalman.batched_jacobian(self.rates, torch.cat([z, u], dim=-1))
-        m = jac.shape[-1]
-        block = torch.zeros(jac.shape[0], m, m, dtype=jac.dtype)
-        block[:, :n] = jac * self.dt
-        disc = torch.linalg.matrix_exp(block)
-        return disc[:, :n, :n], disc[:, :n, n:]
+            z_next, jac = kalman.batched_jacobian(step, torch.cat([z, u], dim=-1))
+        return z_next, jac[..., :n], jac[..., n:]
 
     def observe(self, z: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """All :data:`MEASUREMENT` channels at filter state ``z`` with inputs ``u``, (N, 6)."""
@@ -232,10 +234,10 @@ class VehicleEKF:
 
     def predict(self, u: torch.Tensor) -> None:
         """Time update over one sampling step with inputs ``u`` (N, 3) held."""
-        f, g = self.model.discrete_jacobians(self.z, u)
+        z_next, f, g = self.model.linearised_transition(self.z, u)
         q = self._q + (g * self._input_var) @ g.transpose(-1, -2)
         self.cov = kalman.predict_covariance(self.cov, f, q)
-        self.z = self.model.transition(self.z, u)
+        self.z = z_next
 
     def correct(self, y: torch.Tensor, u: torch.Tensor) -> kalman.Correction:
         """Measurement update with ``y`` (N, 6) in :data:`MEASUREMENT` order (unmeasured

@@ -73,7 +73,9 @@ def test_coast_down_matches_drag_and_rolling_resistance():
 @given(speed=st.floats(5.0, 30.0), steer=st.floats(-0.05, 0.05))
 def test_mirror_symmetry_of_the_lateral_dynamics(speed, steer):
     """Steering left is steering right mirrored: vy, r and a_y change sign, the rest not."""
-    x = torch.tensor([[speed, 0.1, 0.02, speed / VEH.wheel_radius, speed / VEH.wheel_radius]], dtype=F64)
+    x = torch.tensor(
+        [[speed, 0.1, 0.02, speed / VEH.wheel_radius, speed / VEH.wheel_radius]], dtype=F64
+    )
     u = torch.tensor([[200.0, steer, 0.3 * steer]], dtype=F64)
     flip = torch.tensor([1.0, -1.0, -1.0, 1.0, 1.0], dtype=F64)
     uflip = torch.tensor([1.0, -1.0, -1.0], dtype=F64)

@@ -127,3 +127,60 @@ def test_adaptive_filter_identifies_the_tyre_on_the_mismatched_subset():
     assert np.all(est[1] < meas[1])
     # the plain linear filter on the same plant does worse in the lateral velocity
     assert est[1, 1] < est[0, 1]
+
+
+def test_transition_jacobians_match_finite_differences():
+    """F and G of the prediction step are the step's own derivatives (through the
+    integrator's sub-steps), for linear and Fiala filters with a tyre scale."""
+    model = FilterModel(
+        VEH, TYRE.tensor(2), torch.tensor([True, False]), 0.02, 4, adapt=("cy_f", "mu")
+    )
+    z = _t(20.0, 0.1, 0.08, 101.5, 100.4, 0.1, -0.2).expand(2, 7).clone()
+    u = _t(200.0, 0.02, 0.004).expand(2, 3).clone()
+    z_next, f, g = model.linearised_transition(z, u)
+    torch.testing.assert_close(z_next, model.transition(z, u))
+    eps = 1e-6
+    fd_z = torch.stack(
+        [
+            (model.transition(z + eps * e, u) - model.transition(z - eps * e, u)) / (2 * eps)
+            for e in torch.eye(7, dtype=F64)
+        ],
+        dim=-1,
+    )
+    fd_u = torch.stack(
+        [
+            (model.transition(z, u + eps * e) - model.transition(z, u - eps * e)) / (2 * eps)
+            for e in torch.eye(3, dtype=F64)
+        ],
+        dim=-1,
+    )
+    torch.testing.assert_close(f, fd_z, rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(g, fd_u, rtol=1e-5, atol=1e-6)
+
+
+def test_a_wheel_started_off_its_slip_does_not_move_the_friction_estimate():
+    """An adaptive filter started with a front-spin error (1 rad/s, its initial standard
+    deviation) on a straight run, its tyre well inside the linear range (friction x 2.5):
+    the wheel relaxes to its slip within a millisecond, so the step carries no friction
+    information and one predict/correct leaves the friction log-scale where it was."""
+    model = FilterModel(VEH, TYRE.tensor(1), torch.tensor([True]), 0.02, 4, adapt=("mu",))
+    speed, slip = 10.0, 467.0 / VEH.wheel_radius / TYRE.cx_f  # its own equilibrium slip
+    true = _t(speed, 0.0, 0.0, speed * (1 + slip) / VEH.wheel_radius, speed / VEH.wheel_radius)
+    start = true + _t(0.0, 0.0, 0.0, 1.0, 0.0)
+    log_mu = float(np.log(2.5))
+    ekf = VehicleEKF(
+        model,
+        start[None],
+        _t(0.01, 0.01, 1e-4, 1.0, 1.0),
+        SETTINGS.process_var,
+        SETTINGS.input_var,
+        SETTINGS.measurement_var,
+        channel_mask(PARTIAL, 1),
+        param0=_t(log_mu)[None],
+        param_var0=0.5,
+        param_process_var=1e-7,
+    )
+    u = _t(467.0, 0.0, 0.0)[None]
+    ekf.predict(u)
+    ekf.correct(torch.cat([true, _t(0.0)])[None], u)
+    assert abs(float(ekf.z[0, -1]) - log_mu) < 0.005
