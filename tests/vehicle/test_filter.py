@@ -10,6 +10,7 @@ from cpidlm.vehicle.closed_loop import (
     Cell,
     FilterSettings,
     NoiseSettings,
+    Trajectories,
     derived_measurements,
     simulate,
 )
@@ -184,3 +185,23 @@ def test_a_wheel_started_off_its_slip_does_not_move_the_friction_estimate():
     ekf.predict(u)
     ekf.correct(torch.cat([true, _t(0.0)])[None], u)
     assert abs(float(ekf.z[0, -1]) - log_mu) < 0.005
+
+
+def test_indirect_speed_comes_from_the_undriven_rear_wheel():
+    """The indirect environments' derived speed is R omega_r: a spinning front wheel does
+    not enter it; the direct environment's speed is its sensor's."""
+    k = 5
+    time = 0.02 * np.arange(k + 1)
+    true = np.zeros((2, k + 1, 5))
+    true[..., 0] = 20.0
+    true[..., 3] = 30.0 / VEH.wheel_radius  # the front wheel spins 10 m/s above the car
+    true[..., 4] = 20.0 / VEH.wheel_radius
+    measured = np.concatenate([true, np.zeros((2, k + 1, 1))], axis=-1)
+    measured[..., 0] = 19.0  # the direct speed sensor's reading
+    traj = Trajectories(
+        time, true, measured, true.copy(), np.zeros((2, k, 3)), np.full((2, k + 1, 1), np.nan)
+    )
+    out = derived_measurements(traj, [Cell("D", 3), Cell("C", 3)], VEH)
+    np.testing.assert_allclose(out[0, :, 0], 20.0)
+    np.testing.assert_allclose(out[1, :, 0], 19.0)
+    np.testing.assert_allclose(out[0, :, 1], 0.0, atol=1e-12)  # a_y = vx r = 0: no drift
