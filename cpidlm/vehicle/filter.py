@@ -128,13 +128,19 @@ class FilterModel:
         friction, say) that the 20 ms step no longer has, and an adaptive filter would
         read them as information.
         """
-        n = self.n_state
+        n, m = self.n_state, len(STATE)
 
         def step(zu: torch.Tensor) -> torch.Tensor:
-            return self.transition(zu[..., :n], zu[..., n:])
+            # the vehicle rows only: the tyre scales carry over (identity rows, added below)
+            return self.transition(zu[..., :n], zu[..., n:])[..., :m]
 
         with torch.enable_grad():
-            z_next, jac = kalman.batched_jacobian(step, torch.cat([z, u], dim=-1))
+            x_next, jac = kalman.batched_jacobian(step, torch.cat([z, u], dim=-1))
+        n_veh = z.shape[0]
+        scale_rows = torch.eye(n - m, n + len(INPUT), dtype=z.dtype).roll(m, dims=1)
+        scale_rows = scale_rows.expand(n_veh, -1, -1)
+        jac = torch.cat([jac, scale_rows], dim=1)
+        z_next = torch.cat([x_next, z[..., m:]], dim=-1)
         return z_next, jac[..., :n], jac[..., n:]
 
     def observe(self, z: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
