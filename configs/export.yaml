@@ -21,7 +21,7 @@ export:
   stride: 10                 # steps between rows (10 = one row per second)
   calibration_file: null     # source=calibration
   missing_drivers: error     # source=calibration per driver: error | skip drivers without parameters
-  out_dir: null              # default <run>/export/<source>-<split>, or outputs/export/<data>-<source>-<split>
+  out_dir: null              # default <run>/export/<data>-<source>-<split>, or outputs/export/<data>-<source>-<split>
   ekf:                       # source=ekf: observation interval (s) and EKFConfig fields
     interval: 0.5
   sumo:

@@ -12,9 +12,10 @@ threads: 1
 # used, e.g. runs={cpidlm:outputs/runs/<cpidlm run>,idm:outputs/runs/<idm run>,lstm:...}
 # (null here: a dict given on the command line would be merged into a default one)
 runs: null
-# label -> parameter file of export.py (parameters.csv/.parquet/.json): each follower is
-# driven by the IDM with its driver's median parameters, e.g.
-# exported={cpidlm_exported:outputs/runs/export_cpidlm/export/model-test/parameters.csv}
+# label -> parameter file of export.py (parameters.csv/.parquet/.json), an export folder,
+# or a run folder (its export of the simulated data and split,
+# <run>/export/<data>-model-<split>/): each follower is driven by the IDM with its
+# driver's median parameters, e.g. exported={cpidlm_exported:outputs/runs/<cpidlm run>}
 exported: null
 dataset: null        # a data config name instead of the first run's data and split
 split: test

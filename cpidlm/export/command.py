@@ -9,12 +9,12 @@
    - ``calibration``: a parameter file of ``python -m cpidlm.physics.calibration``
      (``export.calibration_file``; global or per driver).
 
-2. Files in ``export.out_dir`` (default ``<run>/export/<source>-<split>`` or
-   ``outputs/export/<data>-<source>-<split>``): ``parameters.csv``, ``parameters.parquet``
-   (the long table), ``summary.csv`` (median, quartiles, IQR per driver),
-   ``parameters.json`` (both, with the provenance), ``drivers.rou.xml`` (SUMO vTypes and
-   distributions), ``vtype_distribution.json`` (the fitted distribution) and
-   ``export.md`` / ``provenance.json``.
+2. Files in ``export.out_dir`` (default ``<run>/export/<data>-<source>-<split>`` or
+   ``outputs/export/<data>-<source>-<split>``, ``<data>`` the data config's name):
+   ``parameters.csv``, ``parameters.parquet`` (the long table), ``summary.csv`` (median,
+   quartiles, IQR per driver), ``parameters.json`` (both, with the provenance),
+   ``drivers.rou.xml`` (SUMO vTypes and distributions), ``vtype_distribution.json`` (the
+   fitted distribution) and ``export.md`` / ``provenance.json``.
 3. Every file is read back and compared with what was written (round trip); SUMO loads the
    route file (``export.sumo.load_check``) and, with ``export.sumo.check.enabled``, drives
    ``export.sumo.check.platoons`` recorded platoons of the split with the exported vTypes
@@ -119,6 +119,7 @@ def collect_parameters(cfg: DictConfig) -> tuple[pd.DataFrame, PreparedData, dic
         if cfg.dataset is None:  # the run's data and split
             run_dir = find_run(cfg.run, cfg.paths.runs)
             data, data_name = load_dataset(cfg, load_run(run_dir)[1], run_dir)
+            source["run"] = str(run_dir)
         else:
             data, data_name = load_dataset(cfg, None, None)
         ekf_cfg = _plain(ex.ekf)
@@ -140,6 +141,7 @@ def collect_parameters(cfg: DictConfig) -> tuple[pd.DataFrame, PreparedData, dic
             run_dir = find_run(cfg.run, cfg.paths.runs)
             _, ckpt = load_run(run_dir)
             data, data_name = load_dataset(cfg, ckpt, run_dir)
+            source["run"] = str(run_dir)
         else:
             data, data_name = load_dataset(cfg, None, None)
         seq = constant_parameter_sequences(
@@ -150,13 +152,51 @@ def collect_parameters(cfg: DictConfig) -> tuple[pd.DataFrame, PreparedData, dic
     return seq, data, describe_source(**source)
 
 
+def export_label(data_name: str, source: str, split: str) -> str:
+    """The name of an export folder: ``<data>-<source>-<split>``, so exports of one run on
+    different datasets, sources or splits sit side by side."""
+    return f"{data_name}-{source}-{split}"
+
+
 def default_out_dir(cfg: DictConfig, source: dict[str, Any]) -> Path:
+    """``export.out_dir``, else ``<run>/export/<label>`` (the run's model, or the run's data
+    and split), else ``outputs/export/<label>`` (:func:`export_label`)."""
     if cfg.export.out_dir:
         return Path(cfg.export.out_dir)
-    label = f"{source['source']}-{source['split']}"
+    label = export_label(source["data"], source["source"], source["split"])
     if "run" in source:
         return Path(source["run"]) / "export" / label
-    return Path(cfg.paths.root) / "outputs" / "export" / f"{source['data']}-{label}"
+    return Path(cfg.paths.root) / "outputs" / "export" / label
+
+
+def find_export(folder: Path, data_name: str, split: str, own_data: bool = False) -> Path:
+    """The parameter file of the export of ``data_name``'s ``split`` in ``folder``: a run
+    folder (its ``export/<data>-<source>-<split>/``, the model's when there are several
+    sources) or an export folder itself. ``own_data``: ``data_name`` is the run's own data
+    (the command that writes the export then needs no ``dataset=``).
+
+    Raises:
+        DataError: naming the exports that are there and the command that writes the one
+            asked for.
+    """
+    folder = Path(folder)
+    if (folder / "parameters.json").exists():
+        return folder / "parameters.json"
+    found = sorted((folder / "export").glob(f"{data_name}-*-{split}/parameters.json"))
+    own = folder / "export" / export_label(data_name, "model", split) / "parameters.json"
+    if own in found or len(found) == 1:
+        return own if own in found else found[0]
+    there = sorted(p.parent.name for p in (folder / "export").glob("*/parameters.json"))
+    if found:
+        raise DataError(folder, f"several exports of {data_name} ({split}): pass one of {there}")
+    dataset = "" if own_data else f" dataset={data_name}"
+    hint = f"python export.py run={folder}{dataset} export.split={split}"
+    raise DataError(
+        folder,
+        f"no export of {data_name} ({split} split) here"
+        + (f" (there are {there})" if there else "")
+        + f": write it with `{hint}`, or pass the parameter file",
+    )
 
 
 def write_export(

@@ -2,8 +2,9 @@
 simulation over a whole recording (CPIDLM paper, section 5.2.2, Fig. 10).
 
 1. Models: ``runs`` (``{label: run folder}``, any trained run, e.g. CPIDLM, the calibrated
-   IDM, LSTM) and ``exported`` (``{label: parameter file}`` of ``python export.py``: each
-   follower driven by the IDM with its driver's median parameters). The first run gives
+   IDM, LSTM) and ``exported`` (``{label: parameter file}`` of ``python export.py``, or a
+   run folder: its export of the simulated data and split; each follower driven by the
+   IDM with its driver's median parameters; an export of other data is refused). The first run gives
    the data and its saved split (or ``dataset=<data config>``).
 2. The platoon: ``platoon=<id>``, or the longest platoon of ``split`` with at least
    ``min_vehicles`` vehicles. A warning names every run whose training split holds one of
@@ -22,13 +23,15 @@ import logging
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
+from cpidlm.data.datamodule import PreparedData
 from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
 from cpidlm.evaluation.metrics import mape_floor_record
 from cpidlm.export import formats
-from cpidlm.export.command import load_dataset
+from cpidlm.export.command import find_export, load_dataset
 from cpidlm.models.base import Predictor
 from cpidlm.models.reference import ConstantAcceleration, ConstantSpeed
 from cpidlm.reporting import provenance_markdown, provenance_record, write_tables
@@ -65,6 +68,36 @@ def _train_vehicles(run_dir: Path) -> set[str]:
     return set(json.loads(path.read_text()).get("train", {}).get("vehicles", []))
 
 
+def exported_table(
+    entry: Path, data: PreparedData, data_name: str, split: str, own_data: bool = False
+) -> pd.DataFrame:
+    """The parameter table of ``exported`` entry ``entry`` (a parameter file of
+    ``export.py``, an export folder, or a run folder whose export of ``data_name``'s
+    ``split`` is picked by :func:`cpidlm.export.command.find_export`), checked to be of the
+    simulated data (its provenance's data fingerprint, when it has one).
+
+    Raises:
+        DataError: no such export, or an export of other data (naming both datasets).
+    """
+    path = find_export(entry, data_name, split, own_data) if entry.is_dir() else entry
+    if path.suffix == ".json":
+        table, _, source = formats.read_parameter_json(path)
+    else:
+        table = formats.read_sequences(path)
+        beside = path.parent / "provenance.json"
+        source = json.loads(beside.read_text()) if beside.exists() else {}
+    made_on = source.get("data_fingerprint")
+    if made_on and made_on != data.fingerprint:
+        raise DataError(
+            path,
+            f"exported from {source.get('data', 'other data')} (data fingerprint {made_on}), "
+            f"but the simulation runs on {data_name} ({data.fingerprint}): export this "
+            f"dataset (python export.py run=<run> dataset={data_name}), or simulate on the "
+            "export's data with dataset=<its data config>",
+        )
+    return table
+
+
 def run_simulation(cfg: DictConfig) -> dict[str, Any]:
     """``python simulate.py``: see the module docstring."""
     runs = dict(cfg.runs or {})
@@ -92,14 +125,20 @@ def run_simulation(cfg: DictConfig) -> dict[str, Any]:
             log.warning(
                 "run %s (%s) trained on vehicles %s of this platoon", label, run_dir, sorted(seen)
             )
-    for label, path in exported.items():
-        path = Path(path)
-        table = formats.read_parameter_json(path)[1] if path.suffix == ".json" else (
-            formats.read_sequences(path)
-        )  # fmt: skip
-        delta = float(table["delta"].median())
+    for label, entry in exported.items():
+        own = cfg.dataset is None and first_dir is not None and Path(entry) == first_dir
+        table = exported_table(Path(entry), data, data_name, str(cfg.split), own)
+        params = formats.driver_parameters(table)
+        missing = [d for d in platoon.vehicle_ids[1:] if d not in params]
+        if missing:
+            raise DataError(
+                entry,
+                f"no parameters for driver(s) {missing} of platoon {platoon.platoon_id} "
+                f"({cfg.split} split of {data_name}): export that split "
+                f"(export.split={cfg.split}) or choose another platoon",
+            )
         models[str(label)] = ConstantIDM.for_platoon(
-            formats.driver_parameters(table), platoon, delta=delta, name=str(label)
+            params, platoon, delta=float(table["delta"].median()), name=str(label)
         )
     references: dict[str, Predictor] = {}
     if cfg.reference_rows:  # docs/protocol.md: every table carries them (not drawn)

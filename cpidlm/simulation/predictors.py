@@ -62,8 +62,8 @@ class ConstantIDM(Predictor):
         if missing:
             raise DataError(
                 platoon.where,
-                f"no exported parameters for driver(s) {missing}: export the split this "
-                "platoon belongs to (export.split) or choose another platoon",
+                f"no parameters for driver(s) {missing} of this platoon: give parameters "
+                "for every follower or choose another platoon",
             )
         rows = np.stack([np.asarray(params_by_driver[d], float) for d in platoon.vehicle_ids[1:]])
         return cls(rows, delta=delta, dt=platoon.dt, name=name, **kwargs)

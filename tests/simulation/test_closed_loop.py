@@ -123,7 +123,7 @@ def test_bad_arguments(platoon):
         simulate_closed_loop(ConstantIDM(PARAMS), platoon, warmup=50, horizon=5, replan=6)
     with pytest.raises(ValueError, match="dt"):
         simulate_closed_loop(ConstantIDM(PARAMS, dt=0.2), platoon, warmup=50)
-    with pytest.raises(DataError, match="no exported parameters"):
+    with pytest.raises(DataError, match=r"no parameters for driver\(s\) \[.B.*of this platoon"):
         ConstantIDM.for_platoon({"A": PARAMS[0]}, platoon)
     model = ConstantIDM.for_platoon(dict(zip("ABC", PARAMS, strict=True)), platoon)
     np.testing.assert_allclose(model.params.numpy(), PARAMS, rtol=1e-6)
