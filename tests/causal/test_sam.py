@@ -236,6 +236,20 @@ def test_same_seed_gives_the_same_matrix_and_another_seed_a_different_one():
     assert torch.equal(torch.rand(1), expected)
 
 
+@pytest.mark.parametrize(
+    ("objective", "label"),
+    [("residual", "residual-input dependence"), ("adversarial", "adversarial loss")],
+)
+def test_the_per_run_log_line_names_the_objective_and_its_loss(objective, label, caplog):
+    settings = {**TINY, "nruns": 1, "train_steps": 10, "average_steps": 5}
+    with caplog.at_level("INFO", logger="cpidlm.causal.sam.training"):
+        fit_sam(_data(n=200), ("x0", "x1", "x2"), SAMConfig(**settings, objective=objective))
+    lines = [r.getMessage() for r in caplog.records if r.getMessage().startswith("SAM run")]
+    assert len(lines) == 1 and f"{objective} objective" in lines[0] and label in lines[0]
+    other = "adversarial loss" if objective == "residual" else "residual"
+    assert other not in lines[0]
+
+
 @pytest.mark.slow
 def test_dependent_pair_is_linked_and_independent_variable_is_not():
     # x0 -> x1 strongly; x2 independent of both. Direction aside, SAM must link x0 and x1.

@@ -29,11 +29,21 @@ from cpidlm.data.errors import DataError
 
 log = logging.getLogger(__name__)
 
+# what SAMRunTrace.adversarial_loss measures under each objective (the per-run log line)
+LOSS_LABELS = {
+    "adversarial": "adversarial loss",
+    "residual": "residual-input dependence",
+}
+
 
 @dataclass
 class SAMRunTrace:
     """What one run did: final losses, the acyclicity of the averaged gates and, when
-    asked for, snapshots of the gate probabilities ``{step: (d, d) array}``."""
+    asked for, snapshots of the gate probabilities ``{step: (d, d) array}``.
+
+    ``adversarial_loss`` is the discriminator-measured term per variable: the generators'
+    adversarial loss (``objective: adversarial``) or the dependence between residuals and
+    inputs (``residual``, eq. 5's second term); ``LOSS_LABELS`` names it."""
 
     seed: int
     seconds: float
@@ -267,11 +277,13 @@ def fit_sam(
     runs, traces = [], []
     for k, (adjacency, trace) in enumerate(outputs):
         log.info(
-            "SAM run %d/%d (seed %d): %.1f s, adversarial loss %.3f, acyclicity %.3g",
+            "SAM run %d/%d (seed %d, %s objective): %.1f s, %s %.3f, acyclicity %.3g",
             k + 1,
             cfg.nruns,
             trace.seed,
+            cfg.objective,
             trace.seconds,
+            LOSS_LABELS[cfg.objective],
             trace.adversarial_loss,
             trace.acyclicity,
         )
