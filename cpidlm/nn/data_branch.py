@@ -80,7 +80,10 @@ class DataBranch(nn.Module):
         (see :meth:`~cpidlm.nn.sequence.SequenceModel.stepper`); its accelerations come
         shaped ``shape`` (e.g. (B, n - 1)) instead of (N,)."""
         seq_step = self.sequence.stepper()
-        b, w_t = self.head.bias, self.head.weight.t()
+        # the head has one output: W^T is W viewed as (in, 1), and a view (unlike .t())
+        # hands the weight its gradient in the weight's own strides, as DDP's gradient
+        # buckets expect (a transposed one made every rank warn "Grad strides do not match")
+        b, w_t = self.head.bias, self.head.weight.view(-1, 1)
         max_accel = scalar_like(self.max_accel, w_t)  # cheaper op, the same values
 
         def step(x: torch.Tensor, state):
