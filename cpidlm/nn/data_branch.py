@@ -16,7 +16,7 @@ from torch import nn
 
 from cpidlm.data.platoon import FEATURES
 from cpidlm.nn.highway import LinearHighway
-from cpidlm.nn.sequence import build_sequence_model
+from cpidlm.nn.sequence import build_sequence_model, head_column
 from cpidlm.physics.scalars import scalar_like
 
 N_FEATURES = len(FEATURES)
@@ -80,10 +80,7 @@ class DataBranch(nn.Module):
         (see :meth:`~cpidlm.nn.sequence.SequenceModel.stepper`); its accelerations come
         shaped ``shape`` (e.g. (B, n - 1)) instead of (N,)."""
         seq_step = self.sequence.stepper()
-        # the head has one output: W^T is W viewed as (in, 1), and a view (unlike .t())
-        # hands the weight its gradient in the weight's own strides, as DDP's gradient
-        # buckets expect (a transposed one made every rank warn "Grad strides do not match")
-        b, w_t = self.head.bias, self.head.weight.view(-1, 1)
+        b, w_t = self.head.bias, head_column(self.head)
         max_accel = scalar_like(self.max_accel, w_t)  # cheaper op, the same values
 
         def step(x: torch.Tensor, state):

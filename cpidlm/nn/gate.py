@@ -13,7 +13,7 @@ from typing import Any
 import torch
 from torch import nn
 
-from cpidlm.nn.sequence import LSTMSequence
+from cpidlm.nn.sequence import LSTMSequence, head_column
 from cpidlm.physics.scalars import scalar_like
 
 
@@ -38,7 +38,7 @@ class AdaptiveGate(nn.Module):
         (see :meth:`~cpidlm.nn.sequence.SequenceModel.stepper`); its k come shaped
         ``shape`` (e.g. (B, n - 1)) instead of (N,)."""
         lstm_step = self.lstm.stepper()
-        b, w_t = self.head.bias, self.head.weight.t()
+        b, w_t = self.head.bias, head_column(self.head)
         k_max = scalar_like(self.k_max, w_t)  # cheaper op, the same values
 
         def step(x: torch.Tensor, state):

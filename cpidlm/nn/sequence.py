@@ -160,6 +160,17 @@ SEQUENCE_MODELS = {
 }
 
 
+def head_column(head: nn.Linear) -> torch.Tensor:
+    """``head.weight.T`` (in, 1) of a one-output head, for ``addmm(b, x, W^T)``.
+
+    A view of the weight, not ``.t()``: the gradient then comes back in the weight's own
+    strides, as DDP's gradient buckets expect (a transposed (1, in) weight made every rank
+    warn "Grad strides do not match bucket view strides")."""
+    if head.out_features != 1:
+        raise ValueError(f"head_column is for one-output heads, got {head.out_features}")
+    return head.weight.view(-1, 1)
+
+
 def build_sequence_model(kind: str, input_size: int, **kwargs) -> SequenceModel:
     """``kind`` in ``lstm``, ``liquid``, ``transformer``; kwargs go to its constructor."""
     if kind not in SEQUENCE_MODELS:

@@ -3,7 +3,7 @@ import torch
 
 from cpidlm.nn.gate import AdaptiveGate, fuse
 from cpidlm.nn.liquid import LiquidCell, LiquidStack
-from cpidlm.nn.sequence import build_sequence_model
+from cpidlm.nn.sequence import build_sequence_model, head_column
 
 
 def test_liquid_cell_is_one_euler_step_of_its_ode():
@@ -78,3 +78,13 @@ def test_lstm_stepper_equals_the_lstm_cells():
     torch.testing.assert_close(out, h1)
     torch.testing.assert_close(new[0][1], c0)
     torch.testing.assert_close(new[1][1], c1)
+
+
+
+def test_head_column_is_the_transposed_weight_of_a_one_output_head():
+    head = torch.nn.Linear(3, 1)
+    column = head_column(head)
+    assert column.shape == (3, 1) and torch.equal(column, head.weight.t())
+    assert column.data_ptr() == head.weight.data_ptr()  # a view: no copy per rollout
+    with pytest.raises(ValueError, match="one-output"):
+        head_column(torch.nn.Linear(3, 2))

@@ -44,6 +44,8 @@ def test_two_processes_give_the_validation_trend_of_one(tmp_path):
         ]
     )
     assert two.returncode == 0, (two.stdout + two.stderr)[-3000:]
+    # the heads' gradients come in their parameters' strides (cpidlm.nn.sequence.head_column)
+    assert "Grad strides do not match" not in two.stderr
     dir_one, s_one = _summary(tmp_path / "one")
     dir_two, s_two = _summary(tmp_path / "two")
     assert s_one["world_size"] == 1 and s_two["world_size"] == 2
