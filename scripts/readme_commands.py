@@ -19,6 +19,7 @@ time; exits 1 when any command failed.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import re
 import subprocess
@@ -39,7 +40,7 @@ CALIBRATION = (
     "++model.net.physics.calibration.data.max_units=20 "
     "++model.net.physics.calibration.data.window=100"
 )
-EVAL = "eval.stride=50"
+EVAL = "eval.stride=50 eval.figures.parameter_stride=50"
 LEADER = "leader.epochs=1 leader.max_train_windows=256 leader.max_val_windows=128"
 DISCOVER = "causal.nruns=1 causal.train_steps=200 causal.average_steps=100 causal.n_samples=2000"
 
@@ -286,7 +287,10 @@ def main(argv: list[str] | None = None) -> int:
             what = f"skip ({step.reason})" if isinstance(step, Skip) else f"+ {step.extra}"
             print(f"[{i}] {command}\n    {what}")
         return 0
-    saved: dict[str, str] = {"mirror": args.mirror or ""}
+    # the runs earlier commands wrote, kept so that --from N continues a stopped pass
+    saves_file = Path("outputs") / "readme_commands_runs.json"
+    saved: dict[str, str] = json.loads(saves_file.read_text()) if saves_file.exists() else {}
+    saved["mirror"] = args.mirror or ""
     rows: list[tuple[int, str, str, float]] = []
     # the checkout's package (benchmarks/*.py import it), installed or not
     path = os.pathsep.join(p for p in (os.getcwd(), os.environ.get("PYTHONPATH")) if p)
@@ -325,6 +329,7 @@ def main(argv: list[str] | None = None) -> int:
             new = _newest(saves, before)
             if new is not None:
                 saved[step.save] = str(new)
+                saves_file.write_text(json.dumps(saved, indent=1))
     lines = ["", "| # | command | result | wall time (s) |", "|---|---|---|---|"]
     lines += [f"| {i} | `{c}` | {r} | {s:.1f} |" for i, c, r, s in rows]
     lines.append(f"\ntotal {time.perf_counter() - total:.0f} s")

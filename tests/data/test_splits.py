@@ -1,7 +1,10 @@
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from cpidlm.data.errors import DataError
 from cpidlm.data.readers import read_wide_platoon_file, read_wide_platoons
@@ -31,6 +34,67 @@ def _chain(n=30):
 def test_groups_are_connected_components():
     groups = vehicle_groups(_chain(6))
     assert groups == [[0, 1], [2, 3], [4, 5]]
+
+
+def _components(vehicle_sets):
+    """Connected components of platoons sharing a vehicle, by breadth-first search (the
+    reference the union-find of vehicle_groups must match)."""
+    seen, out = set(), []
+    for start in range(len(vehicle_sets)):
+        if start in seen:
+            continue
+        component, frontier = {start}, [start]
+        while frontier:
+            k = frontier.pop()
+            for j in range(len(vehicle_sets)):
+                if j not in component and vehicle_sets[j] & vehicle_sets[k]:
+                    component.add(j)
+                    frontier.append(j)
+        seen |= component
+        out.append(sorted(component))
+    return sorted(out, key=lambda g: g[0])
+
+
+def _bridged():
+    # three separate pairs, then two platoons that bridge them into one chain of five
+    # (p0-p3-p1-p4-p2): the links arrive after the groups they join
+    ids = [("a", "b"), ("c", "d"), ("e", "f"), ("b", "c"), ("d", "e")]
+    chain = [make_platoon(2, pid=f"p{k}", ids=v) for k, v in enumerate(ids)]
+    # a chain of four linked back to front, and two platoons on their own
+    ids = [("w", "x"), ("v", "w"), ("u", "v"), ("t", "u"), ("r", "s"), ("q", "o")]
+    rest = [make_platoon(2, pid=f"p{k + 5}", ids=v) for k, v in enumerate(ids)]
+    return chain + rest
+
+
+def test_groups_linked_over_several_platoons_are_one_group():
+    assert vehicle_groups(_bridged()) == [[0, 1, 2, 3, 4], [5, 6, 7, 8], [9], [10]]
+
+
+@given(st.lists(st.sets(st.integers(0, 14), min_size=2, max_size=3), min_size=1, max_size=25))
+@settings(max_examples=50, deadline=None)
+def test_groups_are_the_connected_components_of_shared_vehicles(vehicle_sets):
+    # the grouping reads only the ids: light stand-ins for platoons keep the examples fast
+    platoons = [
+        SimpleNamespace(platoon_id=f"p{k}", vehicle_ids=tuple(f"v{i}" for i in sorted(v)))
+        for k, v in enumerate(vehicle_sets)
+    ]
+    expected = _components(vehicle_sets)
+    assert vehicle_groups(platoons) == expected
+    split = split_platoons(platoons, (0.6, 0.2, 0.2), seed=len(vehicle_sets))
+    check_disjoint(split)
+    where = {p.platoon_id: name for name, items in split.items() for p in items}
+    for group in expected:  # every component whole in one split
+        assert len({where[f"p{k}"] for k in group}) == 1
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_split_keeps_chains_longer_than_two_whole(seed):
+    platoons = _bridged()
+    split = split_platoons(platoons, (0.5, 0.25, 0.25), seed=seed)
+    check_disjoint(split)
+    where = {p.platoon_id: name for name, items in split.items() for p in items}
+    assert len({where[f"p{k}"] for k in range(5)}) == 1
+    assert len({where[f"p{k}"] for k in range(5, 9)}) == 1
 
 
 @pytest.mark.parametrize("weight", ["groups", "platoons", "steps"])

@@ -136,21 +136,24 @@ def test_sumo_reproduces_our_idm_rollout(tmp_path):
     table = sumo.sumo_check([platoon], route, tmp_path / "check")
     row = table.iloc[0]
     # SUMO (ballistic update) reproduces our rollout (up to the softplus smoothing of
-    # max(0, .) in s*, inactive here: about 1e-9 m/s); its default Euler update does not
-    assert row["speed_rmse"] < 1e-3 and row["warnings"] == 0
+    # max(0, .) in s*, nearly inactive here: 4.4e-10 m/s measured); its default Euler
+    # update does not (1.9e-2 m/s)
+    assert row["speed_rmse"] < 1e-8 and row["warnings"] == 0
     assert row["leader_speed_max_abs"] < 1e-9
-    assert row["speed_rmse_euler"] > 10 * row["speed_rmse"]
-    # with the smoothing sharpened our IDM is SUMO's IDM: agreement to ~1e-6 m/s
+    assert row["speed_rmse_euler"] > 1e-3
+    # with the smoothing sharpened our IDM is SUMO's IDM: agreement to rounding (7e-15 m/s)
     sharp = IDMSafety(gap_sharpness=1e4, smax_sharpness=1e4, accel_sharpness=1e3)
     exact = sumo.sumo_check([platoon], route, tmp_path / "sharp", safety=sharp, compare_euler=False)
-    assert exact.iloc[0]["speed_rmse"] < 1e-4
+    assert exact.iloc[0]["speed_rmse"] < 1e-12
 
 
 @pytest.mark.slow
 @pytest.mark.realdata
 def test_sumo_matches_our_rollout_on_ngsim_pairs(tmp_path, data_root):
     """The CI check of the SUMO export: EKF parameters of 6 NGSIM I-80 test pairs, exported as
-    vTypes; SUMO's followers against our rollout, speed RMSE < 0.1 m/s on each pair."""
+    vTypes; SUMO's followers against our rollout: a few mm/s, as README.md says (speed RMSE
+    1e-14 to 6.3e-3 m/s measured on these pairs; the softplus in s* where the pairs close
+    up), and SUMO's default Euler update 7e-3 to 4.2e-2 m/s."""
     from hydra import compose, initialize_config_dir
 
     from cpidlm.data.datamodule import prepare_data
@@ -172,9 +175,11 @@ def test_sumo_matches_our_rollout_on_ngsim_pairs(tmp_path, data_root):
     route, _ = sumo.write_route_file(summary, tmp_path / "d.rou.xml", driver_lengths(data))
     assert sumo.load_check(route, tmp_path / "load") == []
     table = sumo.sumo_check(data.splits["test"], route, tmp_path / "check")
-    print(table[["steps", "speed_rmse", "speed_max_abs", "gap_rmse", "speed_rmse_euler"]])
+    cols = ["steps", "speed_rmse", "speed_max_abs", "gap_rmse", "speed_rmse_euler"]
+    print(table[cols].reset_index(drop=True).to_string())
     assert len(table) == 6
-    assert (table["speed_rmse"] < 0.1).all() and (table["warnings"] == 0).all()
+    assert (table["speed_rmse"] < 0.01).all() and (table["warnings"] == 0).all()
+    assert (table["speed_rmse_euler"] > table["speed_rmse"]).all()
     assert (table["leader_speed_max_abs"] < 1e-9).all()
 
 
