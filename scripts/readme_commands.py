@@ -48,8 +48,8 @@ DISCOVER = "causal.nruns=1 causal.train_steps=200 causal.average_steps=100 causa
 OWN_FILE = (
     "python -c \"from cpidlm.data.synthetic import generate_platoons; "
     "from cpidlm.data.interchange import write_interchange; "
-    "write_interchange(generate_platoons(n_platoons=4, n_vehicles=4, duration=30.0, seed=5), "
-    "'outputs/own.csv')\""
+    "write_interchange(generate_platoons(n_platoons=4, n_vehicles=4, duration=30.0, seed=5)"
+    ".platoons, 'outputs/own.csv')\""
 )
 
 
@@ -317,8 +317,9 @@ def main(argv: list[str] | None = None) -> int:
             command += f" mirror={args.mirror}"
         saves = Path(step.saves_from)
         before = set(saves.glob("*")) if step.save else set()
-        if step.before:
-            subprocess.run(step.before, shell=True, check=True, env=env)
+        if step.before and subprocess.run(step.before, shell=True, env=env).returncode != 0:
+            rows.append((i, step.before, "not run: its preparation failed", 0.0))
+            continue
         print(f"[{i}] $ {command}", flush=True)
         start = time.perf_counter()
         status = subprocess.run(command, shell=True, env=env, executable="/bin/bash").returncode
