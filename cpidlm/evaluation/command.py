@@ -43,7 +43,7 @@ from cpidlm.data.errors import DataError
 from cpidlm.data.splits import load_split
 from cpidlm.data.windows import PREDICTED_BOUNDARY_KINDS, WINDOW_KINDS, WindowSet
 from cpidlm.entrypoints import CONFIG_DIR
-from cpidlm.evaluation import figures
+from cpidlm.evaluation import figures, horizon_figure
 from cpidlm.evaluation.evaluate import (
     Evaluation,
     evaluate_model,
@@ -523,7 +523,7 @@ def _write_figures(
     desc = _description(record)
     dt = float(runs[0].ckpt["dt"])
     setting = ev.setting + (f" ({leader.name} leader)" if leader is not None else "")
-    figures.rmse_horizon_figure(
+    horizon_figure.rmse_horizon_figure(
         tables["speed_rmse"],
         tables["gap_rmse"],
         out_dir / "rmse_vs_horizon.png",

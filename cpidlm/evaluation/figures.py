@@ -1,7 +1,6 @@
 """Evaluation figures (PNG, matplotlib's Agg canvas, no pyplot state).
 
-- :func:`rmse_horizon_figure`: pooled speed and gap RMSE versus horizon for every model
-  (paper Fig. 11), mean and std over seeds.
+- RMSE versus horizon (paper Fig. 11): :mod:`cpidlm.evaluation.horizon_figure`.
 - :func:`trajectory_frame` + :func:`platoon_trajectory_figure`: recorded versus predicted
   speed and gap over time of every vehicle of one window (Fig. 14).
 - :func:`time_space_figure`: position versus time of every vehicle of one predicted
@@ -35,56 +34,6 @@ from cpidlm.reporting import Table, save_figure
 PARAMETERS: tuple[str, ...] = ("v0", "T", "a_max", "b", "s0")
 UNITS = {"v0": "m/s", "T": "s", "a_max": "m/s²", "b": "m/s²", "s0": "m", "k": "-"}
 TRUE = "true"
-
-
-def _horizons(columns: Sequence[str]) -> list[int]:
-    return [int(str(c).split("=")[1]) for c in columns if str(c).startswith("h=")]
-
-
-REFERENCE_STYLE = {
-    "constant_speed": {"color": "black", "linestyle": ":", "marker": "x"},
-    "constant_acceleration": {"color": "black", "linestyle": "--", "marker": "+"},
-}
-
-
-def _line_style(model: str, index: int) -> dict:
-    """Distinct colours for up to 20 models (tab20), black for the two reference rows and
-    a thick line for CPIDLM itself, so 19 lines stay tellable apart."""
-    if model in REFERENCE_STYLE:
-        return {**REFERENCE_STYLE[model], "ms": 4, "lw": 1.2}
-    import matplotlib
-
-    colour = matplotlib.colormaps["tab20"](index % 20)
-    style = {"color": colour, "marker": "o", "ms": 3, "lw": 1.0}
-    if model == "cpidlm":
-        style.update(color="crimson", lw=2.6, ms=4, zorder=5)
-    return style
-
-
-def rmse_horizon_figure(
-    speed: Table, gap: Table, path: str | Path, title: str = "", description: str | None = None
-) -> Figure:
-    """Pooled RMSE (over steps 1..h) versus horizon h, one line per model (rows of the
-    ``horizon_table`` tables), error bars = std over seeds where there are several."""
-    fig = Figure(figsize=(11, 4.2), layout="constrained")
-    axes = fig.subplots(1, 2)
-    for ax, table, label in ((axes[0], speed, "speed RMSE (m/s)"), (axes[1], gap, "gap RMSE (m)")):
-        cols = [c for c in table.mean.columns if str(c).startswith("h=")]
-        hs = _horizons(cols)
-        for i, model in enumerate(table.mean.index):
-            y = table.mean.loc[model, cols].to_numpy(dtype=float)
-            (line,) = ax.plot(hs, y, label=str(model), **_line_style(str(model), i))
-            if table.std is not None:
-                err = table.std.loc[model, cols].to_numpy(dtype=float)
-                if np.isfinite(err).any():
-                    ax.errorbar(hs, y, yerr=np.nan_to_num(err), fmt="none", ecolor=line.get_color())
-        ax.set_xlabel("horizon h (steps of 0.1 s)")
-        ax.set_ylabel(label)
-        ax.grid(alpha=0.3)
-    axes[1].legend(fontsize=7, ncol=2)
-    if title:
-        fig.suptitle(title, fontsize=10)
-    return save_figure(fig, path, description)
 
 
 def trajectory_frame(

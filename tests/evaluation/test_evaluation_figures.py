@@ -6,11 +6,12 @@ import pytest
 import torch
 
 from cpidlm.data.windows import make_windows
-from cpidlm.evaluation import figures
+from cpidlm.evaluation import figures, horizon_figure
 from cpidlm.evaluation.evaluate import predict_windows
 from cpidlm.evaluation.metrics import ErrorAccumulator
 from cpidlm.evaluation.tables import grouped_table, horizon_table
 from cpidlm.models.reference import ConstantAcceleration, ConstantSpeed, ConstantSpeedLeader
+from cpidlm.reporting import Table
 from tests.conftest import make_platoon
 
 PNG = b"\x89PNG"
@@ -28,20 +29,78 @@ def _acc(error, future=10):
     return acc
 
 
-def test_rmse_horizon_figure_draws_the_table(tmp_path):
+def test_rmse_horizon_figure_draws_the_evaluation_tables(tmp_path):
     results = {"lstm": [_acc(0.1), _acc(0.3)], "constant_speed": [_acc(0.2)]}
     speed = horizon_table(results, "speed_rmse", [1, 5, 10])
     gap = horizon_table(results, "gap_rmse", [1, 5, 10])
-    fig = figures.rmse_horizon_figure(speed, gap, tmp_path / "h.png")
+    fig = horizon_figure.rmse_horizon_figure(speed, gap, tmp_path / "h.png")
     _written(tmp_path / "h.png")
-    for ax, table in zip(fig.axes[:2], (speed, gap), strict=True):
-        lines = {
-            line.get_label(): line for line in ax.lines if not line.get_label().startswith("_")
-        }
-        assert set(lines) == {"lstm", "constant_speed"}
-        for model, line in lines.items():
-            np.testing.assert_array_equal(line.get_xdata(), [1, 5, 10])
-            np.testing.assert_allclose(line.get_ydata(), table.mean.loc[model].to_numpy())
+    assert len(fig.axes) == 4  # the overview and the data-driven family
+    for ax, table in zip(fig.axes[2:], (speed, gap), strict=True):
+        lines = {ln.get_label(): ln for ln in ax.lines if not ln.get_label().startswith("_")}
+        assert set(lines) == {"lstm (best)", "constant_speed"}
+        np.testing.assert_array_equal(lines["lstm (best)"].get_xdata(), [1, 5, 10])
+        np.testing.assert_allclose(lines["lstm (best)"].get_ydata(), table.mean.loc["lstm"])
+
+
+TABLE2 = ["cpidlm", "lstm", "lnn", "transformer", "idm", "pl_idm", "pt_idm", "pn_idm",
+          "pil_idm", "pit_idm", "cpl_idm", "cpt_idm", "cpl_idm_r", "cpl_idm_p", "cpidlm_t",
+          "cpidlm_l", "cpidlm_a", "cpidlm (physics branch)", "cpidlm (data branch)"]  # fmt: skip
+
+
+def _table(models, scale, seed):
+    """A horizon table: RMSE growing with h, each model its own scale; std where seeded."""
+    rng = np.random.default_rng(seed)
+    hs = [1, 5, 10, 20, 30, 50]
+    mean = pd.DataFrame(
+        [[s * h**1.2 / 50 for h in hs] for s in scale], index=models, columns=[f"h={h}" for h in hs]
+    )
+    return Table(mean=mean, std=mean * rng.uniform(0.0, 0.1, mean.shape))
+
+
+def test_model_families_follow_the_readme_groups():
+    assert horizon_figure.model_family("cpidlm") == "CPIDLM and variants"
+    assert horizon_figure.model_family("cpidlm_h") == "CPIDLM and variants"
+    assert horizon_figure.model_family("cpl_idm_r") == "causal ablations"
+    assert horizon_figure.model_family("pit_idm") == "physics-informed"
+    assert horizon_figure.model_family("pn_idm") == "physics-informed"
+    assert horizon_figure.model_family("idm") == "physics"
+    assert horizon_figure.model_family("transformer") == "data-driven"
+    assert horizon_figure.model_family("cpidlm (data branch)") == "branches alone"
+    assert horizon_figure.model_family("my_model") == "other"
+
+
+def test_rmse_horizon_figure_has_a_panel_per_family_and_highlights_each_best(tmp_path):
+    models = [*TABLE2, "constant_speed", "constant_acceleration"]
+    scale = np.linspace(1.0, 2.0, len(models))
+    scale[TABLE2.index("cpl_idm_p")] = 0.5  # the best causal ablation, not its first row
+    speed, gap = _table(models, scale, 0), _table(models, scale[::-1], 1)
+    fig = horizon_figure.rmse_horizon_figure(speed, gap, tmp_path / "h.png", title="t")
+    _written(tmp_path / "h.png")
+    axes = fig.axes
+    assert len(axes) == 2 * (1 + 6)  # the overview row, then six families
+
+    def labelled(ax):
+        return {ln.get_label(): ln for ln in ax.lines if not ln.get_label().startswith("_")}
+
+    # the overview: one line per family (its best) and the two references
+    top = labelled(axes[0])
+    assert "cpl_idm_p (causal ablations)" in top and "cpidlm (CPIDLM and variants)" in top
+    assert len(top) == 6 + 2
+    # the causal ablations' panel of speed: its four members, the best thick, the references
+    causal = next(ax for ax in axes if ax.get_title() == "speed RMSE (m/s): causal ablations")
+    lines = labelled(causal)
+    assert set(lines) == {"cpl_idm", "cpt_idm", "cpl_idm_r", "cpl_idm_p (best)",
+                          "constant_speed", "constant_acceleration"}  # fmt: skip
+    assert lines["cpl_idm_p (best)"].get_linewidth() > 2 * lines["cpl_idm"].get_linewidth()
+    np.testing.assert_allclose(lines["cpl_idm_p (best)"].get_ydata(), speed.mean.loc["cpl_idm_p"])
+    np.testing.assert_array_equal(lines["cpl_idm"].get_xdata(), [1, 5, 10, 20, 30, 50])
+    styles = {(ln.get_color(), ln.get_linestyle()) for k, ln in lines.items() if "best" not in k}
+    assert len(styles) == len(lines) - 1  # members and references all look different
+    assert causal.get_yscale() == "log"
+    # gap: the scales reversed, so another best
+    gap_top = labelled(axes[1])
+    assert "cpidlm (CPIDLM and variants)" not in gap_top
 
 
 @pytest.fixture
