@@ -167,3 +167,31 @@ def test_validation_rows_of_the_horizon_balanced_objective(tmp_path):
     text = out.read_text()
     assert "| val speed RMSE h=10 | val speed RMSE h=20 | val speed RMSE h=50 |" in text
     assert f"| constant lr | `{run}` | 0.076 | 0.180 | 0.400 | 0.700 | 0.713 | 13 (358 s) |" in text
+
+
+def test_the_horizon_figure_of_an_evaluation_folder_is_shown(tmp_path, monkeypatch):
+    """The figure path of a table section: the evaluation's rmse_vs_horizon.png (drawn by
+    the per-family figure from the folder's own tables) copied into results/ and shown."""
+    from cpidlm.evaluation.horizon_figure import rmse_horizon_figure
+    from cpidlm.reporting import Table
+    from scripts import make_results
+
+    monkeypatch.setattr(make_results, "ROOT", tmp_path)
+    monkeypatch.setattr(make_results, "FIGURES", tmp_path / "results")
+    d = _eval_dir(tmp_path, "platoon", 0.1234)
+    means = pd.read_csv(d / "speed_rmse.csv", index_col=0)[["h=1", "h=50"]]
+    rmse_horizon_figure(Table(means), Table(means * 2), d / "rmse_vs_horizon.png")
+    sec = {
+        "id": "table2",
+        "title": "Table 2",
+        "evaluate": "python evaluate.py",
+        "eval_dir": "platoon",
+        "tables": ["speed_rmse"],
+        "columns": ["h=1", "h=50"],
+        "figures": ["rmse_vs_horizon.png"],
+    }
+    text = make_results.section(sec)
+    assert "![table2 rmse_vs_horizon.png](results/table2_rmse_vs_horizon.png)" in text
+    copy = tmp_path / "results" / "table2_rmse_vs_horizon.png"
+    assert copy.read_bytes() == (d / "rmse_vs_horizon.png").read_bytes()
+    assert copy.read_bytes()[:4] == b"\x89PNG"
