@@ -121,7 +121,7 @@ PLAN: dict[str, Run | Skip] = {
     "OMP_NUM_THREADS=1 torchrun --nproc_per_node=2 train.py model=cpidlm": Run(
         extra=f"{TRAIN} {SAM}"
     ),
-    "python train.py data=openacc_astazero train.init_from=<run folder> "
+    "python train.py data=openacc_astazero model=cpidlm train.init_from=<run folder> "
     "data.train_fraction=0.5": Run(extra=TRAIN, fill={"<run folder>": "{cpidlm}"}),
     "python benchmarks/bench_train.py --model cpidlm": Run(extra="--steps 2 --batch 32"),
     # Learned leader model
