@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> dict:
         "history": 50,
         "loader": {
             "_target_": "cpidlm.data.extraction.load_ngsim_platoons",
-            "path": str(args.csv),
+            "path": str(args.csv.resolve()),  # the loader reads relative paths from the data root
             "period": "sim",
             "min_vehicles": args.min_vehicles,
             "min_duration": args.min_duration,

@@ -100,6 +100,11 @@ def simulate(
                     )
                 )
         x, v, _ = euler_step(x, v, acc, DT)
+    if not parts:
+        raise SystemExit(
+            "error: no vehicle entered the study area during the recorded period (the first "
+            f"60 s warm the traffic up): give more --vehicles-per-lane than {vehicles_per_lane}"
+        )
     cols = [np.concatenate(c) for c in zip(*parts, strict=True)]
     rows = pd.DataFrame(dict(zip(("lane", "k", "frame", "y", "v", "a"), cols, strict=True)))
     rows["length"] = length[rows["lane"], rows["k"]]

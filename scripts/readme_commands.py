@@ -147,7 +147,7 @@ PLAN: dict[str, Run | Skip] = {
     ),
     # Benchmarks
     "python benchmarks/make_ngsim_like_csv.py --out outputs/ngsim_like.csv": Run(
-        extra="--rows 20000 --lanes 2 --seconds 60 --vehicles-per-lane 20"
+        extra="--rows 40000 --seconds 60 --vehicles-per-lane 120"
     ),
     "python benchmarks/bench_preprocess.py outputs/ngsim_like.csv": Run(),
     "python benchmarks/bench_physics.py": Run(extra="--repeats 2"),

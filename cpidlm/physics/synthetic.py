@@ -22,11 +22,13 @@ from cpidlm.physics.rollout import simulate_followers
 
 
 def default_data_root() -> Path:
-    """``$CPIDLM_DATA`` if set, else ``../shared/data`` beside the repository root."""
+    """``$CPIDLM_DATA`` if set, else ``data/raw`` under the working directory: where the
+    data configs look (``configs/paths/default.yaml``) and ``python -m cpidlm.data.fetch``
+    puts the data sets."""
     env = os.environ.get("CPIDLM_DATA")
     if env:
         return Path(env)
-    return Path(__file__).resolve().parents[2].parent / "shared" / "data"
+    return Path("data") / "raw"
 
 
 def read_wide_platoon_speeds(folder: str | Path) -> list[np.ndarray]:
