@@ -62,8 +62,8 @@ def _checkout_copy(dest):
 @pytest.mark.slow
 @pytest.mark.realdata
 def test_every_readme_command_runs_in_a_fresh_copy(tmp_path, data_root):
-    """About 25 minutes on a 2-core CPU: the data fetched from ``data_root`` as a mirror,
-    then every README command in order on its tiny budget."""
+    """About an hour on a shared 2-core CPU: the data fetched from ``data_root`` as a
+    mirror, then every README command in order on its tiny budget."""
     from tests.conftest import require_folder
 
     require_folder(data_root, "ngsim-i80-platoons")
