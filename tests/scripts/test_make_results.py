@@ -190,3 +190,31 @@ def test_a_combined_section_lists_its_runs_training_times_once(tmp_path):
         ).read_text()
         assert "| cpidlm | 0.100 ± 0.010 | 0.200 ± 0.010 |" in text
         assert text.count("| cpidlm | 1 | 301 | 8 | 512 |") == int(flag)
+
+
+def test_the_horizon_figure_of_an_evaluation_folder_is_shown(tmp_path, monkeypatch):
+    """The figure path of a table section: the evaluation's rmse_vs_horizon.png (drawn by
+    the per-family figure from the folder's own tables) copied into results/ and shown."""
+    from cpidlm.evaluation.horizon_figure import rmse_horizon_figure
+    from cpidlm.reporting import Table
+    from scripts import make_results
+
+    monkeypatch.setattr(make_results, "ROOT", tmp_path)
+    monkeypatch.setattr(make_results, "FIGURES", tmp_path / "results")
+    d = _eval_dir(tmp_path, "platoon", 0.1234)
+    means = pd.read_csv(d / "speed_rmse.csv", index_col=0)[["h=1", "h=50"]]
+    rmse_horizon_figure(Table(means), Table(means * 2), d / "rmse_vs_horizon.png")
+    sec = {
+        "id": "table2",
+        "title": "Table 2",
+        "evaluate": "python evaluate.py",
+        "eval_dir": "platoon",
+        "tables": ["speed_rmse"],
+        "columns": ["h=1", "h=50"],
+        "figures": ["rmse_vs_horizon.png"],
+    }
+    text = make_results.section(sec)
+    assert "![table2 rmse_vs_horizon.png](results/table2_rmse_vs_horizon.png)" in text
+    copy = tmp_path / "results" / "table2_rmse_vs_horizon.png"
+    assert copy.read_bytes() == (d / "rmse_vs_horizon.png").read_bytes()
+    assert copy.read_bytes()[:4] == b"\x89PNG"
