@@ -5,11 +5,11 @@
 # window (stride 1: 13.2k windows per epoch; the peer's training split is a third of the
 # group split's, whose stride 2 gives 18.2k).
 #   python train.py experiment=peer model=cpidlm seed=0
-#   python train.py -m experiment=peer model=cpidlm,pl_idm seed=0,1,2
+#   python train.py -m experiment=peer model=cpidlm_h,lstm seed=0,1,2    # as in RESULTS.md
 # Evaluation, follower speed RMSE pooled over steps 1..K, read at K = 10 and K = 20 (every
 # pair window of the test platoons, stride 1; the horizons' largest, 20, sets the windows):
 #   python evaluate.py runs_dir=<multirun folder> eval.setting=pair eval.split=test \
-#       eval.stride=1 eval.horizons=[1,5,10,20]
+#       eval.stride=1 eval.horizons=[1,5,10,20]    # eval.ensemble=true: + each model's seed mean
 # and with the leader's future predicted by the learned leader model, as the paper's public
 # code was measured:
 #   python evaluate.py runs_dir=<multirun folder> eval.setting=pair-predicted-leader \
