@@ -18,14 +18,17 @@ intro: >-
   (response lag, objective) and the tables are regenerated as their runs are redone. Mean +- sample standard deviation over training seeds where a
   model has several runs; one seed otherwise. The two reference rows need no training.
 # row order: CPIDLM, the paper's baselines, its ablations, then the reference rows
-model_order: [cpidlm, "cpidlm (physics branch)", "cpidlm (data branch)", lstm, lnn, transformer, idm, pl_idm, pt_idm, pn_idm, pil_idm, pit_idm,
-  cpl_idm, cpt_idm, cpl_idm_r, cpl_idm_p, cpidlm_t, cpidlm_l, cpidlm_a, cpidlm_i, cpidlm_h, constant_speed,
+model_order: [cpidlm, "cpidlm (physics branch)", "cpidlm (data branch)", cpidlm_h,
+  "cpidlm_h (ensemble of 3)", "cpidlm_h (physics branch)", "cpidlm_h (data branch)", lstm,
+  "lstm (ensemble of 3)", lnn, transformer, idm, pl_idm, pt_idm, pn_idm, pil_idm, pit_idm,
+  cpl_idm, cpt_idm, cpl_idm_r, cpl_idm_p, cpidlm_t, cpidlm_l, cpidlm_a, cpidlm_i, constant_speed,
   constant_acceleration]
 train_commands:
   - python train.py -m experiment=table2 model=cpidlm,lstm seed=0,1,2
   - python train.py -m experiment=table2 model=cpidlm_i seed=0
   - python train.py -m experiment=table2    # all 17 models, seed 0: not yet redone for this revision
   - python train.py experiment=peer model=cpidlm_h seed=0 hydra.run.dir=multirun/peer_relative/cpidlm_h_seed0    # and seed=1, seed=2 into cpidlm_h_seed1, cpidlm_h_seed2
+  - python train.py experiment=paper model=cpidlm_h seed=0 hydra.run.dir=multirun/table2_relative/cpidlm_h_seed0    # and seed=1, seed=2
   - python train.py experiment=peer model=lstm seed=1 hydra.run.dir=multirun/peer_relative/lstm_seed1    # and seed=2; lstm_seed0 is multirun/peer_highway/lstm_seed0
   - python train.py experiment=peer model=cpidlm_h seed=0 model.net.data_branch.highway.train=false hydra.run.dir=outputs/runs/peer_cpidlm_h_fixed_seed0    # and seed=1: the highway held at its fit (validation only)
   - python train.py experiment=peer model=cpidlm_h seed=0 model.net.data_branch.highway.inputs=levels hydra.run.dir=multirun/peer_highway/cpidlm_seed0    # the highway's earlier level inputs (run as model=cpidlm with the two overrides of cpidlm_h)
@@ -72,6 +75,7 @@ sections:
         eval_dir: multirun/peer_relative/eval/pair-predicted-leader-test
     tables: [speed_rmse]
     columns: [h=1, h=5, h=10, h=20]
+    digits: 4
     training_times: true
   - id: peer_levels
     title: "The peer comparison with the highway's earlier level inputs (seed 0): follower speed RMSE (m/s) pooled over steps 1..K on every pair window (stride 1) of the peer split's 15 test platoons"
@@ -152,17 +156,41 @@ sections:
     title: "The data branch's highway on the group split's validation platoons (`experiment=paper`; speed RMSE pooled over steps 1..h)"
     about: >-
       CPIDLM (the default) against CPIDLM-H (`configs/model/cpidlm_h.yaml`: the linear highway
-      and k_max 1.0), each seed selecting its best epoch by the validation score. CPIDLM-H's
-      mean score is lower, but two of its seeds stop at epoch 1-3 with higher speed errors
-      at h = 5-20 than every CPIDLM seed: too spread to replace the default yet.
+      and k_max 1.0), each seed selecting its best epoch by the validation score; CPIDLM-H
+      first with the highway's earlier level inputs, then with its relative inputs (the
+      current `cpidlm_h`).
     horizons: [1, 5, 10, 20, 30, 50]
     validation_runs:
       "cpidlm, seed 0": multirun/table2/cpidlm_seed0
       "cpidlm, seed 1": multirun/table2/cpidlm_seed1
       "cpidlm, seed 2": multirun/table2/cpidlm_seed2
-      "cpidlm_h, seed 0": multirun/table2_highway/cpidlm_seed0
-      "cpidlm_h, seed 1": multirun/table2_highway/cpidlm_seed1
-      "cpidlm_h, seed 2": multirun/table2_highway/cpidlm_seed2
+      "cpidlm_h, level inputs, seed 0": multirun/table2_highway/cpidlm_seed0
+      "cpidlm_h, level inputs, seed 1": multirun/table2_highway/cpidlm_seed1
+      "cpidlm_h, level inputs, seed 2": multirun/table2_highway/cpidlm_seed2
+      "cpidlm_h, relative inputs, seed 0": multirun/table2_relative/cpidlm_h_seed0
+      "cpidlm_h, relative inputs, seed 1": multirun/table2_relative/cpidlm_h_seed1
+      "cpidlm_h, relative inputs, seed 2": multirun/table2_relative/cpidlm_h_seed2
+  - id: highway_group_test
+    title: "CPIDLM-H (relative highway inputs) on the group split's test platoons: speed and gap RMSE pooled over steps 1..h, three seeds and their ensemble"
+    about: >-
+      `python train.py experiment=paper model=cpidlm_h seed=<0, 1, 2>
+      hydra.run.dir=multirun/table2_relative/cpidlm_h_seed<seed>`, read once after the
+      validation table above; the default CPIDLM's rows on the same windows are in the
+      Table 1 and Table 2 sections.
+    combine:
+      "platoon":
+        evaluate: python evaluate.py runs_dir=multirun/table2_relative eval.setting=platoon eval.branches=[physics,data] eval.ensemble=true eval.out_dir=multirun/table2_relative/eval/platoon-test
+        eval_dir: multirun/table2_relative/eval/platoon-test
+    tables: [speed_rmse, gap_rmse]
+    columns: [h=5, h=10, h=20, h=30, h=50]
+    training_times: true
+  - id: highway_group_test_pair
+    title: "CPIDLM-H on the group split's test platoons, `pair` setting, h = 1"
+    evaluate: python evaluate.py runs_dir=multirun/table2_relative eval.setting=pair eval.branches=[physics,data] eval.ensemble=true eval.out_dir=multirun/table2_relative/eval/pair-test
+    eval_dir: multirun/table2_relative/eval/pair-test
+    tables: [speed_rmse, gap_rmse]
+    columns: [h=1]
+    digits: 4
   - id: table2_predicted_leader
     title: "`platoon-predicted-leader` setting (leader extrapolated from its history)"
     evaluate: python evaluate.py runs_dir=multirun/table2 eval.setting=platoon-predicted-leader

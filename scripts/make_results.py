@@ -328,7 +328,7 @@ def combined_section(sec: Mapping[str, Any], parts: list[str]) -> str:
                         cells.append("-")
                         continue
                     s = None if std is None else std.loc[model].get(c, float("nan"))
-                    cells.append(cell(mean.loc[model, c], s))
+                    cells.append(cell(mean.loc[model, c], s, sec.get("digits", 3)))
             rows.append([model, *cells])
         parts += [f"**{metric.split('_')[0]} RMSE, {unit}**", "", markdown_table(header, rows), ""]
     if sec.get("training_times"):  # the same runs under every label: read the first
