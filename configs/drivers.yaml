@@ -28,7 +28,8 @@ clustering:
   k: 4
   n_init: 20
   seed: 0
-  idm: {objective: speed, direct_maxfun: 300, slsqp_maxiter: 50}
+  # batched per-driver calibration (cpidlm.physics.batch_calibration.BatchSearch)
+  idm: {objective: speed, n_design: 256, n_starts: 3, max_iter: 30}
 example_driver: null       # test driver of the Fig. 10 analogue (null: the first one)
 
 hydra:

@@ -70,12 +70,26 @@ def closed_loop_errors(
 
 
 def idm_parameters(platoons, cfg: dict[str, Any]) -> dict[str, np.ndarray]:
-    """Per-driver IDM parameters (DIRECT + SLSQP, closed-loop) of every follower."""
-    from cpidlm.physics.calibration import calibrate_per_driver, prepare_calibration_data
+    """Per-driver IDM parameters (closed loop) of every follower, all drivers in one batched
+    search (:func:`cpidlm.physics.batch_calibration.calibrate_drivers_batched`).
 
+    ``cfg``: ``objective`` and the :class:`~cpidlm.physics.batch_calibration.BatchSearch`
+    settings (``n_design``, ``n_starts``, ``max_iter``, ...).
+    """
+    from cpidlm.physics.batch_calibration import BatchSearch, calibrate_drivers_batched
+    from cpidlm.physics.calibration import prepare_calibration_data
+
+    cfg = dict(cfg)
+    objective = cfg.pop("objective", "speed")
+    known = set(BatchSearch.__dataclass_fields__)
+    if set(cfg) - known:
+        raise DataError(
+            "clustering.idm", f"unknown keys {sorted(set(cfg) - known)}; use objective or "
+            f"{sorted(known)}"
+        )  # fmt: skip
     data = prepare_calibration_data(platoons, mode="pairs", source="drivers")
-    log.info("calibrating an IDM per driver (%d pair windows)", data.n_units)
-    results = calibrate_per_driver(data, progress=True, **cfg)
+    log.info("calibrating an IDM per driver, batched (%d pair windows)", data.n_units)
+    results = calibrate_drivers_batched(data, objective=objective, search=BatchSearch(**cfg))
     return {d: r.vector() for d, r in results.items()}
 
 

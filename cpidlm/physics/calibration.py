@@ -21,6 +21,12 @@ SLSQP minimises the mean squared error (smooth, unlike its square root at a perf
 Command line (writes a parameter file)::
 
     python -m cpidlm.physics.calibration --out outputs/calibration/idm_ngsim_train.json
+    python -m cpidlm.physics.calibration --data ngsim_i80_pairs --split all --per-driver \
+        --out outputs/calibration/idm_per_driver.json     # batched over drivers
+
+Per-driver calibration of many drivers is faster batched
+(:mod:`cpidlm.physics.batch_calibration`); :func:`calibrate_per_driver` is the sequential
+reference.
 """
 
 from __future__ import annotations
@@ -546,6 +552,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--slsqp-maxiter", type=int, default=200, help="SLSQP iteration cap")
     parser.add_argument("--per-driver", action="store_true")
     parser.add_argument(
+        "--search",
+        default="batched",
+        choices=["batched", "sequential"],
+        help="per driver: every driver's search in one batch (cpidlm.physics.batch_calibration)"
+        " or DIRECT + SLSQP one driver after the other",
+    )
+    parser.add_argument(
         "--out", type=Path, default=Path("outputs/calibration/idm_ngsim_train.json")
     )
     args = parser.parse_args(argv)
@@ -568,8 +581,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     }
     if not args.per_driver:
         kwargs["progress"] = True
-    if args.per_driver:
-        results: Any = calibrate_per_driver(data, **kwargs)
+    if args.per_driver and args.search == "batched":
+        from cpidlm.physics.batch_calibration import calibrate_drivers_batched
+
+        results: Any = calibrate_drivers_batched(data, objective=args.objective)
+        summary = f"{len(results)} drivers calibrated (batched search)"
+    elif args.per_driver:
+        results = calibrate_per_driver(data, **kwargs)
         summary = f"{len(results)} drivers calibrated"
     else:
         results = calibrate_idm(data, **kwargs)

@@ -56,8 +56,9 @@ def test_clusters_of_calibrated_idm_parameters(tmp_path):
         "closed_loop.enabled=false",
         "clustering.features=idm",
         "clustering.k=2",
-        "clustering.idm.direct_maxfun=20",
-        "clustering.idm.slsqp_maxiter=2",
+        "clustering.idm.n_design=16",
+        "clustering.idm.n_starts=1",
+        "clustering.idm.max_iter=3",
     ]
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
         cfg = compose(config_name="drivers", overrides=overrides)
