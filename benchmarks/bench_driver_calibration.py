@@ -40,33 +40,34 @@ def _uptime() -> str:
         return f"load average {os.getloadavg()}"
 
 
-def run_old(data, sample: list[str]) -> dict:
-    rows = [i for i, ids in enumerate(data.follower_ids) if ids[0] in sample]
-    sub = data.select(rows, note=f"{len(sample)} sampled drivers")
+def run_old(data, sample: list[str], save: Path | None = None) -> dict:
+    """DIRECT + SLSQP one driver after the other; the figures so far are written to ``save``
+    after every driver (a slow machine may stop the run before the sample is done)."""
     up = _uptime()
     print(f"[old] DIRECT + SLSQP on {len(sample)} drivers, one after the other; {up}")
+    out: dict = {"elapsed_s": 0.0, "uptime_start": up, "drivers": {}}
     start = time.perf_counter()
-    results = calibrate_per_driver(sub)
-    elapsed = time.perf_counter() - start
-    out = {
-        "elapsed_s": elapsed,
-        "uptime_start": up,
-        "drivers": {
-            d: {
+    for driver in sample:
+        rows = [i for i, ids in enumerate(data.follower_ids) if ids[0] == driver]
+        for d, r in calibrate_per_driver(data.select(rows)).items():
+            out["drivers"][d] = {
                 "params": r.vector().tolist(),
                 "rmse_speed": r.rmse_speed,
                 "rmse_gap": r.rmse_gap,
                 "elapsed_s": r.elapsed_s,
                 "n_evaluations": r.n_evaluations,
             }
-            for d, r in results.items()
-        },
-        "uptime_end": _uptime(),
-    }
+            print(f"[old] driver {d}: {r.elapsed_s:.1f} s, speed RMSE {r.rmse_speed:.4f} m/s",
+                  flush=True)  # fmt: skip
+        out["elapsed_s"] = time.perf_counter() - start
+        out["uptime_end"] = _uptime()
+        if save is not None:
+            save.parent.mkdir(parents=True, exist_ok=True)
+            save.write_text(json.dumps({"old": out}, indent=1) + "\n")
     per = [r["elapsed_s"] for r in out["drivers"].values()]
     print(
-        f"[old] {elapsed:.1f} s for {len(results)} drivers (median {np.median(per):.1f} s per "
-        f"driver); {out['uptime_end']}"
+        f"[old] {out['elapsed_s']:.1f} s for {len(per)} drivers (median {np.median(per):.1f} s "
+        f"per driver); {out['uptime_end']}"
     )
     return out
 
@@ -114,7 +115,7 @@ def compare(old: dict, new: dict) -> None:
         f"difference {np.mean(r_new - r_old):+.4f} m/s"
     )
     print(
-        f"wall time: old {old['elapsed_s']:.1f} s for {len(drivers)} drivers (median "
+        f"wall time: old {old['elapsed_s']:.1f} s for {len(drivers)} drivers of the sample (median "
         f"{per_old:.1f} s per driver; x {n_all} drivers = {per_old * n_all / 60:.0f} min "
         f"extrapolated); new {new['all']['elapsed_s']:.1f} s for all {n_all}, "
         f"{new['sample']['elapsed_s']:.1f} s for the {len(drivers)}"
@@ -139,7 +140,7 @@ def main() -> None:
     print(f"{source}: {len(drivers)} drivers, sample of {len(sample)} (seed {args.seed})")
     record: dict = {"source": source, "sample": list(sample), "torch_threads": 1}
     if args.part in ("both", "old"):
-        record["old"] = run_old(data, list(sample))
+        record["old"] = run_old(data, list(sample), args.save if args.part == "old" else None)
     elif args.old_results:
         record["old"] = json.loads(args.old_results.read_text())["old"]
         print(

@@ -6,6 +6,7 @@ defaults:
   - paths: default
   - data: ngsim_i80_pairs
   - categories: ngsim        # thresholds of the soft / aggressive driver comparison
+  - road_load@vehicle: passenger_car   # configs/road_load/: the vehicle of the road-load model
   - _self_
 
 threads: 1
@@ -13,21 +14,6 @@ split: test
 warmup: 50      # recorded steps before the model drives (>= history)
 history: 50     # P, the history a window model reads
 horizon: 50     # steps per forward pass of simulate_closed_loop (<= what a model emits)
-
-# road-load model (cpidlm/energy/road_load.py): a typical mid-size passenger car
-vehicle:
-  mass_kg: 1500.0
-  rotating_mass_kg: 40.0
-  rolling_resistance: 0.010
-  drag_coefficient: 0.30
-  frontal_area_m2: 2.2
-  air_density: 1.2041      # kg/m^3, dry air at 20 degC (as SUMO)
-  gravity: 9.80665
-  slope_rad: 0.0
-  drivetrain_efficiency: 0.90
-  regenerative_braking: false
-  regen_efficiency: 0.6
-  auxiliary_power_w: 0.0
 
 sumo:
   enabled: true

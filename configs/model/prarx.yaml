@@ -15,3 +15,6 @@ net:
   ridge: 1.0e-4
   logistic_l2: 1.0e-3
   accel_bounds: [-9.0, 5.0] # m/s^2, output clamp
+  # learning-data decimation by acceleration cells (sec. III-D-3); null: every sample,
+  # e.g. {cell_width: 0.1, max_factors: [10, 8, 6, 4, 3, 2]}
+  decimation: null

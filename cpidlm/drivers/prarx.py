@@ -18,6 +18,13 @@ Two-stage identification (section III-C):
    (``joint``): that objective is the paper's steepest-descent cost, and with ``eta`` fixed
    it is linear in theta, so its exact minimiser replaces the gradient iterations.
 
+*Learning-data decimation* (section III-D-3), optional: the samples are put in cells of
+constant width by the acceleration they predict and every cell fuller than the average
+cell is thinned by its excess (``count / mean count``), capped by a global maximal
+factor; the largest factor of a list that leaves every mode enough samples is used. This
+evens out the data between the modes (congested driving is mostly the low band) and
+shortens the identification.
+
 Closed-loop simulation (the model driving a follower) lives in
 :class:`cpidlm.models.prarx.PrARXPredictor`, through the shared rollout.
 """
@@ -42,6 +49,38 @@ PAPER_MODE_BOUNDS: tuple[tuple[float, float], ...] = (
 """Table II of Wilhelem et al.: acceleration intervals (m/s^2) of the three modes."""
 
 THETA_METHODS = ("cluster", "joint")
+
+
+@dataclass(frozen=True)
+class Decimation:
+    """Settings of the learning-data decimation (module docstring).
+
+    Attributes:
+        cell_width: width of the acceleration cells, m/s^2.
+        max_factors: global maximal decimation factors tried, largest first; the first
+            that leaves every mode ``min_mode_samples`` is used (none: no decimation).
+    """
+
+    cell_width: float = 0.1
+    max_factors: tuple[int, ...] = (10, 8, 6, 4, 3, 2)
+
+    def __post_init__(self) -> None:
+        if not self.cell_width > 0:
+            raise ValueError(f"decimation cell_width must be positive, got {self.cell_width}")
+        if any(int(f) < 1 for f in self.max_factors):
+            raise ValueError(f"decimation factors must be >= 1, got {self.max_factors}")
+
+
+def decimate(target: np.ndarray, cell_width: float, max_factor: int) -> np.ndarray:
+    """Samples kept (N,) booleans: in each acceleration cell of ``cell_width`` (m/s^2) every
+    ``f``-th sample in time order, ``f = clip(floor(count / mean count), 1, max_factor)``."""
+    cells = np.floor(np.asarray(target) / cell_width).astype(np.int64)
+    _, inv, counts = np.unique(cells, return_inverse=True, return_counts=True)
+    factor = np.clip(np.floor(counts / counts.mean()), 1, max_factor).astype(np.int64)
+    order = np.argsort(inv, kind="stable")  # by cell, time order inside a cell
+    rank = np.empty(len(inv), dtype=np.int64)
+    rank[order] = np.arange(len(inv)) - np.repeat(np.cumsum(counts) - counts, counts)
+    return rank % factor[inv] == 0
 
 
 def softmax_probabilities(phi: np.ndarray, eta: np.ndarray) -> np.ndarray:
@@ -158,6 +197,52 @@ class PrARXModel:
         }
 
 
+def _two_stage(
+    phi: np.ndarray,
+    target: np.ndarray,
+    member: np.ndarray,
+    structure: ARXStructure,
+    theta_method: str,
+    ridge: float,
+    logistic_l2: float,
+) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """The two-stage identification (module doc): ``(eta, theta, logistic info)``."""
+    n_modes = member.shape[1]
+    if n_modes == 1:
+        eta, logit = np.zeros((1, structure.n_regressors)), {"accuracy": 1.0}
+    else:
+        eta, logit = multinomial_logistic(phi, member, l2=logistic_l2, bias=structure.bias)
+    if theta_method == "cluster" or n_modes == 1:
+        theta = np.stack(
+            [
+                least_squares(
+                    phi[member[:, i]], target[member[:, i]], ridge=ridge, bias=structure.bias
+                )
+                for i in range(n_modes)
+            ]
+        )
+    else:
+        prob = softmax_probabilities(phi, eta)
+        mixed = (prob[:, :, None] * phi[:, None, :]).reshape(len(target), -1)
+        theta = least_squares(mixed, target, ridge=ridge, bias=False).reshape(n_modes, -1)
+    return eta, theta, logit
+
+
+def _shrunk_to_prior(
+    phi: np.ndarray, target: np.ndarray, member: np.ndarray, prior: PrARXModel, strength: float
+) -> PrARXModel:
+    """Each mode's theta shrunk towards the prior's (see :func:`identify_prarx`); a mode with
+    fewer samples than parameters keeps the prior's."""
+    theta = prior.theta.copy()
+    for i in range(prior.n_modes):
+        rows = member[:, i]
+        if rows.sum() < phi.shape[1]:
+            continue
+        residual = target[rows] - phi[rows] @ prior.theta[i]
+        theta[i] += least_squares(phi[rows], residual, ridge=strength, bias=False)
+    return PrARXModel(prior.structure, theta, prior.eta.copy())
+
+
 def identify_prarx(
     series: Sequence[tuple[np.ndarray, np.ndarray]],
     structure: ARXStructure,
@@ -166,6 +251,9 @@ def identify_prarx(
     ridge: float = 1e-4,
     logistic_l2: float = 1e-3,
     min_mode_samples: int | None = None,
+    decimation: Decimation | None = None,
+    prior: PrARXModel | None = None,
+    prior_samples: float = 0.0,
 ) -> PrARXModel:
     """Identify a PrARX model from ``(acceleration, inputs)`` series (two-stage, see module).
 
@@ -179,6 +267,14 @@ def identify_prarx(
         ridge: ridge penalty of the least-squares fits.
         logistic_l2: penalty of the logistic regression.
         min_mode_samples: fewest samples a mode needs (default 5 x the regressor size).
+        decimation: thin the learning data by acceleration cells first (module doc);
+            None: every sample.
+        prior: a model of the same structure (e.g. of many drivers) to shrink towards:
+            its partition ``eta`` is kept, and each mode's ``theta`` minimises the
+            squared error plus ``prior_samples |theta - theta_prior|^2`` (regressors
+            scaled to unit RMS): the prior weighs as much as that many samples per
+            parameter, so a short recording moves it only as far as its data support.
+        prior_samples: strength of the prior (0: none).
 
     Raises:
         DataError: when a mode has too few samples to be identified.
@@ -191,36 +287,37 @@ def identify_prarx(
     phi = np.concatenate([r[0] for r in rows])
     target = np.concatenate([r[1] for r in rows])
     member = mode_labels(target, mode_bounds)
-    n_per_mode = member.sum(axis=0)
     need = min_mode_samples or 5 * structure.n_regressors
+    n_before, factor = len(target), 1
+    if decimation is not None:
+        for f in sorted(decimation.max_factors, reverse=True):
+            keep = decimate(target, decimation.cell_width, int(f))
+            if f > 1 and (member[keep].sum(axis=0) >= need).all():
+                phi, target, member, factor = phi[keep], target[keep], member[keep], int(f)
+                break
+    n_per_mode = member.sum(axis=0)
     for i, count in enumerate(n_per_mode):
-        if count < need:
+        if count < need and prior is None:
             raise DataError(
                 "PrARX",
                 f"mode {i + 1} (acceleration in {mode_bounds[i]}) has {int(count)} samples, "
                 f"fewer than {need}: widen the mode bounds or use fewer modes",
             )
-    if len(mode_bounds) == 1:
-        eta, logit = np.zeros((1, structure.n_regressors)), {"accuracy": 1.0}
+    if prior is not None:
+        if prior.structure != structure or prior.n_modes != len(mode_bounds):
+            raise ValueError("the prior must have the same structure and number of modes")
+        shrunk = _shrunk_to_prior(phi, target, member, prior, prior_samples)
+        eta, theta, logit = shrunk.eta, shrunk.theta, {"accuracy": None}
     else:
-        eta, logit = multinomial_logistic(phi, member, l2=logistic_l2, bias=structure.bias)
-    if theta_method == "cluster" or len(mode_bounds) == 1:
-        theta = np.stack(
-            [
-                least_squares(
-                    phi[member[:, i]], target[member[:, i]], ridge=ridge, bias=structure.bias
-                )
-                for i in range(len(mode_bounds))
-            ]
+        eta, theta, logit = _two_stage(
+            phi, target, member, structure, theta_method, ridge, logistic_l2
         )
-    else:
-        prob = softmax_probabilities(phi, eta)
-        mixed = (prob[:, :, None] * phi[:, None, :]).reshape(len(target), -1)
-        theta = least_squares(mixed, target, ridge=ridge, bias=False).reshape(len(mode_bounds), -1)
     model = PrARXModel(structure, theta, eta)
     fit = model.predict(phi)
     model.info = {
         "n_samples": int(len(target)),
+        "n_samples_before_decimation": int(n_before),
+        "decimation_max_factor": factor,
         "n_series": len(series),
         "samples_per_mode": [int(c) for c in n_per_mode],
         "mode_bounds": [[float(lo), float(hi)] for lo, hi in mode_bounds],
@@ -228,6 +325,7 @@ def identify_prarx(
         "ridge": ridge,
         "logistic_l2": logistic_l2,
         "logistic_accuracy": logit.get("accuracy"),
+        "prior_samples": float(prior_samples) if prior is not None else None,
         "one_step_rmse": float(np.sqrt(np.mean((fit - target) ** 2))),
     }
     return model

@@ -20,9 +20,9 @@ from __future__ import annotations
 
 import json
 import logging
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -31,7 +31,7 @@ from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
 from cpidlm.data.windows import Normalizer, WindowBatch
 from cpidlm.drivers.arx import ARXStructure, channels, driver_series, regressor_from_buffers
-from cpidlm.drivers.prarx import PAPER_MODE_BOUNDS, PrARXModel, identify_prarx
+from cpidlm.drivers.prarx import PAPER_MODE_BOUNDS, Decimation, PrARXModel, identify_prarx
 from cpidlm.models.base import Predictor
 from cpidlm.physics.rollout import AccelerationFn, PlatoonState
 
@@ -77,6 +77,8 @@ class PrARXPredictor(Predictor):
         theta_method: ``cluster`` or ``joint`` (see :mod:`cpidlm.drivers.prarx`).
         ridge, logistic_l2: regularisation of the two stages.
         accel_bounds: the output is clamped to this physical range, m/s^2.
+        decimation: learning-data decimation settings (``cell_width``, ``max_factors``, see
+            :class:`~cpidlm.drivers.prarx.Decimation`); None: every sample.
         dt, normalizer: see :class:`~cpidlm.models.base.Predictor` (no normalisation is used).
     """
 
@@ -96,6 +98,7 @@ class PrARXPredictor(Predictor):
         ridge: float = 1e-4,
         logistic_l2: float = 1e-3,
         accel_bounds: Sequence[float] = (-9.0, 5.0),
+        decimation: Mapping[str, Any] | None = None,
         dt: float = 0.1,
         normalizer: Normalizer | None = None,
     ) -> None:
@@ -114,6 +117,12 @@ class PrARXPredictor(Predictor):
             float(logistic_l2),
         )
         self.accel_bounds = (float(accel_bounds[0]), float(accel_bounds[1]))
+        self.decimation = None
+        if decimation is not None:
+            d = dict(decimation)
+            if "max_factors" in d:
+                d["max_factors"] = tuple(int(f) for f in d["max_factors"])
+            self.decimation = Decimation(**d)
         n = self.structure.n_regressors
         self.register_buffer("theta", torch.zeros(n_modes, n))
         self.register_buffer("eta", torch.zeros(n_modes, n))
@@ -152,8 +161,14 @@ class PrARXPredictor(Predictor):
         predictor.load_model(model)
         return predictor
 
-    def identify(self, platoons: Sequence[Platoon]) -> PrARXModel:
-        """Identify on ``platoons`` (every follower) and take the parameters."""
+    def identify(
+        self,
+        platoons: Sequence[Platoon],
+        prior: PrARXModel | None = None,
+        prior_samples: float = 0.0,
+    ) -> PrARXModel:
+        """Identify on ``platoons`` (every follower) and take the parameters; ``prior`` and
+        ``prior_samples``: shrink towards another model (:func:`identify_prarx`)."""
         model = identify_prarx(
             training_series(platoons, self.structure.inputs),
             self.structure,
@@ -161,6 +176,9 @@ class PrARXPredictor(Predictor):
             theta_method=self.theta_method,
             ridge=self.ridge,
             logistic_l2=self.logistic_l2,
+            decimation=self.decimation,
+            prior=prior,
+            prior_samples=prior_samples,
         )
         self.load_model(model)
         return model

@@ -74,3 +74,41 @@ def test_single_mode_prarx_is_the_arx_model():
 
     phi, _ = build_regressors(y, u[:, :2], s)
     np.testing.assert_allclose(pr.predict(phi), phi @ arx.theta)
+
+
+def test_decimation_thins_only_cells_fuller_than_average():
+    from cpidlm.drivers.prarx import decimate
+
+    # 400 samples in one cell, 10 in each of four others: mean count 88, factor 4 for the full
+    target = np.concatenate([np.full(400, 0.05), np.repeat([1.05, 2.05, 3.05, 4.05], 10)])
+    keep = decimate(target, cell_width=0.1, max_factor=10)
+    assert keep[:400].sum() == 100 and keep[:400][::4].all()  # every 4th, in time order
+    assert keep[400:].all()
+    capped = decimate(target, cell_width=0.1, max_factor=2)
+    assert capped[:400].sum() == 200
+
+
+def test_identification_with_decimation_keeps_every_mode_identifiable():
+    from cpidlm.drivers.prarx import Decimation
+
+    y, u = _switching_series()
+    struct = ARXStructure(p=1, q=0, delay=0, inputs=("gap", "dv", "inv_headway"))
+    full = identify_prarx([(y, u)], struct)
+    thin = identify_prarx([(y, u)], struct, decimation=Decimation(0.1, (50, 4, 2)))
+    assert thin.info["n_samples_before_decimation"] == full.info["n_samples"]
+    assert thin.info["n_samples"] < full.info["n_samples"]
+    assert min(thin.info["samples_per_mode"]) >= 5 * struct.n_regressors
+    assert thin.info["decimation_max_factor"] in (50, 4, 2)
+
+
+def test_prior_shrinks_towards_the_pooled_model():
+    y, u = _switching_series()
+    struct = ARXStructure(p=1, q=0, delay=0, inputs=("gap", "dv", "inv_headway"))
+    pooled = identify_prarx([(y, u)], struct)
+    short = (y[:300] * 1.3, u[:300])  # a different, short driver
+    held = identify_prarx([short], struct, prior=pooled, prior_samples=1e9)
+    np.testing.assert_allclose(held.theta, pooled.theta, atol=1e-5)
+    np.testing.assert_array_equal(held.eta, pooled.eta)
+    loose = identify_prarx([short], struct, prior=pooled, prior_samples=1.0)
+    # a weak prior lets the short recording move the modes: a better fit of its own data
+    assert loose.info["one_step_rmse"] < 0.8 * held.info["one_step_rmse"]
