@@ -36,7 +36,7 @@ from cpidlm.drivers.benchmarks import (
     select_order,
 )
 from cpidlm.drivers.categories import CATEGORIES, CategoryThresholds, categorize_drivers
-from cpidlm.drivers.clustering import agreement, kmeans, standardise
+from cpidlm.drivers.clustering import agreement, kmeans, share_p_value, standardise
 from cpidlm.drivers.prarx import PrARXModel
 from cpidlm.entrypoints import hydra_command, set_threads
 from cpidlm.reporting import provenance, to_markdown, write_png, write_tables
@@ -201,6 +201,7 @@ def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
             "share": float((scored["category"] == scored["best"]).mean()),
             "n": int(len(scored)),
             "chance": float(sum(p_cat.get(c, 0) * p_best.get(c, 0) for c in bench)),
+            "p_value": share_p_value(scored["category"], scored["best"]),
         }
         own_table = own_table.join(cl.drop(columns=["category"]).add_prefix("cl_"))
     shares = pd.DataFrame.from_dict(share_rows, orient="index")
@@ -236,14 +237,25 @@ def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         {
             "drivers": [len(drivers), int(test_mask.sum())],
             "matched_accuracy": [agree["matched_accuracy"], agree_test["matched_accuracy"]],
+            "matched_accuracy_chance": [
+                agree["matched_accuracy_chance"],
+                agree_test["matched_accuracy_chance"],
+            ],
+            "matched_accuracy_p_value": [
+                agree["matched_accuracy_p_value"],
+                agree_test["matched_accuracy_p_value"],
+            ],
             "adjusted_rand_index": [agree["ari"], agree_test["ari"]],
+            "ari_p_value": [agree["ari_p_value"], agree_test["ari_p_value"]],
         },
         index=["all drivers", "test drivers"],
     )
     results["clustering"] = {
         "features": c.features,
         "matched_accuracy": agree["matched_accuracy"],
+        "matched_accuracy_p_value": agree["matched_accuracy_p_value"],
         "ari": agree["ari"],
+        "ari_p_value": agree["ari_p_value"],
         "mapping": agree["mapping"],
     }
     results["category_counts"] = counts["all"].drop("all").to_dict()

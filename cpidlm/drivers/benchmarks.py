@@ -28,6 +28,7 @@ import pandas as pd
 from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
 from cpidlm.drivers.arx import ARXModel, ARXStructure, driver_series
+from cpidlm.drivers.clustering import share_p_value
 
 METRICS = ("rmse", "normalized")
 
@@ -215,9 +216,10 @@ def own_category_share(
     Returns:
         ``(table, summary)``: per driver its category, the error of each benchmark
         (columns ``err_<category>``), ``best`` and ``hit`` (best == own category); the
-        summary has ``share`` (hits / drivers whose category has a benchmark), ``n``, and
+        summary has ``share`` (hits / drivers whose category has a benchmark), ``n``,
         ``chance``, the share expected if the categories were unrelated to the errors
-        (``sum_c P(category c) P(best c)``).
+        (``sum_c P(category c) P(best c)``), and ``p_value``, the permutation p-value of
+        the share (:func:`cpidlm.drivers.clustering.share_p_value`).
     """
     rows = []
     for r in records:
@@ -241,4 +243,10 @@ def own_category_share(
     p_cat = scored["category"].value_counts(normalize=True)
     p_best = scored["best"].value_counts(normalize=True)
     chance = float(sum(p_cat.get(c, 0.0) * p_best.get(c, 0.0) for c in benchmarks))
-    return table, {"share": float(hit.mean()), "n": int(len(scored)), "chance": chance}
+    p_value = share_p_value(scored["category"], scored["best"])
+    return table, {
+        "share": float(hit.mean()),
+        "n": int(len(scored)),
+        "chance": chance,
+        "p_value": p_value,
+    }

@@ -12,7 +12,13 @@ from cpidlm.drivers.benchmarks import (
     select_order,
     simulation_error,
 )
-from cpidlm.drivers.clustering import adjusted_rand_index, agreement, kmeans, standardise
+from cpidlm.drivers.clustering import (
+    adjusted_rand_index,
+    agreement,
+    kmeans,
+    share_p_value,
+    standardise,
+)
 from tests.conftest import make_platoon
 
 
@@ -37,6 +43,19 @@ def test_agreement_is_invariant_to_cluster_names():
     # one driver in the wrong cluster
     noisy = agreement(cats, [2] * 4 + [0] * 4 + [1] * 2)
     assert noisy["matched_accuracy"] == pytest.approx(0.9) and noisy["ari"] < 1.0
+
+
+def test_permutation_p_values_separate_structure_from_chance():
+    rng = np.random.default_rng(0)
+    cats = list(rng.choice(["a", "b", "c"], size=60))
+    same = agreement(cats, [{"a": 0, "b": 1, "c": 2}[c] for c in cats], n_permutations=199)
+    assert same["ari_p_value"] == pytest.approx(1 / 200)  # no permutation does as well
+    assert same["matched_accuracy_p_value"] == pytest.approx(1 / 200)
+    unrelated = agreement(cats, list(rng.integers(0, 3, 60)), n_permutations=199)
+    assert unrelated["ari_p_value"] > 0.05
+    assert 0.3 < unrelated["matched_accuracy_chance"] < 0.6
+    assert share_p_value(cats, cats, n_permutations=999) == pytest.approx(1 / 1000)
+    assert share_p_value(cats, list(rng.choice(["a", "b", "c"], size=60))) > 0.05
 
 
 STRUCT = ARXStructure(p=2, q=0, delay=0, inputs=("gap", "dv"))
