@@ -36,6 +36,7 @@ from __future__ import annotations
 import json
 import logging
 import sys
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -274,8 +275,9 @@ def _figure(out_dir: Path, errors: pd.DataFrame, per_pair: pd.DataFrame, title: 
     ax.axhspan(-3, 3, color="tab:green", alpha=0.1, label="+-3 %")
     ax.axhline(0, color="grey", lw=0.8)
     ax.set_xticks(pos, names)
+    ax.set_yscale("symlog", linthresh=50.0)  # linear within +-50 %, a runaway model still shows
     ax.set_ylabel("energy error of the simulated rest (%)")
-    ax.set_title(title, fontsize=9)
+    ax.set_title("\n".join(textwrap.wrap(title, 80)), fontsize=8)
     ax.legend(fontsize=8)
     return write_png(fig, out_dir / "energy_errors.png")
 

@@ -87,3 +87,16 @@ def test_checkpoint_round_trip_and_unidentified_error(identified, platoons):
         fresh(batch)
     fresh.load_state_dict(model.state_dict())
     torch.testing.assert_close(fresh(batch).speed, model(batch).speed)
+
+
+def test_decimation_and_prior_from_the_config(identified, platoons):
+    from cpidlm.drivers.prarx import Decimation
+
+    pooled, cfg = identified
+    cfg = {**cfg, "net": {**cfg["net"], "decimation": {"cell_width": 0.2, "max_factors": [4, 2]}}}
+    model = build_model(cfg, dt=0.1, normalizer=None)
+    assert model.decimation == Decimation(0.2, (4, 2))
+    ident = model.identify(platoons[3:], prior=pooled.model(), prior_samples=1e9)
+    assert ident.info["prior_samples"] == 1e9
+    # an overwhelming prior keeps the pooled model (float32 buffers)
+    torch.testing.assert_close(model.theta, pooled.theta, atol=1e-4, rtol=1e-4)
