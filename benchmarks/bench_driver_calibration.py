@@ -4,6 +4,8 @@ the batched search (not a test).
     python benchmarks/bench_driver_calibration.py                      # both, in one run
     python benchmarks/bench_driver_calibration.py --part old --save old.json
     python benchmarks/bench_driver_calibration.py --part new --old-results old.json
+    python benchmarks/bench_driver_calibration.py --part compare --old-results old.json \
+        --new-results new.json          # the comparison of two saved runs
 
 ``old``: :func:`cpidlm.physics.calibration.calibrate_per_driver` (DIRECT, then SLSQP, one
 driver after the other) on a seeded sample of drivers. ``new``:
@@ -127,8 +129,9 @@ def main() -> None:
     parser.add_argument("--data", default="ngsim_i80_pairs")
     parser.add_argument("--sample", type=int, default=10, help="drivers the old path fits")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--part", choices=["both", "old", "new"], default="both")
+    parser.add_argument("--part", choices=["both", "old", "new", "compare"], default="both")
     parser.add_argument("--old-results", type=Path, help="JSON of an earlier --part old run")
+    parser.add_argument("--new-results", type=Path, help="JSON of an earlier --part new run")
     parser.add_argument("--save", type=Path, help="write the measured figures here (JSON)")
     args = parser.parse_args()
     torch.set_num_threads(1)
@@ -148,6 +151,8 @@ def main() -> None:
         )
     if args.part in ("both", "new"):
         record["new"] = run_new(data, list(sample))
+    elif args.new_results:
+        record["new"] = json.loads(args.new_results.read_text())["new"]
     if "old" in record and "new" in record:
         compare(record["old"], record["new"])
     if args.save:

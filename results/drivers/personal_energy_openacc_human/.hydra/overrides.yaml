@@ -1,0 +1,2 @@
+- data=openacc_human
+- split=all
