@@ -1,1 +1,0 @@
-- clustering.features=idm

@@ -1,2 +1,0 @@
-- data=openacc_human
-- split=all
