@@ -10,10 +10,10 @@ the batched search (not a test).
 ``old``: :func:`cpidlm.physics.calibration.calibrate_per_driver` (DIRECT, then SLSQP, one
 driver after the other) on a seeded sample of drivers. ``new``:
 :func:`cpidlm.physics.batch_calibration.calibrate_drivers_batched` on every driver and on
-the same sample. Prints wall times, per-driver speed RMSE of both on the sample (median,
-and how many drivers the batched search fits as well or better), and the load
-(``uptime``). Target (2-core CPU): the 120 drivers in <= 5 minutes, with speed RMSE no
-higher than DIRECT + SLSQP on the sample.
+the same sample. Prints wall and CPU times (a shared machine stretches the wall time),
+per-driver speed RMSE of both on the sample (median, and how many drivers the batched
+search fits as well or better), and the load (``uptime``). Target (2-core CPU): the 120
+drivers in <= 5 minutes, with speed RMSE no higher than DIRECT + SLSQP on the sample.
 """
 
 from __future__ import annotations
@@ -47,8 +47,8 @@ def run_old(data, sample: list[str], save: Path | None = None) -> dict:
     after every driver (a slow machine may stop the run before the sample is done)."""
     up = _uptime()
     print(f"[old] DIRECT + SLSQP on {len(sample)} drivers, one after the other; {up}")
-    out: dict = {"elapsed_s": 0.0, "uptime_start": up, "drivers": {}}
-    start = time.perf_counter()
+    out: dict = {"elapsed_s": 0.0, "cpu_s": 0.0, "uptime_start": up, "drivers": {}}
+    start, cpu = time.perf_counter(), time.process_time()
     for driver in sample:
         rows = [i for i, ids in enumerate(data.follower_ids) if ids[0] == driver]
         for d, r in calibrate_per_driver(data.select(rows)).items():
@@ -62,6 +62,7 @@ def run_old(data, sample: list[str], save: Path | None = None) -> dict:
             print(f"[old] driver {d}: {r.elapsed_s:.1f} s, speed RMSE {r.rmse_speed:.4f} m/s",
                   flush=True)  # fmt: skip
         out["elapsed_s"] = time.perf_counter() - start
+        out["cpu_s"] = time.process_time() - cpu
         out["uptime_end"] = _uptime()
         if save is not None:
             save.parent.mkdir(parents=True, exist_ok=True)
@@ -85,11 +86,12 @@ def run_new(data, sample: list[str]) -> dict:
             rows = [i for i, ids in enumerate(data.follower_ids) if ids[0] in drivers]
             sub = data.select(rows)
         print(f"[new] batched search on {sub.n_units} drivers; {_uptime()}")
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         res = calibrate_drivers_batched(sub)
-        elapsed = time.perf_counter() - start
+        elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
         out[name] = {
             "elapsed_s": elapsed,
+            "cpu_s": cpu,
             "drivers": {
                 d: {"params": r.vector().tolist(), "rmse_speed": r.rmse_speed,
                     "rmse_gap": r.rmse_gap}
@@ -97,7 +99,8 @@ def run_new(data, sample: list[str]) -> dict:
             },
             "uptime_end": _uptime(),
         }  # fmt: skip
-        print(f"[new] {elapsed:.1f} s for {len(res)} drivers; {out[name]['uptime_end']}")
+        print(f"[new] {elapsed:.1f} s wall, {cpu:.1f} s CPU for {len(res)} drivers; "
+              f"{out[name]['uptime_end']}")  # fmt: skip
     return out
 
 
