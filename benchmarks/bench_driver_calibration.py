@@ -123,7 +123,7 @@ def compare(old: dict, new: dict) -> None:
         f"wall time: old {old['elapsed_s']:.1f} s for {len(drivers)} drivers of the sample (median "
         f"{per_old:.1f} s per driver; x {n_all} drivers = {per_old * n_all / 60:.0f} min "
         f"extrapolated); new {new['all']['elapsed_s']:.1f} s for all {n_all}, "
-        f"{new['sample']['elapsed_s']:.1f} s for the {len(drivers)}"
+        f"{new['sample']['elapsed_s']:.1f} s for the sample of {len(new['sample']['drivers'])}"
     )
 
 
