@@ -141,6 +141,8 @@ PLAN: dict[str, Run | Skip] = {
     "python -m cpidlm.physics.calibration --split train --out outputs/calibration/idm.json": Run(
         extra="--direct-maxfun 60 --slsqp-maxiter 5 --max-units 20 --window 100"
     ),
+    "python -m cpidlm.physics.calibration --data ngsim_i80_pairs --split all --per-driver "
+    "--out outputs/calibration/idm_per_driver.json": Run(extra="--max-units 10"),
     "python -m cpidlm.physics.sensitivity out_dir=outputs/sensitivity": Run(),
     "python benchmarks/ekf_convergence.py --trials 50 --out-dir outputs/ekf": Run(
         extra="--trials 2 --observations 100"
@@ -200,6 +202,7 @@ PLAN: dict[str, Run | Skip] = {
     "python -m cpidlm.energy.compare data=ngsim_i80_platoons models.cpidlm.run=<run>": Run(
         fill={"<run>": "{cpidlm}"}
     ),
+    "python -m cpidlm.drivers.personal": Run(extra="idm.n_design=32 idm.max_iter=5"),
     # Export and simulation
     "python export.py run=outputs/runs/<run>": Run(fill={"outputs/runs/<run>": "{cpidlm}"}),
     "python export.py run=outputs/runs/<idm run>": Run(
