@@ -251,6 +251,24 @@ sections:
       - results/causal/ngsim_sam_joint/causal_graph.md
       - results/causal/ngsim_sam_additive/causal_graph.md
     figures: [results/causal/ngsim_sam_residual/causal_graph.png, results/causal/ngsim_sam_joint/causal_graph.png]
+  - id: sam_car_following
+    title: "SAM on synthetic car following with a known mechanism (a from v, gap and dv), held-out seeds"
+    about: >-
+      IDM platoons with driver noise (`cpidlm/data/synthetic.py`): the edges into a are
+      known. The sample settings (`samples` of `configs/causal/sam.yaml`) were chosen on other
+      seeds; these held-out seeds were run once with them.
+    command: python benchmarks/sam_car_following.py --seeds holdout --set nruns=2 --out results/causal/sam_car_following_holdout
+    include: results/causal/sam_car_following_holdout/sam_car_following.md
+  - id: sam_ngsim_variants
+    title: "SAM's sample settings on the NGSIM I-80 data (the edges into a)"
+    command: python benchmarks/sam_ngsim.py data=ngsim_i80_platoons
+    include:
+      - results/causal/ngsim_variants/ngsim_i80_platoons_variants.md
+      - results/causal/ngsim_variants/ngsim_i80_pairs_variants.md
+  - id: sam_workers
+    title: "SAM wall time with 1 and 2 worker processes (`causal.workers`)"
+    command: python -m cpidlm.causal.discover data=ngsim_i80_platoons causal.workers=2 cache=false
+    include: results/causal/sam_workers_timing.md
   - id: sam_recovery
     title: "SAM on known non-linear DAGs (2,000 samples per graph, 5-8 variables)"
     about: >-
@@ -272,3 +290,14 @@ sections:
       - results/causal/sam_recovery_additive_dev.md
       - results/causal/sam_recovery_additive_dev_extra.md
       - results/causal/sam_recovery_additive_test.md
+  - id: drivers
+    title: "Driver models on real data: per-driver calibration, personalised energy, categories"
+    command: python -m cpidlm.drivers.personal
+    include:
+      - results/drivers/README.md
+    figures: [results/drivers/personal_energy_ngsim_test/energy_errors.png]
+  - id: vehicle
+    title: "Vehicle state estimation: the EKF on the 5-DOF bicycle model (environments A-D x tyre subsets 1-4)"
+    command: python -m cpidlm.vehicle.experiment
+    include: results/vehicle/tables.md
+    figures: [results/vehicle/velocities.png]

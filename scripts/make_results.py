@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import shutil
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -224,6 +225,23 @@ def validation_section(sec: Mapping[str, Any], parts: list[str]) -> str:
     return "\n".join(parts)
 
 
+def nested_headings(text: str, top: int = 4) -> str:
+    """``text`` with its Markdown headings moved down so the highest becomes level
+    ``top``, below the section's own heading (lines inside code fences are left alone)."""
+    lines, fenced, levels = text.splitlines(), False, []
+    for line in lines:
+        fenced ^= line.startswith("```")
+        heading = re.match(r"(#+) ", line)
+        if heading and not fenced:
+            levels.append(len(heading.group(1)))
+    shift = max(0, top - min(levels)) if levels else 0
+    out, fenced = [], False
+    for line in lines:
+        fenced ^= line.startswith("```")
+        out.append("#" * shift + line if re.match(r"#+ ", line) and not fenced else line)
+    return "\n".join(out)
+
+
 def included_section(sec: Mapping[str, Any], parts: list[str]) -> str:
     """Markdown written by benchmark commands (their tables, command, revision), as is,
     one file or a list; ``figures`` are copied next to RESULTS.md and shown."""
@@ -235,7 +253,7 @@ def included_section(sec: Mapping[str, Any], parts: list[str]) -> str:
     if sec.get("about"):
         parts += [sec["about"], ""]
     for path in paths:
-        text = path.read_text().replace("### ", "#### ")  # below this section's heading
+        text = nested_headings(path.read_text())
         parts += [text.strip(), ""]
     figures = [ROOT / fig for fig in sec.get("figures", [])]
     names = [fig.name for fig in figures]

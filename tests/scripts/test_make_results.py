@@ -218,3 +218,13 @@ def test_the_horizon_figure_of_an_evaluation_folder_is_shown(tmp_path, monkeypat
     copy = tmp_path / "results" / "table2_rmse_vs_horizon.png"
     assert copy.read_bytes() == (d / "rmse_vs_horizon.png").read_bytes()
     assert copy.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_included_headings_are_moved_below_the_section_heading():
+    from scripts.make_results import nested_headings
+
+    text = "# Title\n\nintro\n\n## part\n\n```\n# a shell comment\n```\n"
+    assert nested_headings(text) == (
+        "#### Title\n\nintro\n\n##### part\n\n```\n# a shell comment\n```"
+    )
+    assert nested_headings("no heading") == "no heading"
