@@ -228,8 +228,8 @@ sections:
   - id: simulation
     title: "Closed-loop platoon simulation (paper Fig. 10): the leader on its recording, each follower from 5 s of recorded history, then driven by the model for the rest of the recording"
     evaluate: >-
-      python simulate.py "runs={cpidlm:multirun/table2/cpidlm_seed0,idm:multirun/table2/idm_seed0,lstm:multirun/table2/lstm_seed0}"
-      "exported={cpidlm_exported:multirun/table2/cpidlm_seed0/export/model-test/parameters.csv}"
+      python simulate.py "runs={cpidlm:multirun/table2/cpidlm_seed0,lstm:multirun/table2/lstm_seed0}"
+      "exported={cpidlm_exported:multirun/table2/cpidlm_seed0}"
       (after python export.py run=multirun/table2/cpidlm_seed0)
     eval_dir: outputs/simulation/ngsim_i80_platoons-66_74_60_84_100_107
     tables: [errors]

@@ -230,6 +230,21 @@ def chosen_dataset(cfg: DictConfig) -> DictConfig | str | None:
     return composed if composed is not None else name
 
 
+def saved_data_cfg(ckpt: dict[str, Any]) -> dict[str, Any]:
+    """The data config a run was trained with. Runs saved before ``data.quality`` existed
+    read their data under the quality rules of their data config as it is now
+    (``configs/data/<name>.yaml``): without them a rule that config relaxes for its files
+    (e.g. ids repeated across files) would refuse the very data the run was trained on."""
+    data_cfg = dict(ckpt["data_cfg"])
+    current = CONFIG_DIR / "data" / f"{data_cfg.get('name')}.yaml"
+    if "quality" not in data_cfg and current.exists():
+        quality = OmegaConf.load(current).get("quality")
+        if quality is not None:
+            data_cfg["quality"] = OmegaConf.to_container(quality, resolve=True)
+            log.info("run saved without data.quality: the rules of %s apply", current.name)
+    return data_cfg
+
+
 def data_for_eval(cfg: DictConfig, ckpt: dict[str, Any], run_dir: Path) -> tuple[PreparedData, str]:
     """The run's own data with its saved split (no dataset chosen), or another dataset
     (:func:`chosen_dataset`).
@@ -239,7 +254,7 @@ def data_for_eval(cfg: DictConfig, ckpt: dict[str, Any], run_dir: Path) -> tuple
     """
     dataset = chosen_dataset(cfg)
     if dataset is None:
-        data = prepare_data(ckpt["data_cfg"], cache_root=cfg.paths.cache)
+        data = prepare_data(saved_data_cfg(ckpt), cache_root=cfg.paths.cache)
         trained_on = ckpt.get("data_fingerprint")
         if trained_on and data.fingerprint != trained_on and not cfg.get("allow_changed_data"):
             raise DataError(
