@@ -19,18 +19,22 @@ def test_starts_at_zero_and_reads_only_the_last_steps():
         highway(torch.randn(5, 3, 3))
 
 
-def test_fit_recovers_a_linear_law_and_shrinks_with_the_penalty():
+@pytest.mark.parametrize("form", ["relative", "levels"])
+def test_fit_recovers_a_linear_law_and_shrinks_with_the_penalty(form):
     torch.manual_seed(0)
     inputs = torch.randn(2000, 8, 2) * torch.tensor([1.0, 5.0]) + torch.tensor([0.5, -3.0])
     law = torch.randn(8 * 2, 4)
     target = inputs.reshape(2000, -1) @ law + torch.tensor([1.0, -2.0, 0.0, 3.0])
-    highway = LinearHighway(n_features=2, history=8, future=6)
+    highway = LinearHighway(n_features=2, history=8, future=6, inputs=form)
     rms = highway.fit(inputs, target, ridge=0.0)
     assert rms < 1e-4
-    assert torch.allclose(highway.linear.weight[:4], law.T, atol=1e-4)
+    with torch.no_grad():
+        assert torch.allclose(highway(inputs)[:, :4], target, atol=1e-3)
+    if form == "levels":  # the weights are the law itself on the raw steps
+        assert torch.allclose(highway.linear.weight[:4], law.T, atol=1e-4)
     # the steps beyond the target's keep their weights (zero here)
     assert torch.equal(highway.linear.weight[4:], torch.zeros(2, 16))
-    strong = LinearHighway(n_features=2, history=8, future=4)
+    strong = LinearHighway(n_features=2, history=8, future=4, inputs=form)
     assert strong.fit(inputs, target, ridge=1e5) > 10 * rms + 0.1
     assert strong.linear.weight.abs().sum() < highway.linear.weight[:4].abs().sum()
     with pytest.raises(ValueError, match="ridge"):
