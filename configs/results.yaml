@@ -260,9 +260,10 @@ sections:
     command: python benchmarks/sam_car_following.py --seeds holdout --set nruns=2 --out results/causal/sam_car_following_holdout
     include: results/causal/sam_car_following_holdout/sam_car_following.md
   - id: sam_ngsim_variants
-    title: "SAM's sample settings on the NGSIM I-80 data (the edges into a)"
+    title: "SAM's sample settings on the NGSIM I-80 data (the edges into a): the defaults with 8 runs, then the variants"
     command: python benchmarks/sam_ngsim.py data=ngsim_i80_platoons
     include:
+      - results/causal/ngsim_default_8runs.md
       - results/causal/ngsim_variants/ngsim_i80_platoons_variants.md
       - results/causal/ngsim_variants/ngsim_i80_pairs_variants.md
   - id: sam_workers
