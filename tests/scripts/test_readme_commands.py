@@ -61,14 +61,9 @@ def _checkout_copy(dest):
 
 @pytest.mark.slow
 @pytest.mark.realdata
-@pytest.mark.skipif(
-    os.environ.get("CPIDLM_README_TEST") != "1",
-    reason="runs every README command (30-60 min): set CPIDLM_README_TEST=1 to run it",
-)
 def test_every_readme_command_runs_in_a_fresh_copy(tmp_path, data_root):
-    """About an hour on a shared 2-core CPU: the data fetched from ``data_root`` as a
-    mirror, then every README command in order on its tiny budget. Longer than the rest of
-    the slow tests together, so it runs only when asked for."""
+    """The data fetched from ``data_root`` as a mirror, then every README command in order
+    on its tiny budget: 512 s on an idle 2-core machine, about 45 min on a shared one."""
     from tests.conftest import require_folder
 
     require_folder(data_root, "ngsim-i80-platoons")
