@@ -37,7 +37,8 @@ class DataBranch(nn.Module):
     the closed loop alone carries the longer horizons), fitted by ridge least squares
     on the training split in :meth:`HybridPredictor.setup` (the head then starts at zero);
     ``"train": false`` keeps the fitted map fixed, so training only learns what the
-    network adds to it.
+    network adds to it; ``"hidden": H`` (and ``"dropout"``) adds the highway's nonlinear
+    part (:class:`~cpidlm.nn.highway.LinearHighway`).
     """
 
     def __init__(
@@ -63,7 +64,7 @@ class DataBranch(nn.Module):
         self.highway: LinearHighway | None = None
         self.highway_cfg = dict(highway or {})
         if highway:
-            known = {"history", "future", "ridge", "stride", "train", "inputs"}
+            known = {"history", "future", "ridge", "stride", "train", "inputs", "hidden", "dropout"}
             unknown = sorted(set(self.highway_cfg) - known)
             if unknown:
                 raise ValueError(f"model.net.data_branch.highway: unknown keys {unknown}")
@@ -72,13 +73,15 @@ class DataBranch(nn.Module):
                 history=int(self.highway_cfg.get("history", 50)),
                 future=int(self.highway_cfg.get("future", 50)),
                 inputs=str(self.highway_cfg.get("inputs", "relative")),
+                hidden=int(self.highway_cfg.get("hidden", 0)),
+                dropout=float(self.highway_cfg.get("dropout", 0.1)),
             )
             train = self.highway_cfg.get("train", True)
             if not isinstance(train, bool):
                 raise ValueError(
                     f"model.net.data_branch.highway.train must be true or false, got {train!r}"
                 )
-            self.highway.requires_grad_(train)
+            self.highway.linear.requires_grad_(train)  # a nonlinear part always trains
 
     def encode(self, history: torch.Tensor):
         return self.sequence.encode(history)

@@ -18,6 +18,11 @@ which levels can only express through large opposite weights that the penalty sh
 On the peer split's validation windows (pair, stride 1) the ridge forecast of the next
 1 s has a speed RMSE of 0.0730 m/s with relative inputs and 0.0774 with levels (penalty
 1.0; levels reach 0.0750 at their best penalty, 0.1).
+
+With ``hidden > 0`` a small network (two layers of ``hidden`` units, dropout) reads the same
+columns, standardised with the statistics of the fit, and adds its output to the linear
+map. Its last layer starts at zero, so training still starts from the ridge forecast and
+the network learns the part of the next seconds that is not linear in the history.
 """
 
 from __future__ import annotations
@@ -35,10 +40,18 @@ class LinearHighway(nn.Module):
         future: F, the longest horizon it forecasts.
         inputs: ``relative`` (the present values and the L - 1 past ones minus the present
             ones) or ``levels`` (the L steps as they are); the same columns, L d of them.
+        hidden: units of each of the two layers of the nonlinear part (0: none).
+        dropout: of the nonlinear part's inputs and hidden units, while training.
     """
 
     def __init__(
-        self, n_features: int, history: int, future: int, inputs: str = "relative"
+        self,
+        n_features: int,
+        history: int,
+        future: int,
+        inputs: str = "relative",
+        hidden: int = 0,
+        dropout: float = 0.1,
     ) -> None:
         super().__init__()
         if history < 1 or future < 1:
@@ -55,6 +68,28 @@ class LinearHighway(nn.Module):
         self.linear = nn.Linear(self.history * n_features, self.future)
         nn.init.zeros_(self.linear.weight)  # no contribution until fitted or trained
         nn.init.zeros_(self.linear.bias)
+        if hidden < 0 or not 0.0 <= dropout < 1.0:
+            raise ValueError(
+                f"model.net.data_branch.highway: hidden must be >= 0 and dropout in [0, 1), "
+                f"got {hidden} and {dropout}"
+            )
+        self.nonlinear: nn.Sequential | None = None
+        if hidden:
+            n_in = self.history * n_features
+            self.nonlinear = nn.Sequential(
+                nn.Dropout(dropout / 2),
+                nn.Linear(n_in, hidden),
+                nn.GELU(),
+                nn.Dropout(dropout),
+                nn.Linear(hidden, hidden),
+                nn.GELU(),
+                nn.Linear(hidden, self.future),
+            )
+            nn.init.zeros_(self.nonlinear[-1].weight)  # starts as the linear map alone
+            nn.init.zeros_(self.nonlinear[-1].bias)
+            # the columns' statistics on the training split, set by fit()
+            self.register_buffer("column_mean", torch.zeros(n_in))
+            self.register_buffer("column_std", torch.ones(n_in))
 
     def _flat(self, inputs: torch.Tensor) -> torch.Tensor:
         if inputs.shape[1] < self.history:
@@ -69,7 +104,11 @@ class LinearHighway(nn.Module):
         return recent.reshape(inputs.shape[0], -1)
 
     def forward(self, inputs: torch.Tensor) -> torch.Tensor:
-        return self.linear(self._flat(inputs))
+        flat = self._flat(inputs)
+        out = self.linear(flat)
+        if self.nonlinear is not None:
+            out = out + self.nonlinear((flat - self.column_mean) / self.column_std)
+        return out
 
     @torch.no_grad()
     def fit(self, inputs: torch.Tensor, target: torch.Tensor, ridge: float = 1.0) -> float:
@@ -77,7 +116,9 @@ class LinearHighway(nn.Module):
 
         Each input column is standardised for the fit, so ``ridge`` is the penalty in units
         of one standardised column (comparable across variables and data sets); the
-        solution is mapped back to the raw inputs. Solved in float64.
+        solution is mapped back to the raw inputs. Solved in float64. The nonlinear part,
+        if any, keeps its weights (zero output at initialisation) and takes the columns'
+        statistics as its input standardisation.
 
         Args:
             inputs: (N, P, d) standardised history.
@@ -102,5 +143,8 @@ class LinearHighway(nn.Module):
         bias = y_mean - weight @ mean
         self.linear.weight[:n_out] = weight.to(self.linear.weight.dtype)
         self.linear.bias[:n_out] = bias.to(self.linear.bias.dtype)
+        if self.nonlinear is not None:
+            self.column_mean.copy_(mean.to(self.column_mean.dtype))
+            self.column_std.copy_(std.to(self.column_std.dtype))
         residual = y - (x @ weight.T + bias)
         return float(residual.pow(2).mean().sqrt())

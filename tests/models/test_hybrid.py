@@ -396,6 +396,28 @@ def test_a_fixed_highway_keeps_its_fit_while_the_network_trains(tiny, train):
     assert any(k.startswith("highway.") for k in moved) is train
 
 
+def test_a_fixed_highway_still_trains_its_nonlinear_part(tiny):
+    norm, pair_batch, _ = tiny
+    cfg = OmegaConf.to_container(OmegaConf.load(MODEL_DIR / "lstm.yaml"))
+    cfg["net"]["data_branch"].update(
+        output="residual",
+        highway={"history": 10, "future": 5, "train": False, "hidden": 8, "dropout": 0.0},
+    )
+    torch.manual_seed(0)
+    model = build_model(cfg, dt=0.1, normalizer=norm)
+    before = {k: v.clone() for k, v in model.data_branch.highway.state_dict().items()}
+    optimiser = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=1e-2)
+    for _ in range(3):
+        loss = (model(pair_batch).trajectory.v[:, 1] ** 2).mean()
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+    after = model.data_branch.highway.state_dict()
+    moved = {k for k in before if not torch.equal(before[k], after[k])}
+    assert not any(k.startswith("linear.") for k in moved)
+    assert "nonlinear.6.weight" in moved and "nonlinear.1.weight" in moved
+
+
 def test_highway_train_must_be_a_boolean(tiny):
     norm, _, _ = tiny
     cfg = OmegaConf.to_container(OmegaConf.load(MODEL_DIR / "lstm.yaml"))

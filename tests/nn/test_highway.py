@@ -39,3 +39,42 @@ def test_fit_recovers_a_linear_law_and_shrinks_with_the_penalty(form):
     assert strong.linear.weight.abs().sum() < highway.linear.weight[:4].abs().sum()
     with pytest.raises(ValueError, match="ridge"):
         strong.fit(inputs, target, ridge=-1.0)
+
+
+def test_nonlinear_part_starts_at_zero_and_learns_what_the_linear_map_cannot():
+    torch.manual_seed(0)
+    inputs = torch.randn(3000, 4, 2)
+    # the next steps depend on the square of the present value: no linear map has it
+    present = inputs[:, -1, 0]
+    target = torch.stack([present**2, 0.5 * present**2 + inputs[:, -2, 1]], dim=1)
+    linear = LinearHighway(n_features=2, history=4, future=2)
+    linear_rms = linear.fit(inputs, target, ridge=0.0)
+    highway = LinearHighway(n_features=2, history=4, future=2, hidden=32, dropout=0.0)
+    assert highway.fit(inputs, target, ridge=0.0) == pytest.approx(linear_rms, rel=1e-6)
+    with torch.no_grad():  # the fitted start is the linear forecast exactly
+        assert torch.allclose(highway(inputs), linear(inputs), atol=1e-6)
+    # the fit's column statistics standardise the nonlinear part's inputs
+    flat = highway._flat(inputs)
+    assert torch.allclose(highway.column_mean, flat.mean(0), atol=1e-5)
+    assert torch.allclose(highway.column_std, flat.std(0), atol=1e-5)
+    optimiser = torch.optim.Adam(highway.nonlinear.parameters(), lr=3e-3)
+    for _ in range(300):
+        loss = (highway(inputs) - target).pow(2).mean()
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+    with torch.no_grad():
+        rms = float((highway(inputs) - target).pow(2).mean().sqrt())
+    assert rms < 0.3 * linear_rms
+    # the statistics travel with the weights
+    loaded = LinearHighway(n_features=2, history=4, future=2, hidden=32, dropout=0.0)
+    loaded.load_state_dict(highway.state_dict())
+    with torch.no_grad():
+        assert torch.equal(loaded(inputs), highway(inputs))
+
+
+def test_nonlinear_part_rejects_bad_sizes():
+    with pytest.raises(ValueError, match="hidden"):
+        LinearHighway(n_features=2, history=4, future=2, hidden=-1)
+    with pytest.raises(ValueError, match="dropout"):
+        LinearHighway(n_features=2, history=4, future=2, hidden=8, dropout=1.0)
