@@ -27,13 +27,15 @@ train_commands:
   - python train.py -m experiment=table2 model=cpidlm,lstm seed=0,1,2
   - python train.py -m experiment=table2 model=cpidlm_i seed=0
   - python train.py -m experiment=table2    # all 17 models, seed 0: not yet redone for this revision
-  - python train.py experiment=peer model=cpidlm_h seed=0 hydra.run.dir=multirun/peer_relative/cpidlm_h_seed0    # and seed=1, seed=2 into cpidlm_h_seed1, cpidlm_h_seed2
-  - python train.py experiment=paper model=cpidlm_h seed=0 hydra.run.dir=multirun/table2_relative/cpidlm_h_seed0    # and seed=1, seed=2
-  - python train.py experiment=peer model=lstm seed=1 hydra.run.dir=multirun/peer_relative/lstm_seed1    # and seed=2; lstm_seed0 is multirun/peer_highway/lstm_seed0
-  - python train.py experiment=peer model=cpidlm_h seed=0 model.net.data_branch.highway.train=false hydra.run.dir=outputs/runs/peer_cpidlm_h_fixed_seed0    # and seed=1: the highway held at its fit (validation only)
-  - python train.py experiment=peer model=cpidlm_h seed=0 model.net.data_branch.highway.inputs=levels hydra.run.dir=multirun/peer_highway/cpidlm_seed0    # the highway's earlier level inputs (run as model=cpidlm with the two overrides of cpidlm_h)
-  - python train.py experiment=peer model=lstm seed=0 hydra.run.dir=multirun/peer_highway/lstm_seed0
-  - python train.py -m experiment=peer model=cpidlm seed=0 hydra.sweep.dir=multirun/peer    # the previous CPIDLM configuration
+  - python train.py experiment=peer model=cpidlm_h seed=0 hydra.run.dir=multirun/peer_nonlinear/cpidlm_h_seed0    # and seed=1, seed=2; model=lstm seeds 0-2 into lstm_seed0..2
+  - python train.py experiment=peer model=cpidlm_h seed=0 model.net.data_branch.highway.hidden=128 model.net.data_branch.highway.dropout=0.3 hydra.run.dir=multirun/peer_nl128/cpidlm_h_seed0    # and seed=1; hidden=64 dropout=0.2 into multirun/peer_nl64, hidden=64 dropout=0.1 into multirun/peer_nl64d1, hidden=0 into multirun/peer_f20 (validation only)
+  - python train.py experiment=peer model=cpidlm_h seed=0 model.net.data_branch.highway.hidden=0 train.future=50 train.objective.horizons=[1,5,10,20,30,50] hydra.run.dir=multirun/peer_relative/cpidlm_h_seed0    # and seed=1, seed=2: the previous configuration (linear highway, F = 50)
+  - python train.py experiment=paper model=cpidlm_h seed=0 model.net.data_branch.highway.hidden=0 hydra.run.dir=multirun/table2_relative/cpidlm_h_seed0    # and seed=1, seed=2
+  - python train.py experiment=peer model=lstm seed=1 train.future=50 train.objective.horizons=[1,5,10,20,30,50] hydra.run.dir=multirun/peer_relative/lstm_seed1    # and seed=2; lstm_seed0 is multirun/peer_highway/lstm_seed0
+  - python train.py experiment=peer model=cpidlm_h seed=0 model.net.data_branch.highway.hidden=0 model.net.data_branch.highway.train=false train.future=50 train.objective.horizons=[1,5,10,20,30,50] hydra.run.dir=outputs/runs/peer_cpidlm_h_fixed_seed0    # and seed=1: the highway held at its fit (validation only)
+  - python train.py experiment=peer model=cpidlm_h seed=0 model.net.data_branch.highway.hidden=0 model.net.data_branch.highway.inputs=levels train.future=50 train.objective.horizons=[1,5,10,20,30,50] hydra.run.dir=multirun/peer_highway/cpidlm_seed0    # the highway's earlier level inputs (run as model=cpidlm with the two overrides of cpidlm_h)
+  - python train.py experiment=peer model=lstm seed=0 train.future=50 train.objective.horizons=[1,5,10,20,30,50] hydra.run.dir=multirun/peer_highway/lstm_seed0
+  - python train.py -m experiment=peer model=cpidlm seed=0 train.future=50 train.objective.horizons=[1,5,10,20,30,50] hydra.sweep.dir=multirun/peer    # the previous CPIDLM configuration
   - python -m cpidlm.training.leader experiment=peer hydra.run.dir=outputs/leaders/peer
 sections:
   - id: table1
@@ -54,6 +56,55 @@ sections:
     compare: {model: cpidlm, metric: gap_rmse, columns: [h=20, h=25, h=30, h=50]}
   - id: peer
     title: "The peer comparison: follower speed RMSE (m/s) pooled over steps 1..K on every pair window (stride 1) of the peer split's 15 test platoons"
+    about: >-
+      Trained on the 23 training platoons of `data/splits/ngsim-i80-platoons-peer.json`
+      (validation: 0.2 of them by vehicle groups), `experiment=peer` (trained on the 20
+      steps the comparison reads). The CPIDLM paper's public code, measured on the same
+      windows with its own learned leader model, gave 0.072 at K = 10 and 0.221 at K = 20
+      (its CGAT-LSTM-IDM branch alone 0.088, its liquid branch alone 0.076 at K = 10);
+      training it took 33-54 min on one CPU thread. CPIDLM here is
+      `configs/model/cpidlm_h.yaml`: the data branch's highway (a ridge forecast from
+      relative inputs plus a small network that learns what is not linear) and the gate
+      bound k_max 1.0, chosen on this split's validation platoons (next sections); the LSTM
+      is the plain baseline of `configs/model/lstm.yaml`. Three seeds each (mean ± sample
+      std), and each model's seed ensemble (`eval.ensemble=true`: the mean trajectory of
+      its three runs, three trainings). The test platoons were read once with this
+      configuration.
+    combine:
+      "true leader":
+        evaluate: python evaluate.py runs_dir=multirun/peer_nonlinear eval.setting=pair eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.ensemble=true eval.out_dir=multirun/peer_nonlinear/eval/pair-test
+        eval_dir: multirun/peer_nonlinear/eval/pair-test
+      "learned leader":
+        evaluate: python evaluate.py runs_dir=multirun/peer_nonlinear eval.setting=pair-predicted-leader eval.leader_model=outputs/leaders/peer eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.ensemble=true eval.out_dir=multirun/peer_nonlinear/eval/pair-predicted-leader-test
+        eval_dir: multirun/peer_nonlinear/eval/pair-predicted-leader-test
+    tables: [speed_rmse]
+    columns: [h=1, h=5, h=10, h=20]
+    digits: 4
+    training_times: true
+  - id: peer_nonlinear_choice
+    title: "The highway's nonlinear part, chosen on the peer split's validation platoons (`experiment=peer`, seeds 0 and 1 and their mean trajectory; pair, stride 1; speed RMSE pooled over steps 1..K)"
+    about: >-
+      `cpidlm_h` with the linear highway alone and with its nonlinear part at three sizes
+      (`model.net.data_branch.highway.hidden` / `dropout`); the chosen one is the default.
+      The test platoons were not read for these runs.
+    combine:
+      "linear only":
+        evaluate: python evaluate.py runs_dir=multirun/peer_f20 eval.setting=pair eval.split=val eval.stride=1 eval.horizons=[1,5,10,20] eval.ensemble=true eval.branches=[physics,data] eval.out_dir=multirun/peer_f20/eval/pair-val
+        eval_dir: multirun/peer_f20/eval/pair-val
+      "64 units, dropout 0.1":
+        evaluate: python evaluate.py runs_dir=multirun/peer_nl64d1 eval.setting=pair eval.split=val eval.stride=1 eval.horizons=[1,5,10,20] eval.ensemble=true eval.branches=[physics,data] eval.out_dir=multirun/peer_nl64d1/eval/pair-val
+        eval_dir: multirun/peer_nl64d1/eval/pair-val
+      "64 units, dropout 0.2":
+        evaluate: python evaluate.py runs_dir=multirun/peer_nl64 eval.setting=pair eval.split=val eval.stride=1 eval.horizons=[1,5,10,20] eval.ensemble=true eval.branches=[physics,data] eval.out_dir=multirun/peer_nl64/eval/pair-val
+        eval_dir: multirun/peer_nl64/eval/pair-val
+      "128 units, dropout 0.3 (chosen)":
+        evaluate: python evaluate.py runs_dir=multirun/peer_nl128 eval.setting=pair eval.split=val eval.stride=1 eval.horizons=[1,5,10,20] eval.ensemble=true eval.branches=[physics,data] eval.out_dir=multirun/peer_nl128/eval/pair-val
+        eval_dir: multirun/peer_nl128/eval/pair-val
+    tables: [speed_rmse]
+    columns: [h=10, h=20]
+    digits: 4
+  - id: peer_linear
+    title: "The peer comparison with the linear highway alone, trained on F = 50 steps (the previous configuration): follower speed RMSE (m/s) pooled over steps 1..K on every pair window (stride 1) of the peer split's 15 test platoons"
     about: >-
       Trained on the 23 training platoons of `data/splits/ngsim-i80-platoons-peer.json`
       (validation: 0.2 of them by vehicle groups), `experiment=peer`. The CPIDLM paper's public

@@ -174,7 +174,7 @@ PLAN: dict[str, Run | Skip] = {
         "reads the evaluation folders of every full experiment in configs/results.yaml "
         "(tests/scripts/test_make_results.py runs it on a small set)"
     ),
-    "python train.py -m experiment=peer model=cpidlm seed=0 hydra.sweep.dir=multirun/peer": Run(
+    "python train.py -m experiment=peer model=cpidlm_h seed=0 hydra.sweep.dir=multirun/peer": Run(
         extra=f"{TRAIN} {SAM}"
     ),
     "python -m cpidlm.training.leader experiment=peer hydra.run.dir=outputs/leaders/peer": Run(

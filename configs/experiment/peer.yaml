@@ -20,6 +20,13 @@ defaults:
 
 train:
   train_stride: 1
+  # the comparison reads K = 10 and 20 only: train on those 20 steps and balance the
+  # horizons 1, 5, 10, 20. Validation, cpidlm_h with its linear highway (seeds 0, 1):
+  # K = 10 / 20 of 0.0724 / 0.177 against 0.0719-0.0724 / 0.174-0.175 when trained on all
+  # 50 steps, in 190-230 s instead of 1450 s
+  future: 20
+  objective:
+    horizons: [1, 5, 10, 20]
 
 data:
   split:

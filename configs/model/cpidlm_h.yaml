@@ -1,6 +1,7 @@
-# CPIDLM with the data branch's linear highway (cpidlm/nn/highway.py: a linear forecast of
-# the first 5 s from the last 5 s, fitted by ridge least squares on the training split
-# before training) and a gate that may give the data branch the whole command (k_max 1.0).
+# CPIDLM with the data branch's highway (cpidlm/nn/highway.py: a linear forecast of the
+# first 5 s from the last 5 s, fitted by ridge least squares on the training split before
+# training, plus a small network over the same inputs that starts at zero and learns what
+# is not linear) and a gate that may give the data branch the whole command (k_max 1.0).
 # Everything else is configs/model/cpidlm.yaml.
 # Validation on the peer split (the horizon-balanced score, lower is better; pair speed
 # RMSE pooled over steps 1..K, stride 1):
@@ -11,6 +12,12 @@
 #   0.0717 and 0.0739: less steady, so the highway trains with the network.
 #   the highway reading the levels (inputs: levels): 0.648 (seed 0), 0.074 / 0.172.
 #   CPIDLM without the highway: 0.697, 0.077 / 0.184.
+# The highway's nonlinear part (experiment=peer, trained on F = 20 steps; seeds 0 and 1,
+# K = 10 / 20, and the mean trajectory of both):
+#   none:                      0.0724 / 0.177, ensemble 0.0714 / 0.174
+#   hidden 64,  dropout 0.1:   0.0671 / 0.171, ensemble 0.0659 / 0.167
+#   hidden 64,  dropout 0.2:   0.0680 / 0.169, ensemble 0.0664 / 0.166
+#   hidden 128, dropout 0.3:   0.0671 / 0.168, ensemble 0.0661 / 0.165 (chosen)
 # Group split (levels inputs, before relative inputs existed): 0.955, 0.812 and 0.932
 # (seeds 0-2) against CPIDLM's 0.943, 0.897 and 0.961, with two of its seeds stopping at
 # epoch 1-3; the relative inputs are not yet measured there, so CPIDLM stays the default.
@@ -21,5 +28,6 @@ defaults:
 name: cpidlm_h
 net:
   data_branch:
-    highway: {history: 50, future: 50, ridge: 1.0, inputs: relative, train: true}
+    highway: {history: 50, future: 50, ridge: 1.0, inputs: relative, train: true,
+              hidden: 128, dropout: 0.3}
   gate: {hidden_size: 16, k_max: 1.0}
