@@ -24,18 +24,23 @@ model_order: [cpidlm, "cpidlm (physics branch)", "cpidlm (data branch)", cpidlm_
   cpl_idm, cpt_idm, cpl_idm_r, cpl_idm_p, cpidlm_t, cpidlm_l, cpidlm_a, cpidlm_i, constant_speed,
   constant_acceleration]
 train_commands:
-  - python train.py -m experiment=table2 model=cpidlm,lstm seed=0,1,2
-  - python train.py -m experiment=table2 model=cpidlm_i seed=0
-  - python train.py -m experiment=table2    # all 17 models, seed 0: not yet redone for this revision
-  - python train.py experiment=peer model=cpidlm_h seed=0 hydra.run.dir=multirun/peer_nonlinear/cpidlm_h_seed0    # and seed=1, seed=2; model=lstm seeds 0-2 into lstm_seed0..2
-  - python train.py experiment=peer model=cpidlm_h seed=0 model.net.data_branch.highway.hidden=128 model.net.data_branch.highway.dropout=0.3 hydra.run.dir=multirun/peer_nl128/cpidlm_h_seed0    # and seed=1; hidden=64 dropout=0.2 into multirun/peer_nl64, hidden=64 dropout=0.1 into multirun/peer_nl64d1, hidden=0 into multirun/peer_f20 (validation only)
-  - python train.py experiment=peer model=cpidlm_h seed=0 model.net.data_branch.highway.hidden=0 train.future=50 train.objective.horizons=[1,5,10,20,30,50] hydra.run.dir=multirun/peer_relative/cpidlm_h_seed0    # and seed=1, seed=2: the previous configuration (linear highway, F = 50)
-  - python train.py experiment=paper model=cpidlm_h seed=0 model.net.data_branch.highway.hidden=0 hydra.run.dir=multirun/table2_relative/cpidlm_h_seed0    # and seed=1, seed=2
+  # the runs below were trained while the causal model configs pinned SAM's adversarial
+  # objective (the model.net.physics.sam overrides restore it; the defaults now use
+  # configs/causal/sam.yaml)
+  - python train.py -m experiment=table2 model=cpidlm seed=0,1,2 model.net.physics.sam.objective=adversarial model.net.physics.sam.orientation=independent model.net.physics.sam.gate_init=0.0 model.net.physics.sam.gate_warmup=0.1
+  - python train.py -m experiment=table2 model=lstm seed=0,1,2
+  - python train.py -m experiment=table2 model=cpidlm_i seed=0 model.net.physics.sam.objective=adversarial model.net.physics.sam.orientation=independent model.net.physics.sam.gate_init=0.0 model.net.physics.sam.gate_warmup=0.1
+  - python train.py -m experiment=table2    # all 17 models, seed 0 (with the default SAM now): not yet redone for this revision
+  - python train.py experiment=peer model=cpidlm_h seed=0 model.net.physics.sam.objective=adversarial model.net.physics.sam.orientation=independent model.net.physics.sam.gate_init=0.0 model.net.physics.sam.gate_warmup=0.1 hydra.run.dir=multirun/peer_nonlinear/cpidlm_h_seed0    # and seed=1, seed=2; model=lstm (without the SAM overrides) seeds 0-2 into lstm_seed0..2
+  - python train.py experiment=peer model=cpidlm_h seed=0 model.net.data_branch.highway.hidden=128 model.net.data_branch.highway.dropout=0.3 model.net.physics.sam.objective=adversarial model.net.physics.sam.orientation=independent model.net.physics.sam.gate_init=0.0 model.net.physics.sam.gate_warmup=0.1 hydra.run.dir=multirun/peer_nl128/cpidlm_h_seed0    # and seed=1; hidden=64 dropout=0.2 into multirun/peer_nl64, hidden=64 dropout=0.1 into multirun/peer_nl64d1, hidden=0 into multirun/peer_f20 (validation only)
+  - python train.py experiment=peer model=cpidlm_h seed=0 model.net.data_branch.highway.hidden=0 train.future=50 train.objective.horizons=[1,5,10,20,30,50] model.net.physics.sam.objective=adversarial model.net.physics.sam.orientation=independent model.net.physics.sam.gate_init=0.0 model.net.physics.sam.gate_warmup=0.1 hydra.run.dir=multirun/peer_relative/cpidlm_h_seed0    # and seed=1, seed=2: the previous configuration (linear highway, F = 50)
+  - python train.py experiment=paper model=cpidlm_h seed=0 model.net.data_branch.highway.hidden=0 model.net.physics.sam.objective=adversarial model.net.physics.sam.orientation=independent model.net.physics.sam.gate_init=0.0 model.net.physics.sam.gate_warmup=0.1 hydra.run.dir=multirun/table2_relative/cpidlm_h_seed0    # and seed=1, seed=2
+  - python train.py experiment=paper model=cpidlm_h seed=0 model.net.physics.sam.objective=adversarial model.net.physics.sam.orientation=independent model.net.physics.sam.gate_init=0.0 model.net.physics.sam.gate_warmup=0.1 hydra.run.dir=multirun/table2_nonlinear/cpidlm_h_seed0    # and seed=1, seed=2 (before the causal configs' SAM pins were dropped)
   - python train.py experiment=peer model=lstm seed=1 train.future=50 train.objective.horizons=[1,5,10,20,30,50] hydra.run.dir=multirun/peer_relative/lstm_seed1    # and seed=2; lstm_seed0 is multirun/peer_highway/lstm_seed0
-  - python train.py experiment=peer model=cpidlm_h seed=0 model.net.data_branch.highway.hidden=0 model.net.data_branch.highway.train=false train.future=50 train.objective.horizons=[1,5,10,20,30,50] hydra.run.dir=outputs/runs/peer_cpidlm_h_fixed_seed0    # and seed=1: the highway held at its fit (validation only)
-  - python train.py experiment=peer model=cpidlm_h seed=0 model.net.data_branch.highway.hidden=0 model.net.data_branch.highway.inputs=levels train.future=50 train.objective.horizons=[1,5,10,20,30,50] hydra.run.dir=multirun/peer_highway/cpidlm_seed0    # the highway's earlier level inputs (run as model=cpidlm with the two overrides of cpidlm_h)
+  - python train.py experiment=peer model=cpidlm_h seed=0 model.net.data_branch.highway.hidden=0 model.net.data_branch.highway.train=false train.future=50 train.objective.horizons=[1,5,10,20,30,50] model.net.physics.sam.objective=adversarial model.net.physics.sam.orientation=independent model.net.physics.sam.gate_init=0.0 model.net.physics.sam.gate_warmup=0.1 hydra.run.dir=outputs/runs/peer_cpidlm_h_fixed_seed0    # and seed=1: the highway held at its fit (validation only)
+  - python train.py experiment=peer model=cpidlm_h seed=0 model.net.data_branch.highway.hidden=0 model.net.data_branch.highway.inputs=levels train.future=50 train.objective.horizons=[1,5,10,20,30,50] model.net.physics.sam.objective=adversarial model.net.physics.sam.orientation=independent model.net.physics.sam.gate_init=0.0 model.net.physics.sam.gate_warmup=0.1 hydra.run.dir=multirun/peer_highway/cpidlm_seed0    # the highway's earlier level inputs (run as model=cpidlm with the two overrides of cpidlm_h)
   - python train.py experiment=peer model=lstm seed=0 train.future=50 train.objective.horizons=[1,5,10,20,30,50] hydra.run.dir=multirun/peer_highway/lstm_seed0
-  - python train.py -m experiment=peer model=cpidlm seed=0 train.future=50 train.objective.horizons=[1,5,10,20,30,50] hydra.sweep.dir=multirun/peer    # the previous CPIDLM configuration
+  - python train.py -m experiment=peer model=cpidlm seed=0 train.future=50 train.objective.horizons=[1,5,10,20,30,50] model.net.physics.sam.objective=adversarial model.net.physics.sam.orientation=independent model.net.physics.sam.gate_init=0.0 model.net.physics.sam.gate_warmup=0.1 hydra.sweep.dir=multirun/peer    # the previous CPIDLM configuration
   - python -m cpidlm.training.leader experiment=peer hydra.run.dir=outputs/leaders/peer
 sections:
   - id: table1
@@ -208,8 +213,8 @@ sections:
     about: >-
       CPIDLM (the default) against CPIDLM-H (`configs/model/cpidlm_h.yaml`: the linear highway
       and k_max 1.0), each seed selecting its best epoch by the validation score; CPIDLM-H
-      first with the highway's earlier level inputs, then with its relative inputs (the
-      current `cpidlm_h`).
+      first with the highway's earlier level inputs, then with its relative inputs, then with
+      its nonlinear part too (the current `cpidlm_h`).
     horizons: [1, 5, 10, 20, 30, 50]
     validation_runs:
       "cpidlm, seed 0": multirun/table2/cpidlm_seed0
@@ -221,10 +226,14 @@ sections:
       "cpidlm_h, relative inputs, seed 0": multirun/table2_relative/cpidlm_h_seed0
       "cpidlm_h, relative inputs, seed 1": multirun/table2_relative/cpidlm_h_seed1
       "cpidlm_h, relative inputs, seed 2": multirun/table2_relative/cpidlm_h_seed2
+      "cpidlm_h, relative inputs + nonlinear part (current), seed 0": multirun/table2_nonlinear/cpidlm_h_seed0
+      "cpidlm_h, relative inputs + nonlinear part (current), seed 1": multirun/table2_nonlinear/cpidlm_h_seed1
+      "cpidlm_h, relative inputs + nonlinear part (current), seed 2": multirun/table2_nonlinear/cpidlm_h_seed2
   - id: highway_group_test
-    title: "CPIDLM-H (relative highway inputs) on the group split's test platoons: speed and gap RMSE pooled over steps 1..h, three seeds and their ensemble"
+    title: "CPIDLM-H with the linear highway alone (relative inputs) on the group split's test platoons: speed and gap RMSE pooled over steps 1..h, three seeds and their ensemble"
     about: >-
       `python train.py experiment=paper model=cpidlm_h seed=<0, 1, 2>
+      model.net.data_branch.highway.hidden=0
       hydra.run.dir=multirun/table2_relative/cpidlm_h_seed<seed>`, read once after the
       validation table above; the default CPIDLM's rows on the same windows are in the
       Table 1 and Table 2 sections.
@@ -239,6 +248,28 @@ sections:
     title: "CPIDLM-H on the group split's test platoons, `pair` setting, h = 1"
     evaluate: python evaluate.py runs_dir=multirun/table2_relative eval.setting=pair eval.branches=[physics,data] eval.ensemble=true eval.out_dir=multirun/table2_relative/eval/pair-test
     eval_dir: multirun/table2_relative/eval/pair-test
+    tables: [speed_rmse, gap_rmse]
+    columns: [h=1]
+    digits: 4
+  - id: nonlinear_group_test
+    title: "CPIDLM-H (the highway with its nonlinear part, the current `cpidlm_h`) on the group split's test platoons: speed and gap RMSE pooled over steps 1..h, three seeds and their ensemble"
+    about: >-
+      `python train.py experiment=paper model=cpidlm_h seed=<0, 1, 2>
+      hydra.run.dir=multirun/table2_nonlinear/cpidlm_h_seed<seed>` (with the adversarial SAM
+      graph the causal configs were pinned to then), read once after the validation table
+      above; the default CPIDLM's rows on the same windows are in the Table 1 and Table 2
+      sections.
+    combine:
+      "platoon":
+        evaluate: python evaluate.py runs_dir=multirun/table2_nonlinear eval.setting=platoon eval.branches=[physics,data] eval.ensemble=true
+        eval_dir: multirun/table2_nonlinear/eval/platoon-test
+    tables: [speed_rmse, gap_rmse]
+    columns: [h=5, h=10, h=20, h=30, h=50]
+    training_times: true
+  - id: nonlinear_group_test_pair
+    title: "CPIDLM-H (the current `cpidlm_h`) on the group split's test platoons, `pair` setting, h = 1"
+    evaluate: python evaluate.py runs_dir=multirun/table2_nonlinear eval.setting=pair eval.branches=[physics,data] eval.ensemble=true
+    eval_dir: multirun/table2_nonlinear/eval/pair-test
     tables: [speed_rmse, gap_rmse]
     columns: [h=1]
     digits: 4

@@ -55,6 +55,9 @@ def calibrated_parameters(data: PreparedData, cfg: dict[str, Any], run_dir: Path
     return params
 
 
+CAUSAL_KINDS = ("sam", "random", "permuted", "full", "empty")
+
+
 def causal_matrix(
     data: PreparedData, kind: str, sam_cfg: dict[str, Any], seed: int, run_dir: Path
 ) -> np.ndarray:
@@ -63,33 +66,47 @@ def causal_matrix(
     ``sam``: SAM's edges on the training split (cached; strengths below the graph's
     threshold set to 0); ``permuted``: that matrix with the variables relabelled by a
     seeded permutation without fixed points (CPL-IDM-P); ``random``: SAM's edge strengths
-    placed on randomly chosen off-diagonal entries (CPL-IDM-R).
+    placed on randomly chosen off-diagonal entries (CPL-IDM-R); ``full``: every
+    off-diagonal edge at strength 1 (attention over all variables, no causal preference);
+    ``empty``: no edge (each variable attends to itself only: no message passing). The last
+    two need no SAM run.
     """
+    if kind not in CAUSAL_KINDS:
+        raise ValueError(
+            f"model.net.physics.causal must be one of {list(CAUSAL_KINDS)} or null, got {kind!r}"
+        )
+    n = len(FEATURES)
+    if kind == "full":
+        out = np.ones((n, n)) - np.eye(n)
+    elif kind == "empty":
+        out = np.zeros((n, n))
+    else:
+        out = _from_sam(data, kind, sam_cfg, np.random.default_rng(seed))
+    cache_file(run_dir, f"causal_matrix_{kind}.json").write_text(
+        json.dumps({"features": list(FEATURES), "kind": kind, "matrix": out.tolist()}, indent=1)
+    )
+    return out
+
+
+def _from_sam(
+    data: PreparedData, kind: str, sam_cfg: dict[str, Any], rng: np.random.Generator
+) -> np.ndarray:
+    """SAM's thresholded matrix (``sam``), relabelled (``permuted``) or with its strengths
+    scattered over the off-diagonal entries (``random``)."""
     from cpidlm.causal.discover import causal_matrix_for
 
     graph = causal_matrix_for(data, sam_cfg, data.cache_dir)
     # the CGAT neighbourhood is the graph's edges: strengths below SAM's threshold are no edge
     sam = np.where(graph.matrix >= graph.threshold, graph.matrix, 0.0)
-    rng = np.random.default_rng(seed)
     n = sam.shape[0]
     if kind == "sam":
-        out = sam
-    elif kind == "permuted":
+        return sam
+    if kind == "permuted":
         while True:
             perm = rng.permutation(n)
             if (perm != np.arange(n)).all():
-                break
-        out = sam[np.ix_(perm, perm)]
-    elif kind == "random":
-        off = ~np.eye(n, dtype=bool)
-        values = sam[off]
-        out = np.zeros_like(sam)
-        out[off] = rng.permutation(values)
-    else:
-        raise ValueError(
-            f"model.net.physics.causal must be sam, random, permuted or null, got {kind!r}"
-        )
-    cache_file(run_dir, f"causal_matrix_{kind}.json").write_text(
-        json.dumps({"features": list(FEATURES), "kind": kind, "matrix": out.tolist()}, indent=1)
-    )
+                return sam[np.ix_(perm, perm)]
+    off = ~np.eye(n, dtype=bool)  # random
+    out = np.zeros_like(sam)
+    out[off] = rng.permutation(sam[off])
     return out

@@ -1,7 +1,9 @@
 """Every model of the paper is a configuration of HybridPredictor: build each one from its
 config, run it on a tiny batch, take one optimiser step, check shapes and bounds."""
 
+import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -11,6 +13,7 @@ from omegaconf import OmegaConf
 from cpidlm.data.synthetic import generate_platoons
 from cpidlm.data.windows import Normalizer, make_windows
 from cpidlm.models.hybrid import HybridPredictor, branch_view
+from cpidlm.models.priors import causal_matrix
 from cpidlm.models.reference import ConstantAcceleration
 from cpidlm.physics.idm import IDMBounds, idm_acceleration
 from cpidlm.training.runs import build_model
@@ -142,6 +145,36 @@ def test_setup_sets_the_causal_prior_from_the_training_split(tmp_path):
     assert (priors["sam"] > 0).any()  # SAM found edges on this seed
     assert not np.allclose(priors["permuted"], priors["sam"])
     assert not np.allclose(priors["random"], priors["sam"])
+
+
+@pytest.mark.parametrize("kind", ["full", "empty"])
+def test_full_and_empty_graphs_need_no_sam_and_set_the_attention_neighbourhood(
+    tmp_path, tiny, kind
+):
+    norm, pair_batch, _ = tiny
+    cfg = OmegaConf.to_container(OmegaConf.load(MODEL_DIR / "cpl_idm.yaml"))
+    cfg["net"]["physics"]["causal"] = kind
+    model = build_model(cfg, dt=0.1, normalizer=norm)
+    # a data set without a training split: SAM could not run, and is not asked to
+    data = SimpleNamespace(splits={}, cache_dir=None)
+    model.setup(data, tmp_path / kind)
+    saved = json.loads((tmp_path / kind / f"causal_matrix_{kind}.json").read_text())["matrix"]
+    off_diagonal = ~np.eye(5, dtype=bool)
+    expected = np.where(off_diagonal, 1.0 if kind == "full" else 0.0, 0.0)
+    np.testing.assert_array_equal(np.array(saved), expected)
+    cgat = model.param_net.cgat
+    np.testing.assert_array_equal(cgat.causal_prior.T.numpy(), expected)
+    # full: every variable attends to every other; empty: each to itself only
+    assert torch.equal(
+        cgat.neighbourhood,
+        torch.ones(5, 5, dtype=torch.bool) if kind == "full" else torch.eye(5, dtype=torch.bool),
+    )
+    assert torch.isfinite(model(pair_batch).speed).all()
+
+
+def test_an_unknown_graph_kind_is_named():
+    with pytest.raises(ValueError, match="physics.causal must be one of .*'full', 'empty'"):
+        causal_matrix(SimpleNamespace(splits={}, cache_dir=None), "dense", {}, 0, Path("."))
 
 
 def _cpidlm(norm, **overrides):
