@@ -20,7 +20,10 @@ intro: >-
 # row order: CPIDLM, the paper's baselines, its ablations, then the reference rows
 model_order: [cpidlm, "cpidlm (physics branch)", "cpidlm (data branch)", cpidlm_h,
   "cpidlm_h (ensemble of 3)", "cpidlm_h (physics branch)", "cpidlm_h (data branch)", lstm,
-  "lstm (ensemble of 3)", lnn, transformer, idm, pl_idm, pt_idm, pn_idm, pil_idm, pit_idm,
+  "lstm (ensemble of 3)", cpidlm_h_sam, "cpidlm_h_sam (physics branch)", cpidlm_h_random,
+  "cpidlm_h_random (physics branch)", cpidlm_h_permuted, "cpidlm_h_permuted (physics branch)",
+  cpidlm_h_full, "cpidlm_h_full (physics branch)", cpidlm_h_empty,
+  "cpidlm_h_empty (physics branch)", lnn, transformer, idm, pl_idm, pt_idm, pn_idm, pil_idm, pit_idm,
   cpl_idm, cpt_idm, cpl_idm_r, cpl_idm_p, cpidlm_t, cpidlm_l, cpidlm_a, cpidlm_i, constant_speed,
   constant_acceleration]
 train_commands:
@@ -42,6 +45,8 @@ train_commands:
   - python train.py experiment=peer model=lstm seed=0 train.future=50 train.objective.horizons=[1,5,10,20,30,50] hydra.run.dir=multirun/peer_highway/lstm_seed0
   - python train.py -m experiment=peer model=cpidlm seed=0 train.future=50 train.objective.horizons=[1,5,10,20,30,50] model.net.physics.sam.objective=adversarial model.net.physics.sam.orientation=independent model.net.physics.sam.gate_init=0.0 model.net.physics.sam.gate_warmup=0.1 hydra.sweep.dir=multirun/peer    # the previous CPIDLM configuration
   - python -m cpidlm.training.leader experiment=peer hydra.run.dir=outputs/leaders/peer
+  # with the default SAM settings
+  - python train.py experiment=peer model=cpidlm_h model.name=cpidlm_h_sam model.net.physics.causal=sam seed=0 hydra.run.dir=multirun/peer_graphs/sam_seed0    # and seeds 1, 2, and causal=random, permuted, full, empty (model.name=cpidlm_h_<graph>, folder <graph>_seed<seed>)
 sections:
   - id: table1
     title: "Table 1 analogue: `pair` setting, h = 1 (one step ahead)"
@@ -83,6 +88,23 @@ sections:
         evaluate: python evaluate.py runs_dir=multirun/peer_nonlinear eval.setting=pair-predicted-leader eval.leader_model=outputs/leaders/peer eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.ensemble=true eval.out_dir=multirun/peer_nonlinear/eval/pair-predicted-leader-test
         eval_dir: multirun/peer_nonlinear/eval/pair-predicted-leader-test
     tables: [speed_rmse]
+    columns: [h=1, h=5, h=10, h=20]
+    digits: 4
+    training_times: true
+  - id: peer_graphs
+    title: "The causal graph ablation on the peer split's test platoons: CPIDLM-H with five CGAT priors, three seeds each (`pair`, true leader, stride 1; speed RMSE pooled over steps 1..K)"
+    about: >-
+      `python train.py experiment=peer model=cpidlm_h model.name=cpidlm_h_<graph>
+      model.net.physics.causal=<graph> seed=<0, 1, 2>
+      hydra.run.dir=multirun/peer_graphs/<graph>_seed<seed>`. `sam`: the graph of SAM's
+      default settings on the 18 training platoons (section "SAM's sample settings"); `random`:
+      its edge strengths on random entries; `permuted`: its variables relabelled; `full`:
+      every edge; `empty`: none (each variable attends to itself only). The graph acts in the
+      physics branch (its IDM parameters come from the CGAT-LSTM), so the rows of that branch
+      alone are shown too. Each configuration's test platoons were read once.
+    evaluate: python evaluate.py runs_dir=multirun/peer_graphs eval.setting=pair eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics] eval.out_dir=multirun/peer_graphs/eval/pair-test
+    eval_dir: multirun/peer_graphs/eval/pair-test
+    tables: [speed_rmse, gap_rmse]
     columns: [h=1, h=5, h=10, h=20]
     digits: 4
     training_times: true
@@ -322,9 +344,10 @@ sections:
     title: "SAM causal graph of the NGSIM I-80 platoons' training split (the CGAT prior of the causal models)"
     about: >-
       First the default settings (`configs/causal/sam.yaml`: the residual objective of the
-      CPIDLM paper's eq. 5 with pairwise orientation). Then the adversarial SAM graph: this is
-      the graph the causal models of the tables above were trained with, and their configs
-      (`configs/model/c*.yaml`) pin its settings. Last, the adversarial SAM with additive-noise
+      CPIDLM paper's eq. 5 with pairwise orientation), which the causal models' configs
+      (`configs/model/c*.yaml`) now use. Then the adversarial SAM graph: this is the graph the
+      causal models of the group-split tables above were trained with, while their configs
+      pinned its settings. Last, the adversarial SAM with additive-noise
       generators. v_lead, v and dv are exactly related (dv = v_lead - v), so the edges among
       them are not identifiable from the data alone.
     command: python -m cpidlm.causal.discover data=ngsim_i80_platoons
@@ -342,10 +365,11 @@ sections:
     command: python benchmarks/sam_car_following.py --seeds holdout --set nruns=2 --out results/causal/sam_car_following_holdout
     include: results/causal/sam_car_following_holdout/sam_car_following.md
   - id: sam_ngsim_variants
-    title: "SAM's sample settings on the NGSIM I-80 data (the edges into a): the defaults with 8 runs, then the variants"
+    title: "SAM's sample settings on the NGSIM I-80 data (the edges into a): the defaults with 8 runs (group split's and peer split's training platoons), then the variants"
     command: python benchmarks/sam_ngsim.py data=ngsim_i80_platoons
     include:
       - results/causal/ngsim_default_8runs.md
+      - results/causal/peer_default_8runs/causal_graph.md
       - results/causal/ngsim_variants/ngsim_i80_platoons_variants.md
       - results/causal/ngsim_variants/ngsim_i80_pairs_variants.md
   - id: sam_workers
@@ -358,13 +382,17 @@ sections:
       Target: mean recall >= 80 %, mean FDR <= 20 %. Settings were chosen on the
       tuning graphs (`dev`, `dev_extra`). `holdout` was fixed (revision 238613b) before any run
       on it and run once, with the final defaults; `test` had already judged two earlier
-      candidates. First the default settings (residual objective, pairwise orientation,
+      candidates. First the final defaults on `holdout` again and on `dense_holdout` (held-out
+      graphs with >= 1.5 edges per variable), run once with the SAM package of this revision.
+      Then the default settings (residual objective, pairwise orientation,
       gates held for the first 30 % of the steps) on dev (run with the same settings as
       `--set` overrides before they became the defaults), dev_extra, holdout and test. Then
       the earlier adversarial SAM (joint-noise generators, revision 23c9811),
       then its additive-noise variant.
     command: python benchmarks/sam_recovery.py --graphs holdout
     include:
+      - results/causal/sam_recovery_final_holdout/sam_recovery.md
+      - results/causal/sam_recovery_final_dense_holdout/sam_recovery.md
       - results/causal/sam_recovery_residual_dev.md
       - results/causal/sam_recovery_residual_dev_extra.md
       - results/causal/sam_recovery_residual_holdout.md

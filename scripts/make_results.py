@@ -1,12 +1,17 @@
-"""Write RESULTS.md from the evaluation folders that ``evaluate.py`` left on disk.
+"""Write RESULTS.md from the evaluation folders that ``evaluate.py`` wrote.
 
-    python scripts/make_results.py [--config configs/results.yaml] [--out RESULTS.md]
+    python scripts/make_results.py            # from the copies committed under results/runs/
+    python scripts/make_results.py --collect  # first copy them from multirun/ and outputs/
 
 Which tables go in, and from which folders, is ``configs/results.yaml``. Every number
 comes from the CSV tables of those folders; their ``provenance.json`` gives the command,
 git revision, data fingerprint and config, ``runs.csv`` the runs, and each run's
-``train_summary.json`` its training time. A section whose folder is missing is listed as
-not yet run, with the command that makes it, rather than left out silently.
+``train_summary.json`` its training time. RESULTS.md is built from copies of exactly
+these files under ``results/runs/<folder>`` (a few kB per folder, committed), so a fresh
+clone, which has no ``multirun/`` or ``outputs/``, rebuilds it byte for byte;
+``--collect`` refreshes the copies from the folders the commands wrote. A section whose
+folder has no copy is listed as not yet run, with the command that makes it, rather than
+left out silently.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 FIGURES = ROOT / "results"  # figure copies that RESULTS.md links to
+RUNS = ROOT / "results" / "runs"  # the committed copies of what RESULTS.md reads
 
 
 def read_table(eval_dir: Path, name: str) -> tuple[pd.DataFrame, pd.DataFrame | None]:
@@ -101,7 +107,7 @@ def training_times(eval_dir: Path) -> str:
     runs = pd.read_csv(eval_dir / "runs.csv")
     records = []
     for row in runs.itertuples(index=False):
-        summary_path = ROOT / row.run / "train_summary.json"
+        summary_path = RUNS / row.run / "train_summary.json"
         if not summary_path.exists():  # a model fitted without gradient training (idm)
             records.append({"model": row.model, "wall_time_s": float("nan")})
             continue
@@ -189,7 +195,7 @@ def validation_section(sec: Mapping[str, Any], parts: list[str]) -> str:
     rows = []
     horizons = [f"h{h}" for h in sec.get("horizons", [50])]
     for label, run in sec["validation_runs"].items():
-        path = ROOT / run / "train_summary.json"
+        path = RUNS / run / "train_summary.json"
         if not path.exists():
             rows.append([label, f"`{run}`", "not run yet", *[""] * (len(horizons) + 2)])
             continue
@@ -273,7 +279,8 @@ def shown_figure(section_id: str, path: Path, label: str | None = None) -> list[
     FIGURES.mkdir(exist_ok=True)
     copy = FIGURES / f"{section_id}_{label or path.name}"
     shutil.copyfile(path, copy)
-    return [f"![{section_id} {label or path.name}]({copy.relative_to(ROOT)})", ""]
+    # the link is relative to RESULTS.md, beside which FIGURES is
+    return [f"![{section_id} {label or path.name}]({FIGURES.name}/{copy.name})", ""]
 
 
 def section(sec: Mapping[str, Any]) -> str:
@@ -286,7 +293,7 @@ def section(sec: Mapping[str, Any]) -> str:
         return validation_section(sec, parts)
     if "combine" in sec:
         return combined_section(sec, parts)
-    eval_dir = ROOT / sec["eval_dir"]
+    eval_dir = RUNS / sec["eval_dir"]
     if not (eval_dir / "provenance.json").exists():
         parts += ["Not run yet. Command:", "", f"    {sec['evaluate']}", ""]
         return "\n".join(parts)
@@ -323,7 +330,7 @@ def combined_section(sec: Mapping[str, Any], parts: list[str]) -> str:
         parts += [f"Fine-tuning: `{sec['train']}`", ""]
     present = {}
     for label, src in sec["combine"].items():
-        eval_dir = ROOT / src["eval_dir"]
+        eval_dir = RUNS / src["eval_dir"]
         if (eval_dir / "provenance.json").exists():
             present[label] = eval_dir
             parts.append(f"- {label}: `{src['evaluate']}`")
@@ -361,18 +368,69 @@ def combined_section(sec: Mapping[str, Any], parts: list[str]) -> str:
     return "\n".join(parts)
 
 
+def eval_dirs(sec: Mapping[str, Any]) -> list[str]:
+    """The evaluation folders a section reads (``eval_dir`` or those of ``combine``)."""
+    if "eval_dir" in sec:
+        return [sec["eval_dir"]]
+    return [src["eval_dir"] for src in sec.get("combine", {}).values()]
+
+
+def _copy(source: Path, target: Path) -> bool:
+    if not source.is_file():
+        return False
+    target.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(source, target)
+    return True
+
+
+def collect(cfg: Mapping[str, Any], source_root: Path = ROOT, runs: Path | None = None) -> int:
+    """Copy what every section reads from ``source_root`` (where the commands wrote it)
+    to ``runs`` (default :data:`RUNS`): per evaluation folder its ``provenance.json``,
+    ``runs.csv``, the CSV tables and figures the section shows, and every listed run's
+    ``train_summary.json``; per validation run its ``train_summary.json``. Folders that
+    are not on disk keep their earlier copies. Returns the number of files copied."""
+    runs = RUNS if runs is None else runs
+    copied = 0
+    for sec in cfg["sections"]:
+        names = [*sec.get("tables", [])]
+        if sec.get("compare"):
+            names.append(sec["compare"]["metric"])
+        for folder in eval_dirs(sec):
+            wanted = ["provenance.json", "runs.csv", *(f"{n}.csv" for n in names)]
+            wanted += sec.get("figures", [])
+            for name in wanted:
+                copied += _copy(source_root / folder / name, runs / folder / name)
+            listed = source_root / folder / "runs.csv"
+            if listed.is_file():
+                for run in pd.read_csv(listed)["run"]:
+                    name = Path(run) / "train_summary.json"
+                    copied += _copy(source_root / name, runs / name)
+        for run in sec.get("validation_runs", {}).values():
+            name = Path(run) / "train_summary.json"
+            copied += _copy(source_root / name, runs / name)
+    return copied
+
+
 def main(argv: Sequence[str] | None = None) -> Path:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--config", default=str(ROOT / "configs" / "results.yaml"))
     parser.add_argument("--out", default=str(ROOT / "RESULTS.md"))
+    parser.add_argument(
+        "--collect",
+        action="store_true",
+        help="first copy the files RESULTS.md reads from the run folders to results/runs/",
+    )
     args = parser.parse_args(argv)
     cfg = yaml.safe_load(Path(args.config).read_text())
+    if args.collect:
+        print(f"copied {collect(cfg)} files to {RUNS.relative_to(ROOT)}")
     ORDER[:] = cfg.get("model_order", [])
     parts = [
         f"# {cfg['title']}",
         "",
         "Generated by `python scripts/make_results.py` from the evaluation folders named in "
-        "`configs/results.yaml`; do not edit by hand.",
+        "`configs/results.yaml` (their tables, committed under `results/runs/`); do not edit "
+        "by hand.",
         "",
         cfg["intro"],
         "",

@@ -170,10 +170,8 @@ PLAN: dict[str, Run | Skip] = {
     "python train.py -m experiment=generalization": Run(
         extra=f"model=idm,pl_idm {TRAIN} {CALIBRATION}"
     ),
-    "python scripts/make_results.py": Skip(
-        "reads the evaluation folders of every full experiment in configs/results.yaml "
-        "(tests/scripts/test_make_results.py runs it on a small set)"
-    ),
+    # from the committed copies under results/runs/: the same RESULTS.md as in the repository
+    "python scripts/make_results.py": Run(),
     "python train.py -m experiment=peer model=cpidlm_h seed=0 hydra.sweep.dir=multirun/peer": Run(
         extra=f"{TRAIN} {SAM}"
     ),

@@ -1,6 +1,7 @@
 """scripts/make_results.py: RESULTS.md holds exactly the numbers of the evaluation folders."""
 
 import json
+import shutil
 
 import pandas as pd
 import yaml
@@ -200,6 +201,7 @@ def test_the_horizon_figure_of_an_evaluation_folder_is_shown(tmp_path, monkeypat
     from scripts import make_results
 
     monkeypatch.setattr(make_results, "ROOT", tmp_path)
+    monkeypatch.setattr(make_results, "RUNS", tmp_path)  # the copies: the folder itself
     monkeypatch.setattr(make_results, "FIGURES", tmp_path / "results")
     d = _eval_dir(tmp_path, "platoon", 0.1234)
     means = pd.read_csv(d / "speed_rmse.csv", index_col=0)[["h=1", "h=50"]]
@@ -228,3 +230,87 @@ def test_included_headings_are_moved_below_the_section_heading():
         "#### Title\n\nintro\n\n##### part\n\n```\n# a shell comment\n```"
     )
     assert nested_headings("no heading") == "no heading"
+
+
+def test_collected_copies_rebuild_the_same_results_without_the_run_folders(
+    tmp_path, monkeypatch
+):
+    """--collect copies exactly what the sections read; a build from those copies alone
+    (as in a fresh clone, which has no multirun/ or outputs/) gives the same RESULTS.md."""
+    from scripts import make_results
+
+    source, mirror = tmp_path / "work", tmp_path / "repo" / "results" / "runs"
+    _eval_dir(source / "multirun", "pair", 0.1234)
+    (source / "multirun" / "pair" / "trajectories.csv").write_text("not read\n")
+    (source / "multirun" / "pair" / "rmse_vs_horizon.png").write_bytes(b"png")
+    # runs.csv names its runs relative to the repository, as evaluate.py writes them
+    pd.DataFrame({"run": ["run_a"], "model": ["cpidlm"], "seed": [0]}).to_csv(
+        source / "multirun" / "pair" / "runs.csv", index=False
+    )
+    (source / "run_a").mkdir()
+    (source / "multirun" / "run_a" / "train_summary.json").rename(
+        source / "run_a" / "train_summary.json"
+    )
+    cfg = {
+        "title": "T",
+        "intro": "I",
+        "sections": [
+            {
+                "id": "t1",
+                "title": "Table one",
+                "evaluate": "python evaluate.py",
+                "eval_dir": "multirun/pair",
+                "tables": ["speed_rmse"],
+                "columns": ["h=1"],
+                "figures": ["rmse_vs_horizon.png"],
+                "training_times": True,
+            },
+            {
+                "id": "v",
+                "title": "Validation",
+                "horizons": [50],
+                "validation_runs": {"a": "run_a", "missing": "run_missing"},
+            },
+        ],
+    }
+    config = tmp_path / "results.yaml"
+    config.write_text(yaml.safe_dump(cfg))
+    monkeypatch.setattr(make_results, "ROOT", tmp_path / "repo")
+    monkeypatch.setattr(make_results, "RUNS", mirror)
+    monkeypatch.setattr(make_results, "FIGURES", tmp_path / "repo" / "results")
+    assert make_results.collect(cfg, source_root=source) == 6  # run_a's summary twice
+    copied = sorted(str(p.relative_to(mirror)) for p in mirror.rglob("*") if p.is_file())
+    assert copied == [
+        "multirun/pair/provenance.json",
+        "multirun/pair/rmse_vs_horizon.png",
+        "multirun/pair/runs.csv",
+        "multirun/pair/speed_rmse.csv",
+        "run_a/train_summary.json",
+    ]
+    first = make_results.main(["--config", str(config), "--out", str(tmp_path / "R1.md")])
+    text = first.read_text()
+    assert "0.123" in text and "301" in text and "Not run yet" not in text
+    assert "![t1 rmse_vs_horizon.png](results/t1_rmse_vs_horizon.png)" in text
+    for folder in ("multirun", "run_a"):  # the run folders are gone: the copies remain
+        shutil.rmtree(source / folder)
+    again = make_results.main(["--config", str(config), "--out", str(tmp_path / "R2.md")])
+    assert again.read_bytes() == first.read_bytes()
+    # collecting again without the folders keeps the copies (and copies nothing)
+    assert make_results.collect(cfg, source_root=source) == 0
+    assert (mirror / "multirun" / "pair" / "speed_rmse.csv").exists()
+
+
+def test_the_committed_results_rebuild_byte_for_byte(tmp_path, monkeypatch):
+    """RESULTS.md in the repository is what `python scripts/make_results.py` makes from the
+    committed copies under results/runs/ (and so from a fresh clone), figures included."""
+    from scripts import make_results
+
+    monkeypatch.setattr(make_results, "FIGURES", tmp_path / "results")
+    out = make_results.main(["--out", str(tmp_path / "RESULTS.md")])
+    committed = make_results.ROOT / "RESULTS.md"
+    assert out.read_text() == committed.read_text(), (
+        "RESULTS.md is stale: run `python scripts/make_results.py` and commit it"
+    )
+    for copy in (tmp_path / "results").iterdir():
+        assert copy.read_bytes() == (make_results.ROOT / "results" / copy.name).read_bytes()
+    assert "-dirty" not in committed.read_text()
