@@ -13,8 +13,8 @@ intro: >-
   validation score with patience 3; model widths as in `configs/model/`, e.g. CPIDLM:
   CGAT-LSTM 64 hidden units, liquid network 2 x 64, gate LSTM 16), and every model
   predicts through the driver response lag of the shared rollout; the training time of
-  every run is listed with the tables. Sections whose runs are not on disk at the
-  revision of this file say "not run yet" with their command: the models changed
+  every run is listed with the tables. Sections without committed results (their
+  copies under `results/runs/`) say "not run yet" with their command: the models changed
   (response lag, objective) and the tables are regenerated as their runs are redone. Mean +- sample standard deviation over training seeds where a
   model has several runs; one seed otherwise. The two reference rows need no training.
 # row order: CPIDLM, the paper's baselines, its ablations, then the reference rows
@@ -92,7 +92,7 @@ sections:
     digits: 4
     training_times: true
   - id: peer_graphs
-    title: "The causal graph ablation on the peer split's test platoons: CPIDLM-H with five CGAT priors, three seeds each (`pair`, true leader, stride 1; speed RMSE pooled over steps 1..K)"
+    title: "The causal graph ablation on the peer split's test platoons: CPIDLM-H with five CGAT priors, three seeds each (`pair` with the true and the learned leader, stride 1; speed RMSE pooled over steps 1..K)"
     about: >-
       `python train.py experiment=peer model=cpidlm_h model.name=cpidlm_h_<graph>
       model.net.physics.causal=<graph> seed=<0, 1, 2>
@@ -102,10 +102,15 @@ sections:
       every edge; `empty`: none (each variable attends to itself only). The graph acts in the
       physics branch (its IDM parameters come from the CGAT-LSTM), so the rows of that branch
       alone are shown too. Each configuration's test platoons were read once.
-    evaluate: python evaluate.py runs_dir=multirun/peer_graphs eval.setting=pair eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics] eval.out_dir=multirun/peer_graphs/eval/pair-test
-    eval_dir: multirun/peer_graphs/eval/pair-test
-    tables: [speed_rmse, gap_rmse]
-    columns: [h=1, h=5, h=10, h=20]
+    combine:
+      "true leader":
+        evaluate: python evaluate.py runs_dir=multirun/peer_graphs eval.setting=pair eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics] eval.out_dir=multirun/peer_graphs/eval/pair-test
+        eval_dir: multirun/peer_graphs/eval/pair-test
+      "learned leader":
+        evaluate: python evaluate.py runs_dir=multirun/peer_graphs eval.setting=pair-predicted-leader eval.leader_model=outputs/leaders/peer eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics] eval.out_dir=multirun/peer_graphs/eval/pair-predicted-leader-test
+        eval_dir: multirun/peer_graphs/eval/pair-predicted-leader-test
+    tables: [speed_rmse]
+    columns: [h=1, h=10, h=20]
     digits: 4
     training_times: true
   - id: peer_nonlinear_choice
@@ -382,17 +387,13 @@ sections:
       Target: mean recall >= 80 %, mean FDR <= 20 %. Settings were chosen on the
       tuning graphs (`dev`, `dev_extra`). `holdout` was fixed (revision 238613b) before any run
       on it and run once, with the final defaults; `test` had already judged two earlier
-      candidates. First the final defaults on `holdout` again and on `dense_holdout` (held-out
-      graphs with >= 1.5 edges per variable), run once with the SAM package of this revision.
-      Then the default settings (residual objective, pairwise orientation,
+      candidates. First the default settings (residual objective, pairwise orientation,
       gates held for the first 30 % of the steps) on dev (run with the same settings as
       `--set` overrides before they became the defaults), dev_extra, holdout and test. Then
       the earlier adversarial SAM (joint-noise generators, revision 23c9811),
       then its additive-noise variant.
     command: python benchmarks/sam_recovery.py --graphs holdout
     include:
-      - results/causal/sam_recovery_final_holdout/sam_recovery.md
-      - results/causal/sam_recovery_final_dense_holdout/sam_recovery.md
       - results/causal/sam_recovery_residual_dev.md
       - results/causal/sam_recovery_residual_dev_extra.md
       - results/causal/sam_recovery_residual_holdout.md
