@@ -405,6 +405,19 @@ def test_highway_drives_only_its_first_steps(tiny):
     assert torch.allclose(applied, expected, atol=1e-5)
 
 
+def _moved_by_training(model, batch, module) -> set[str]:
+    """The entries of ``module``'s state dict that three Adam steps on ``model`` change."""
+    before = {k: v.clone() for k, v in module.state_dict().items()}
+    optimiser = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=1e-2)
+    for _ in range(3):
+        loss = (model(batch).trajectory.v[:, 1] ** 2).mean()
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+    after = module.state_dict()
+    return {k for k in before if not torch.equal(before[k], after[k])}
+
+
 @pytest.mark.parametrize("train", [True, False])
 def test_a_fixed_highway_keeps_its_fit_while_the_network_trains(tiny, train):
     norm, pair_batch, _ = tiny
@@ -416,15 +429,7 @@ def test_a_fixed_highway_keeps_its_fit_while_the_network_trains(tiny, train):
     model = build_model(cfg, dt=0.1, normalizer=norm)
     with torch.no_grad():
         model.data_branch.highway.linear.bias.copy_(torch.tensor([0.5, -0.2, 0.1, 0.3, -0.4]))
-    before = {k: v.clone() for k, v in model.data_branch.state_dict().items()}
-    optimiser = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=1e-2)
-    for _ in range(3):
-        loss = (model(pair_batch).trajectory.v[:, 1] ** 2).mean()
-        optimiser.zero_grad()
-        loss.backward()
-        optimiser.step()
-    after = model.data_branch.state_dict()
-    moved = {k for k in before if not torch.equal(before[k], after[k])}
+    moved = _moved_by_training(model, pair_batch, model.data_branch)
     assert any(k.startswith("head.") for k in moved)  # the network trains either way
     assert any(k.startswith("highway.") for k in moved) is train
 
@@ -438,15 +443,7 @@ def test_a_fixed_highway_still_trains_its_nonlinear_part(tiny):
     )
     torch.manual_seed(0)
     model = build_model(cfg, dt=0.1, normalizer=norm)
-    before = {k: v.clone() for k, v in model.data_branch.highway.state_dict().items()}
-    optimiser = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=1e-2)
-    for _ in range(3):
-        loss = (model(pair_batch).trajectory.v[:, 1] ** 2).mean()
-        optimiser.zero_grad()
-        loss.backward()
-        optimiser.step()
-    after = model.data_branch.highway.state_dict()
-    moved = {k for k in before if not torch.equal(before[k], after[k])}
+    moved = _moved_by_training(model, pair_batch, model.data_branch.highway)
     assert not any(k.startswith("linear.") for k in moved)
     assert "nonlinear.6.weight" in moved and "nonlinear.1.weight" in moved
 
