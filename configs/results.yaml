@@ -75,11 +75,12 @@ sections:
       training it took 33-54 min on one CPU thread. CPIDLM here is
       `configs/model/cpidlm_h.yaml`: the data branch's highway (a ridge forecast from
       relative inputs plus a small network that learns what is not linear) and the gate
-      bound k_max 1.0, chosen on this split's validation platoons (next sections); the LSTM
-      is the plain baseline of `configs/model/lstm.yaml`. Three seeds each (mean ± sample
-      std), and each model's seed ensemble (`eval.ensemble=true`: the mean trajectory of
-      its three runs, three trainings). The test platoons were read once with this
-      configuration.
+      bound k_max 1.0, chosen on this split's validation platoons (next sections), trained
+      while the causal configs pinned SAM's adversarial graph (the default graph the config
+      uses now gives the `cpidlm_h_sam` rows of the graph ablation below); the LSTM is the
+      plain baseline of `configs/model/lstm.yaml`. Three seeds each (mean ± sample std), and
+      each model's seed ensemble (`eval.ensemble=true`: the mean trajectory of its three
+      runs, three trainings). The test platoons were read once with this configuration.
     combine:
       "true leader":
         evaluate: python evaluate.py runs_dir=multirun/peer_nonlinear eval.setting=pair eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.ensemble=true eval.out_dir=multirun/peer_nonlinear/eval/pair-test
