@@ -388,13 +388,16 @@ sections:
       Target: mean recall >= 80 %, mean FDR <= 20 %. Settings were chosen on the
       tuning graphs (`dev`, `dev_extra`). `holdout` was fixed (revision 238613b) before any run
       on it and run once, with the final defaults; `test` had already judged two earlier
-      candidates. First the default settings (residual objective, pairwise orientation,
+      candidates. First `holdout` again with the final defaults and the SAM package of this
+      revision (run beside two trainings, hence the longer times). Then the default settings
+      (residual objective, pairwise orientation,
       gates held for the first 30 % of the steps) on dev (run with the same settings as
       `--set` overrides before they became the defaults), dev_extra, holdout and test. Then
       the earlier adversarial SAM (joint-noise generators, revision 23c9811),
       then its additive-noise variant.
     command: python benchmarks/sam_recovery.py --graphs holdout
     include:
+      - results/causal/sam_recovery_final_holdout/sam_recovery.md
       - results/causal/sam_recovery_residual_dev.md
       - results/causal/sam_recovery_residual_dev_extra.md
       - results/causal/sam_recovery_residual_holdout.md
