@@ -383,6 +383,21 @@ def _copy(source: Path, target: Path) -> bool:
     return True
 
 
+def _copy_summary(source: Path, target: Path, source_root: Path) -> bool:
+    """A run's train_summary.json, its file paths made relative to ``source_root`` (the
+    copies name no folder of the machine that trained the run)."""
+    if not source.is_file():
+        return False
+    summary = json.loads(source.read_text())
+    prefix = str(source_root.resolve()) + "/"
+    for key, value in summary.items():
+        if isinstance(value, str) and value.startswith(prefix):
+            summary[key] = value[len(prefix) :]
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.write_text(json.dumps(summary, indent=1) + "\n")
+    return True
+
+
 def collect(cfg: Mapping[str, Any], source_root: Path = ROOT, runs: Path | None = None) -> int:
     """Copy what every section reads from ``source_root`` (where the commands wrote it)
     to ``runs`` (default :data:`RUNS`): per evaluation folder its ``provenance.json``,
@@ -404,10 +419,10 @@ def collect(cfg: Mapping[str, Any], source_root: Path = ROOT, runs: Path | None 
             if listed.is_file():
                 for run in pd.read_csv(listed)["run"]:
                     name = Path(run) / "train_summary.json"
-                    copied += _copy(source_root / name, runs / name)
+                    copied += _copy_summary(source_root / name, runs / name, source_root)
         for run in sec.get("validation_runs", {}).values():
             name = Path(run) / "train_summary.json"
-            copied += _copy(source_root / name, runs / name)
+            copied += _copy_summary(source_root / name, runs / name, source_root)
     return copied
 
 

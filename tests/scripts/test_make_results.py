@@ -232,9 +232,7 @@ def test_included_headings_are_moved_below_the_section_heading():
     assert nested_headings("no heading") == "no heading"
 
 
-def test_collected_copies_rebuild_the_same_results_without_the_run_folders(
-    tmp_path, monkeypatch
-):
+def test_collected_copies_rebuild_the_same_results_without_the_run_folders(tmp_path, monkeypatch):
     """--collect copies exactly what the sections read; a build from those copies alone
     (as in a fresh clone, which has no multirun/ or outputs/) gives the same RESULTS.md."""
     from scripts import make_results
@@ -248,9 +246,9 @@ def test_collected_copies_rebuild_the_same_results_without_the_run_folders(
         source / "multirun" / "pair" / "runs.csv", index=False
     )
     (source / "run_a").mkdir()
-    (source / "multirun" / "run_a" / "train_summary.json").rename(
-        source / "run_a" / "train_summary.json"
-    )
+    summary = json.loads((source / "multirun" / "run_a" / "train_summary.json").read_text())
+    summary["checkpoint"] = str(source.resolve() / "run_a" / "checkpoint.pt")
+    (source / "run_a" / "train_summary.json").write_text(json.dumps(summary))
     cfg = {
         "title": "T",
         "intro": "I",
@@ -287,6 +285,9 @@ def test_collected_copies_rebuild_the_same_results_without_the_run_folders(
         "multirun/pair/speed_rmse.csv",
         "run_a/train_summary.json",
     ]
+    # the copies name no folder of the machine the run was trained on
+    summary = json.loads((mirror / "run_a" / "train_summary.json").read_text())
+    assert summary["checkpoint"] == "run_a/checkpoint.pt" and summary["wall_time_s"] == 301.0
     first = make_results.main(["--config", str(config), "--out", str(tmp_path / "R1.md")])
     text = first.read_text()
     assert "0.123" in text and "301" in text and "Not run yet" not in text
