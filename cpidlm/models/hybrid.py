@@ -57,8 +57,9 @@ class HybridPredictor(Predictor):
 
     Args:
         physics: None (no physics branch) or ``{"params": "learned"|"calibrated",
-            "future": F, "encoder": {...}, "causal": "sam"|"random"|"permuted"|None,
-            "cgat": {...}, "calibration": {...}, "sam": {...}}``.
+            "future": F, "encoder": {...}, "causal": "sam"|"random"|"permuted"|"full"|
+            "empty"|None (:func:`~cpidlm.models.priors.causal_matrix`), "cgat": {...},
+            "calibration": {...}, "sam": {...}}``.
         data_branch: None or ``{"kind": "lstm"|"liquid"|"transformer", ...}``.
         fusion: ``physics``, ``data``, ``gate`` or ``fixed``.
         gate: settings of :class:`~cpidlm.nn.gate.AdaptiveGate` (``hidden_size``,
