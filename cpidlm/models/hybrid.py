@@ -37,13 +37,14 @@ from cpidlm.data.datamodule import PreparedData
 from cpidlm.data.platoon import FEATURES
 from cpidlm.data.windows import Normalizer, WindowBatch
 from cpidlm.models.base import Prediction, Predictor
+from cpidlm.models.branch_rollout import BlockPlan, block_acceleration, roll_blocks
 from cpidlm.models.priors import calibrated_parameters, causal_matrix
 from cpidlm.nn.data_branch import DataBranch
-from cpidlm.nn.gate import AdaptiveGate, fuse
+from cpidlm.nn.gate import AdaptiveGate
 from cpidlm.nn.parameter_network import ParameterNetwork
 from cpidlm.nn.response import RESPONSE_KINDS, ResponseTime
-from cpidlm.physics.idm import PARAM_NAMES, IDMBounds, IDMTerms, idm_acceleration, idm_terms
-from cpidlm.physics.rollout import AccelerationFn, PlatoonState, response_alpha
+from cpidlm.physics.idm import PARAM_NAMES, IDMBounds
+from cpidlm.physics.rollout import AccelerationFn, response_alpha
 
 log = logging.getLogger(__name__)
 FUSIONS = ("physics", "data", "gate", "fixed")
@@ -238,18 +239,32 @@ class HybridPredictor(Predictor):
     def forward(
         self, batch: WindowBatch, branches: tuple[str, ...] | None = None
     ) -> Prediction | dict[str, Prediction]:
-        """The prediction of :attr:`branch`; with ``branches``, ``{branch: Prediction}``, one
-        rollout per branch from one encoding of the history (the training loss of the
-        branch-alone objectives; a keyword of ``forward`` so DDP sees the call)."""
+        """The prediction of :attr:`branch`; with ``branches``, ``{branch: Prediction}`` from
+        one encoding of the history and one rollout with the branches stacked along the
+        batch (:mod:`cpidlm.models.branch_rollout`; the training loss of the branch-alone
+        objectives; a keyword of ``forward`` so DDP sees the call)."""
         context = self._encode(batch)
         if branches is None:
-            return self.roll(batch, *self._acceleration_fn(context, self.branch))
-        return {b: self.roll(batch, *self._acceleration_fn(context, b)) for b in branches}
+            return roll_blocks(self, batch, context, (self.branch,))[self.branch]
+        return roll_blocks(self, batch, context, tuple(branches))
 
     def acceleration_fn(
         self, batch: WindowBatch
     ) -> tuple[AccelerationFn, dict[str, list | torch.Tensor]]:
-        return self._acceleration_fn(self._encode(batch), self.branch)
+        context = self._encode(batch)
+        plan = BlockPlan(self, (self.branch,))
+        accel, extras = block_acceleration(self, context, plan)
+        if plan.n_phys:
+            b, m = context["shape"]
+            learned, n_future = context["learned"], context["future"]
+            extras["idm_params"] = (
+                learned[:, :, :n_future]
+                if learned is not None
+                else self.calibrated_params.expand(b, m, n_future, -1).contiguous()
+            )
+        if context["tau"] is not None:
+            extras["tau"] = context["tau"]
+        return accel, extras
 
     def _encode(self, batch: WindowBatch) -> dict[str, Any]:
         """Everything the rollout needs from the history: normalised history, learned IDM
@@ -306,87 +321,6 @@ class HybridPredictor(Predictor):
             *features.shape[:-1], 1
         )
         return torch.cat([features, lead], dim=-1)
-
-    def _acceleration_fn(
-        self, context: dict[str, Any], branch: str
-    ) -> tuple[AccelerationFn, dict[str, list | torch.Tensor]]:
-        b, m = context["shape"]
-        n_future, learned = context["future"], context["learned"]
-        data_state, gate_state = context["data_state"], context["gate_state"]
-        fusion = {"fused": self.fusion, "physics": "physics", "data": "data"}[branch]
-        extras: dict[str, list | torch.Tensor] = {"k": [], "a_phys": [], "a_data": []}
-        if context["tau"] is not None:
-            extras["tau"] = context["tau"]
-        need_phys = fusion != "data" or self.physics_loss_weight > 0
-        step_terms: list[IDMTerms] = []
-        if need_phys:
-            # every step's IDM parameters are known before the rollout: unpack them once
-            # here, not at each of the F steps (the same values)
-            if learned is not None:
-                params = learned[:, :, :n_future]  # (B, m, F, 5)
-                step_terms = idm_terms(params).unbind(2)
-            else:  # one global set; 0-d terms broadcast over (B, m)
-                params = self.calibrated_params.expand(b, m, n_future, -1).contiguous()
-                step_terms = [idm_terms(self.calibrated_params)] * n_future
-            extras["idm_params"] = params
-        # what each step uses, looked up once: at batch 1, attribute lookups and module
-        # calls per step cost as much as the arithmetic
-        delta = self.delta
-        mean, std = self.feature_mean, self.feature_std
-        use_data = fusion != "physics" or self.physics_loss_weight > 0
-        data_step = (
-            self.data_branch.stepper((b, m)) if use_data and self.data_branch is not None else None
-        )
-        use_gate = fusion == "gate"
-        gate_step = self.gate.stepper((b, m)) if use_gate else None
-        fixed_k = self.fixed_k.expand(b, m) if fusion == "fixed" else None
-        a_phys_list, a_data_list, k_list = extras["a_phys"], extras["a_data"], extras["k"]
-        need_x = data_step is not None or gate_step is not None
-        lead_accel = self.data_branch is not None and self.data_branch.leader_acceleration
-        residual = self.data_branch is not None and self.data_branch.residual
-        # the highway forecasts its first `future` steps; the closed loop alone drives the rest
-        highway: tuple[torch.Tensor, ...] = ()
-        if context["highway"] is not None:
-            highway = context["highway"].unbind(2)
-        # the states the driver perceived, oldest first; step k reads entry k (delay d)
-        seen: list[torch.Tensor] = (
-            list(context["seen"].unbind(2)) if context["seen"] is not None else []
-        )
-
-        def accel(step: int, state: PlatoonState) -> torch.Tensor:
-            nonlocal data_state, gate_state
-            feats = state.features()  # (B, m, 5), contiguous
-            x_now = ((feats - mean) / std).view(b * m, N_FEATURES) if need_x else None  # normalise
-            a_phys = a_data = None
-            if need_phys:
-                if seen:  # a reaction delay: the IDM reads the state of d steps ago
-                    seen.append(feats)
-                    perceived = seen[step]
-                else:
-                    perceived = feats
-                v_lead, v, _, gap, _ = perceived.unbind(-1)  # FEATURES order
-                a_phys = idm_acceleration(v, v_lead, gap, step_terms[step], delta)
-                a_phys_list.append(a_phys)
-            if data_step is not None:
-                x_data = self._data_inputs(x_now, state.a[:, :-1]) if lead_accel else x_now
-                a_data, data_state = data_step(x_data, data_state)  # (B, m)
-                if residual:  # a change to the present acceleration
-                    a_data = a_data + feats[..., A_INDEX]
-                if step < len(highway):
-                    a_data = a_data + highway[step]
-                a_data_list.append(a_data)
-            if fusion == "physics":
-                return a_phys
-            if fusion == "data":
-                return a_data
-            if gate_step is not None:
-                k, gate_state = gate_step(x_now, gate_state)  # (B, m)
-            else:
-                k = fixed_k
-            k_list.append(k)
-            return fuse(a_data, a_phys, k)
-
-        return accel, extras
 
     def extra_loss(self, batch: WindowBatch, prediction: Prediction) -> torch.Tensor | None:
         if self.physics_loss_weight <= 0:
