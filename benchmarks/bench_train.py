@@ -23,8 +23,10 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from cpidlm.data.datamodule import prepare_data
+from cpidlm.training.config import TrainConfig
 from cpidlm.training.runs import build_model
-from cpidlm.training.trainer import TrainConfig, epoch_batches, train_step
+from cpidlm.training.step import train_step
+from cpidlm.training.trainer import epoch_batches
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 

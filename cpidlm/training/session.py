@@ -34,6 +34,8 @@ from cpidlm.data.windows import Normalizer
 from cpidlm.entrypoints import set_threads
 from cpidlm.models.base import Predictor
 from cpidlm.reporting import git_revision
+from cpidlm.training.checkpoints import BEST, save_checkpoint
+from cpidlm.training.config import TrainConfig
 from cpidlm.training.distributed import DistContext, init_distributed, shutdown_distributed
 from cpidlm.training.runs import (
     build_model,
@@ -43,7 +45,7 @@ from cpidlm.training.runs import (
     resumed_config,
     run_folder_lock,
 )
-from cpidlm.training.trainer import BEST, TrainConfig, fit, save_checkpoint
+from cpidlm.training.trainer import fit
 
 log = logging.getLogger("cpidlm")
 

@@ -17,7 +17,7 @@ from cpidlm.models.priors import causal_matrix
 from cpidlm.models.reference import ConstantAcceleration
 from cpidlm.physics.idm import IDMBounds, idm_acceleration
 from cpidlm.training.runs import build_model
-from cpidlm.training.trainer import loss_fn
+from cpidlm.training.step import loss_fn
 
 MODEL_DIR = Path(__file__).resolve().parents[2] / "configs" / "model"
 PAPER_MODELS = [

@@ -16,7 +16,7 @@ from omegaconf import OmegaConf
 from cpidlm.cli import evaluate_main, train_main
 from cpidlm.data.cache import atomic_write
 from cpidlm.data.datamodule import prepare_data
-from cpidlm.training import trainer
+from cpidlm.training import checkpoints
 from cpidlm.training.runs import build_model, run_folder_lock
 from tests._commands import assert_one_line, composed, exit_and_message
 
@@ -79,9 +79,9 @@ def test_unreadable_checkpoint_is_one_line_naming_it(tmp_path, capsys, kind, fra
 
 def test_truncated_last_pt_is_one_line(tmp_path, capsys):
     path = tmp_path / "last.pt"
-    torch.save({"format": trainer.LAST_FORMAT, "state": {}}, path)
+    torch.save({"format": checkpoints.LAST_FORMAT, "state": {}}, path)
     path.write_bytes(path.read_bytes()[:100])
-    status, message = exit_and_message(capsys, trainer._load_last, path)
+    status, message = exit_and_message(capsys, checkpoints.load_last, path)
     assert_one_line(status, message, "last.pt", "cannot read the checkpoint", "truncated")
 
 
@@ -91,7 +91,7 @@ def _full_disk(monkeypatch):
     def save(*args, **kwargs):
         raise RuntimeError("[enforce fail at inline_container.cc:626] . unexpected pos 64")
 
-    monkeypatch.setattr(trainer.torch, "save", save)
+    monkeypatch.setattr(checkpoints.torch, "save", save)
     monkeypatch.setattr(
         "cpidlm.training.runs.shutil.disk_usage", lambda p: shutil._ntuple_diskusage(1, 1, 0)
     )
@@ -100,7 +100,7 @@ def _full_disk(monkeypatch):
 def test_full_disk_while_writing_a_checkpoint(tmp_path, capsys, monkeypatch):
     _full_disk(monkeypatch)
     status, message = exit_and_message(
-        capsys, trainer.save_checkpoint, tmp_path / "last.pt", {"x": 1}
+        capsys, checkpoints.save_checkpoint, tmp_path / "last.pt", {"x": 1}
     )
     assert_one_line(status, message, str(tmp_path), "no space left on device", "paths.runs")
     assert not list(tmp_path.iterdir())  # no temporary file left behind

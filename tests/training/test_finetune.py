@@ -13,9 +13,9 @@ import torch
 from cpidlm.data.datamodule import keep_fraction, prepare_data
 from cpidlm.data.errors import DataError
 from cpidlm.data.splits import vehicle_groups
+from cpidlm.training.checkpoints import save_checkpoint
 from cpidlm.training.runs import build_model
 from cpidlm.training.session import initial_model
-from cpidlm.training.trainer import save_checkpoint
 
 REPO = Path(__file__).resolve().parents[2]
 LSTM_NET = {

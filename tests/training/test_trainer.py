@@ -16,17 +16,12 @@ from cpidlm.data.datamodule import prepare_data
 from cpidlm.data.errors import DataError
 from cpidlm.physics.idm import PARAM_NAMES
 from cpidlm.training import trainer
+from cpidlm.training.checkpoints import save_checkpoint
+from cpidlm.training.config import Curriculum, TrainConfig
 from cpidlm.training.distributed import DistContext, shard_batch
 from cpidlm.training.runs import build_model
-from cpidlm.training.trainer import (
-    Curriculum,
-    TrainConfig,
-    epoch_batches,
-    epoch_windows,
-    fit,
-    save_checkpoint,
-    truncate,
-)
+from cpidlm.training.step import truncate
+from cpidlm.training.trainer import epoch_batches, epoch_windows, fit
 
 FUTURE = 10
 # a small CPIDLM-like model: learned IDM parameters + LSTM data branch, fused by the gate
@@ -207,7 +202,7 @@ WRITER = textwrap.dedent(
     """
     import sys, torch
     from pathlib import Path
-    from cpidlm.training.trainer import save_checkpoint
+    from cpidlm.training.checkpoints import save_checkpoint
     path, i = Path(sys.argv[1]), 0
     while True:
         i += 1
@@ -259,7 +254,8 @@ def test_validation_shards_cover_what_one_process_evaluates(data):
 
 
 def test_cosine_learning_rate_falls_from_lr_to_its_floor():
-    from cpidlm.training.trainer import TrainConfig, epoch_lr
+    from cpidlm.training.config import TrainConfig
+    from cpidlm.training.trainer import epoch_lr
 
     cfg = TrainConfig(epochs=5, lr=1e-3, lr_decay="cosine", lr_min_fraction=0.1)
     lrs = [epoch_lr(cfg, e) for e in range(5)]
