@@ -389,7 +389,11 @@ sections:
       tuning graphs (`dev`, `dev_extra`). `holdout` was fixed (revision 238613b) before any run
       on it and run once, with the final defaults; `test` had already judged two earlier
       candidates. First `holdout` again with the final defaults and the SAM package of this
-      revision (run beside two trainings, hence the longer times). Then the default settings
+      revision (run beside two trainings, hence the longer times). Then the held-out dense
+      graphs (`dense_holdout`, >= 1.5 edges per variable, none used for any choice), run
+      once with the final defaults and two workers: the target is not met there; the
+      skeletons are mostly right (skeleton F1 0.84) and the misses are orientations. Then
+      the default settings
       (residual objective, pairwise orientation,
       gates held for the first 30 % of the steps) on dev (run with the same settings as
       `--set` overrides before they became the defaults), dev_extra, holdout and test. Then
@@ -398,6 +402,7 @@ sections:
     command: python benchmarks/sam_recovery.py --graphs holdout
     include:
       - results/causal/sam_recovery_final_holdout/sam_recovery.md
+      - results/causal/sam_recovery_final_dense_holdout/sam_recovery.md
       - results/causal/sam_recovery_residual_dev.md
       - results/causal/sam_recovery_residual_dev_extra.md
       - results/causal/sam_recovery_residual_holdout.md
