@@ -1,4 +1,5 @@
 # python train.py [data=...] [model=...] [train=...] [experiment=...]
+# python train.py -m tune=<model>     (the model's Optuna search on validation)
 defaults:
   - paths: default
   - quality@data.quality: default   # before data: a data config's own quality block wins
@@ -7,6 +8,11 @@ defaults:
   - train: default
   - _self_
   - experiment: null
+  # a model's hyperparameter search: python train.py -m tune=<model> (configs/tune/)
+  - tune: null
+  # a model with the settings its search chose: python train.py experiment=paper tuned=<model>
+  # (configs/tuned/, written by scripts/collect_tuning.py)
+  - tuned: null
 
 seed: 0
 # continue an interrupted run exactly where it stopped, in its own folder and with its

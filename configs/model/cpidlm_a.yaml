@@ -14,9 +14,11 @@ net:
   # the data branch also reads the acceleration of the vehicle ahead, and outputs a change
   # to the present acceleration (peer-split validation score 0.697 against 0.713 without)
   data_branch: {kind: liquid, hidden_size: 64, layers: 2, dt: 0.1,
-                leader_acceleration: true, output: residual}
+                leader_acceleration: true, output: residual,
+                highway: {history: 50, future: 50, ridge: 1.0, inputs: relative, train: true,
+                          hidden: 128, dropout: 0.3}}
   fusion: fixed
   fixed_k: 0.2
-  gate: {k_max: 0.4}
+  gate: {k_max: 1.0}
   # each branch's own rollout is trained too, so the gate fuses two usable predictors
   branch_loss: {physics: 0.3, data: 0.3}

@@ -1,4 +1,4 @@
-# CPIDLM with the data branch's highway (cpidlm/nn/highway.py: a linear forecast of the
+# CPIDLM with the data branch's highway (now the default) (cpidlm/nn/highway.py: a linear forecast of the
 # first 5 s from the last 5 s, fitted by ridge least squares on the training split before
 # training, plus a small network over the same inputs that starts at zero and learns what
 # is not linear) and a gate that may give the data branch the whole command (k_max 1.0).
@@ -18,16 +18,11 @@
 #   hidden 64,  dropout 0.1:   0.0671 / 0.171, ensemble 0.0659 / 0.167
 #   hidden 64,  dropout 0.2:   0.0680 / 0.169, ensemble 0.0664 / 0.166
 #   hidden 128, dropout 0.3:   0.0671 / 0.168, ensemble 0.0661 / 0.165 (chosen)
-# Group split (levels inputs, before relative inputs existed): 0.955, 0.812 and 0.932
-# (seeds 0-2) against CPIDLM's 0.943, 0.897 and 0.961, with two of its seeds stopping at
-# epoch 1-3; the relative inputs are not yet measured there, so CPIDLM stays the default.
+# Since these choices the highway and k_max 1.0 are CPIDLM's defaults
+# (configs/model/cpidlm.yaml): cpidlm_h is the same model under the name of the runs that
+# chose them, so their commands still run.
 defaults:
   - cpidlm
   - _self_
 
 name: cpidlm_h
-net:
-  data_branch:
-    highway: {history: 50, future: 50, ridge: 1.0, inputs: relative, train: true,
-              hidden: 128, dropout: 0.3}
-  gate: {hidden_size: 16, k_max: 1.0}

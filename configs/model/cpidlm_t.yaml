@@ -14,8 +14,10 @@ net:
   # the data branch also reads the acceleration of the vehicle ahead, and outputs a change
   # to the present acceleration (peer-split validation score 0.697 against 0.713 without)
   data_branch: {kind: transformer, hidden_size: 64, layers: 2, heads: 4,
-                leader_acceleration: true, output: residual}
+                leader_acceleration: true, output: residual,
+                highway: {history: 50, future: 50, ridge: 1.0, inputs: relative, train: true,
+                          hidden: 128, dropout: 0.3}}
   fusion: gate
-  gate: {hidden_size: 16, k_max: 0.4}
+  gate: {hidden_size: 16, k_max: 1.0}
   # each branch's own rollout is trained too, so the gate fuses two usable predictors
   branch_loss: {physics: 0.3, data: 0.3}

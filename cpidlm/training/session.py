@@ -108,7 +108,8 @@ def initial_model(
 
 def train_session(cfg: DictConfig) -> float | None:
     """Everything ``python train.py`` (or each ``torchrun`` process) does; returns the best
-    validation speed RMSE at ``train.future`` (m/s), None for models without training."""
+    validation score (``train.objective``'s weighted score that picks the checkpoint, lower
+    is better: what a ``tune=<model>`` search minimises), None for models without training."""
     hydra_cfg = HydraConfig.get()
     hydra_dir = Path(hydra_cfg.runtime.output_dir)
     ctx = init_distributed()
@@ -220,4 +221,4 @@ def _train(
             train_cfg.future,
             run_dir,
         )
-    return best["val_speed_rmse"]
+    return float(best["val_score"])

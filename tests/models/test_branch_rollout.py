@@ -86,8 +86,9 @@ def test_stacked_branches_predict_and_train_as_their_own_rollouts(tiny, name, ne
         _loss(preds).backward()
         grads.append([p.grad.clone() for p in model.parameters() if p.grad is not None])
     assert len(grads[0]) == len(grads[1]) > 0
-    for g_joint, g_sep in zip(*grads, strict=True):
-        torch.testing.assert_close(g_joint, g_sep, rtol=1e-4, atol=1e-6)
+    for g_joint, g_sep in zip(*grads, strict=True):  # float sums in another order
+        scale = float(g_sep.abs().max())
+        torch.testing.assert_close(g_joint, g_sep, rtol=1e-4, atol=1e-4 * scale + 1e-8)
 
 
 def test_the_branches_differ_so_the_check_above_can_fail(tiny):
