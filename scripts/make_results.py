@@ -163,6 +163,61 @@ def comparison(eval_dir: Path, spec: Mapping[str, Any]) -> str:
     return "\n".join([f"Where {model} stands ({what}, mean over its seeds):", "", *lines])
 
 
+def margin_verdict(diff: float, spread: float) -> str:
+    """``diff`` = ablation mean - reference mean (positive: the reference is better)
+    against the pooled seed standard deviation ``spread``."""
+    if math.isnan(spread):
+        return "one seed: not judged"
+    if diff > spread:
+        return "helps"
+    if diff < -spread:
+        return "hurts"
+    return "within seed spread"
+
+
+def ablation_statement(eval_dir: Path, spec: Mapping[str, Any]) -> str:
+    """What each ablated part is worth, generated from the table: per column, the
+    ablation's mean minus the full model's (positive: the part helps) against the pooled
+    standard deviation over seeds, sqrt((s_full^2 + s_ablation^2) / 2); the part helps
+    (or hurts) where the difference exceeds it, else it is within the seed spread."""
+    mean, std = read_table(eval_dir, spec["metric"])
+    counts = run_counts(eval_dir)
+    columns = spec["columns"]
+    rows, lines = [], []
+    for reference, ablation, part in spec["pairs"]:
+        if reference not in mean.index or ablation not in mean.index:
+            rows.append([part, f"{ablation} vs {reference}", *["not run"] * len(columns)])
+            continue
+        verdicts = {}
+        cells = []
+        for c in columns:
+            diff = float(mean.loc[ablation, c] - mean.loc[reference, c])
+            s_ref = float(std.loc[reference, c]) if std is not None else math.nan
+            s_abl = float(std.loc[ablation, c]) if std is not None else math.nan
+            spread = math.sqrt((s_ref**2 + s_abl**2) / 2)
+            verdicts[c] = margin_verdict(diff, spread)
+            cells.append(f"{diff:+.3f} ({spread:.3f}): {verdicts[c]}")
+        n = f"{counts.get(reference, '?')} / {counts.get(ablation, '?')}"
+        rows.append([part, f"{ablation} vs {reference} ({n} seeds)", *cells])
+        by_verdict: dict[str, list[str]] = {}
+        for c, v in verdicts.items():
+            by_verdict.setdefault(v, []).append(c)
+        said = "; ".join(f"{v} at {', '.join(cs)}" for v, cs in by_verdict.items())
+        lines.append(f"- {part} ({reference} against {ablation}): {said}.")
+    what = spec["metric"].replace("_", " ")
+    table = markdown_table(["part", "models", *columns], rows)
+    return "\n".join(
+        [
+            f"What the ablations say ({what}: ablation mean - full mean, and in brackets the "
+            "pooled seed standard deviation; a part helps where the difference exceeds it):",
+            "",
+            table,
+            "",
+            *lines,
+        ]
+    )
+
+
 def provenance_block(eval_dir: Path) -> str:
     prov = json.loads((eval_dir / "provenance.json").read_text())
     keep = ("command", "git_revision", "data_fingerprint", "windows", "windows per regime")
@@ -314,6 +369,8 @@ def section(sec: Mapping[str, Any]) -> str:
         parts += shown_figure(sec["id"], eval_dir / fig)
     if sec.get("compare"):
         parts += [comparison(eval_dir, sec["compare"]), ""]
+    if sec.get("ablations"):
+        parts += [ablation_statement(eval_dir, sec["ablations"]), ""]
     if sec.get("training_times"):
         parts += [
             "**Training time per model** (this machine, 1 torch thread)",

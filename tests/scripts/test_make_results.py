@@ -315,3 +315,35 @@ def test_the_committed_results_rebuild_byte_for_byte(tmp_path, monkeypatch):
     for copy in (tmp_path / "results").iterdir():
         assert copy.read_bytes() == (make_results.ROOT / "results" / copy.name).read_bytes()
     assert "-dirty" not in committed.read_text()
+
+
+def test_the_ablation_statement_judges_each_margin_against_the_seed_spread(tmp_path):
+    from scripts.make_results import ablation_statement, margin_verdict
+
+    table = pd.DataFrame(
+        {"h=20": [1.00, 1.20, 1.02, 0.80], "h=20 std": [0.05, 0.05, 0.05, float("nan")]},
+        index=pd.Index(["full", "no_part", "same", "one_seed"], name="model"),
+    )
+    table.to_csv(tmp_path / "gap_rmse.csv")
+    runs = [("full", "a"), ("full", "b"), ("no_part", "c"), ("no_part", "d"), ("same", "e")]
+    pd.DataFrame(runs, columns=["model", "run"]).to_csv(tmp_path / "runs.csv", index=False)
+    spec = {
+        "metric": "gap_rmse",
+        "columns": ["h=20"],
+        "pairs": [
+            ["full", "no_part", "the part"],
+            ["full", "same", "a useless part"],
+            ["no_part", "full", "reversed"],
+            ["full", "one_seed", "a one-seed part"],
+            ["full", "missing", "never run"],
+        ],
+    }
+    text = ablation_statement(tmp_path, spec)
+    assert "- the part (full against no_part): helps at h=20." in text
+    assert "- a useless part (full against same): within seed spread at h=20." in text
+    assert "- reversed (no_part against full): hurts at h=20." in text
+    assert "+0.200 (0.050): helps" in text and "(2 / 2 seeds)" in text
+    assert "- a one-seed part (full against one_seed): one seed: not judged at h=20." in text
+    assert "| never run | missing vs full | not run |" in text
+    assert margin_verdict(0.04, 0.05) == "within seed spread"
+    assert margin_verdict(-0.06, 0.05) == "hurts"
