@@ -103,7 +103,8 @@ def metric_table(
 
 
 def training_times(eval_dir: Path) -> str:
-    """Per model: runs, wall time, epochs, throughput (mean ± std over runs)."""
+    """Per model: runs, setup (in the run, and what its cached parts took to compute),
+    training wall time, epochs, throughput (mean ± std over runs)."""
     runs = pd.read_csv(eval_dir / "runs.csv")
     records = []
     for row in runs.itertuples(index=False):
@@ -112,6 +113,7 @@ def training_times(eval_dir: Path) -> str:
             records.append({"model": row.model, "wall_time_s": float("nan")})
             continue
         s = json.loads(summary_path.read_text())
+        setup = s.get("setup", {})  # runs before setup times were recorded have none
         records.append(
             {
                 "model": row.model,
@@ -119,6 +121,8 @@ def training_times(eval_dir: Path) -> str:
                 "epochs": s["epochs_run"],
                 "best_epoch": s["best_epoch"],
                 "windows_per_s": s["train_windows_per_s"],
+                "setup_s": setup.get("wall_s", float("nan")),
+                "computed": _computed_setup(setup),
             }
         )
     df = pd.DataFrame(records)
@@ -127,22 +131,43 @@ def training_times(eval_dir: Path) -> str:
     for model in ordered(groups):
         g = groups[model]
         if g["wall_time_s"].isna().all():
-            rows.append([model, str(len(g)), "no gradient training (fitted in setup)", "", ""])
+            rows.append(
+                [model, str(len(g)), "", "", "no gradient training (fitted in setup)", "", ""]
+            )
             continue
         std = g.std(numeric_only=True) if len(g) > 1 else {}
         mean = g.mean(numeric_only=True)
+        computed = sorted({c for c in g["computed"] if c})
         rows.append(
             [
                 model,
                 str(len(g)),
+                cell(mean["setup_s"], std.get("setup_s"), 0),
+                "; ".join(computed) or "-",
                 cell(mean["wall_time_s"], std.get("wall_time_s"), 0),
                 ", ".join(str(int(e)) for e in g["epochs"]),
                 cell(mean["windows_per_s"], std.get("windows_per_s"), 0),
             ]
         )
-    return markdown_table(
-        ["model", "runs", "training wall time, s", "epochs run", "training windows/s"], rows
-    )
+    header = [
+        "model",
+        "runs",
+        "setup in the run, s",
+        "setup parts when computed, s",
+        "training wall time, s",
+        "epochs run",
+        "training windows/s",
+    ]
+    return markdown_table(header, rows)
+
+
+def _computed_setup(setup: Mapping[str, Any]) -> str:
+    """What the setup's cached parts took to compute (SAM, the IDM calibration)."""
+    parts = []
+    for key, label in (("sam_computed_s", "SAM"), ("calibration_computed_s", "calibration")):
+        if key in setup:
+            parts.append(f"{label} {setup[key]:.0f}")
+    return ", ".join(parts)
 
 
 def comparison(eval_dir: Path, spec: Mapping[str, Any]) -> str:

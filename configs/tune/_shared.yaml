@@ -2,9 +2,11 @@
 # What every model's search shares (`python train.py -m tune=<model>`): the group split
 # and settings of experiment=paper, validation only (the score is train.objective's
 # horizon-balanced validation score, lower is better), the same number of trials and the
-# same budget per trial for every model, and the search over the learning rate and the
-# weight of the gap term. Each tune/<model>.yaml adds the model's width and, for models
-# with them, the weights of the branch-alone or physics loss terms.
+# same budget per trial for every model, and the search over the learning rate. Each
+# tune/<model>.yaml adds the model's width and, for models with them, the weights of the
+# branch-alone or physics loss terms. The weights of the speed and gap terms are not
+# searched: they also weigh the validation score, so trials with other weights would be
+# scored by another measure (a small gap weight wins by scoring gap errors less).
 #
 # Budget per trial: 60 s of training (train.time_budget_s stops after the epoch in which
 # they pass), epochs of 6,000 training windows, early stopping as in experiment=paper.
@@ -42,4 +44,3 @@ hydra:
       n_startup_trials: 3   # random trials before the TPE model proposes
     params:
       train.lr: tag(log, interval(5.0e-4, 5.0e-3))
-      train.gap_weight: tag(log, interval(0.3, 3.0))

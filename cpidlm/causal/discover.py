@@ -101,6 +101,7 @@ def causal_matrix_for(
         graph.threshold = cfg.threshold
         graph.config = config
         graph.provenance["cache_dir"] = str(entry)
+        graph.provenance["cache_hit"] = True  # not saved: says where this call's graph is from
         log.info("causal graph of %s: cache hit %s", data.name, entry)
         return graph
     log.info(

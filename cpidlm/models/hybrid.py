@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import copy
 import logging
+import time
 from pathlib import Path
 from typing import Any
 
@@ -166,19 +167,30 @@ class HybridPredictor(Predictor):
         return self.physics_cfg.get("causal") if self.param_net is not None else None
 
     def setup(self, data: PreparedData, run_dir: Path) -> None:
+        """Calibrate the IDM, set the causal prior and fit the highway, as the config asks;
+        :attr:`setup_times` records each part's wall time in this call, s (a part read
+        from the cache takes about nothing; the files of ``run_dir`` say what computing
+        it took)."""
+        self.setup_times: dict[str, float] = {}
         if self.needs_calibration:
+            start = time.perf_counter()
             params = calibrated_parameters(data, self.physics_cfg.get("calibration", {}), run_dir)
             self.calibrated_params.copy_(
                 torch.as_tensor(params, dtype=self.calibrated_params.dtype)
             )
             self.calibrated.fill_(True)
+            self.setup_times["calibration_s"] = time.perf_counter() - start
         if self.causal_kind:
+            start = time.perf_counter()
             matrix = causal_matrix(
                 data, self.causal_kind, self.physics_cfg.get("sam", {}), self.causal_seed, run_dir
             )
             self.param_net.cgat.set_causal_matrix(torch.as_tensor(matrix, dtype=torch.float32))
+            self.setup_times["causal_s"] = time.perf_counter() - start
         if self.data_branch is not None and self.data_branch.highway is not None:
+            start = time.perf_counter()
             self.fit_highway(data)
+            self.setup_times["highway_s"] = time.perf_counter() - start
 
     @torch.no_grad()
     def fit_highway(self, data: PreparedData) -> float:

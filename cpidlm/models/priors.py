@@ -30,7 +30,8 @@ def calibrated_parameters(data: PreparedData, cfg: dict[str, Any], run_dir: Path
 
     key = fingerprint_config(cfg)[:12]
     cache = data.cache_dir / f"idm_calibration-{key}.json" if data.cache_dir else None
-    if cache is not None and cache.exists():
+    cache_hit = cache is not None and cache.exists()
+    if cache_hit:
         doc = json.loads(cache.read_text())
     else:
         cal_data = prepare_calibration_data(data.splits["train"], **cfg.get("data", {}))
@@ -46,7 +47,9 @@ def calibrated_parameters(data: PreparedData, cfg: dict[str, Any], run_dir: Path
         doc = result.to_dict()
         if cache is not None:
             cache.write_text(json.dumps(doc, indent=1))
-    cache_file(run_dir, "idm_calibration.json").write_text(json.dumps(doc, indent=1))
+    # the run's copy says whether it came from the cache (elapsed_s: when it was computed)
+    run_doc = {**doc, "cache_hit": cache_hit}
+    cache_file(run_dir, "idm_calibration.json").write_text(json.dumps(run_doc, indent=1))
     params = np.array([doc["params"][n] for n in PARAM_NAMES], dtype=float)
     log.info(
         "calibrated IDM on the training split: %s",
@@ -80,19 +83,24 @@ def causal_matrix(
         out = np.ones((n, n)) - np.eye(n)
     elif kind == "empty":
         out = np.zeros((n, n))
-    else:
-        out = _from_sam(data, kind, sam_cfg, np.random.default_rng(seed))
-    cache_file(run_dir, f"causal_matrix_{kind}.json").write_text(
-        json.dumps({"features": list(FEATURES), "kind": kind, "matrix": out.tolist()}, indent=1)
-    )
+    sam: dict[str, Any] = {}
+    if kind in ("sam", "random", "permuted"):
+        out, graph = _from_sam(data, kind, sam_cfg, np.random.default_rng(seed))
+        # the SAM run's wall time when it was computed, and whether this run read the cache
+        sam = {
+            "sam_seconds": graph.provenance.get("seconds"),
+            "sam_cache_hit": bool(graph.provenance.get("cache_hit", False)),
+        }
+    doc = {"features": list(FEATURES), "kind": kind, "matrix": out.tolist(), **sam}
+    cache_file(run_dir, f"causal_matrix_{kind}.json").write_text(json.dumps(doc, indent=1))
     return out
 
 
 def _from_sam(
     data: PreparedData, kind: str, sam_cfg: dict[str, Any], rng: np.random.Generator
-) -> np.ndarray:
+) -> tuple[np.ndarray, Any]:
     """SAM's thresholded matrix (``sam``), relabelled (``permuted``) or with its strengths
-    scattered over the off-diagonal entries (``random``)."""
+    scattered over the off-diagonal entries (``random``), and SAM's graph."""
     from cpidlm.causal.discover import causal_matrix_for
 
     graph = causal_matrix_for(data, sam_cfg, data.cache_dir)
@@ -100,13 +108,13 @@ def _from_sam(
     sam = np.where(graph.matrix >= graph.threshold, graph.matrix, 0.0)
     n = sam.shape[0]
     if kind == "sam":
-        return sam
+        return sam, graph
     if kind == "permuted":
         while True:
             perm = rng.permutation(n)
             if (perm != np.arange(n)).all():
-                return sam[np.ix_(perm, perm)]
+                return sam[np.ix_(perm, perm)], graph
     off = ~np.eye(n, dtype=bool)  # random
     out = np.zeros_like(sam)
     out[off] = rng.permutation(sam[off])
-    return out
+    return out, graph

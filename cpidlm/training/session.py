@@ -20,6 +20,7 @@ import contextlib
 import json
 import logging
 import shutil
+import time
 from pathlib import Path
 from typing import Any
 
@@ -126,6 +127,26 @@ def train_session(cfg: DictConfig) -> float | None:
             shutil.rmtree(hydra_dir, ignore_errors=True)
 
 
+def setup_record(model: Predictor, work_dir: Path, wall_s: float) -> dict[str, Any]:
+    """What the model's setup cost: the wall time of this run's setup and of each part
+    (``calibration_s``, ``causal_s``, ``highway_s``; about nothing when read from the
+    cache), and what computing the cached parts took when they were computed
+    (``calibration_computed_s``, ``sam_computed_s``) with whether this run read them."""
+    record: dict[str, Any] = {"wall_s": round(wall_s, 2)}
+    record.update({k: round(v, 2) for k, v in getattr(model, "setup_times", {}).items()})
+    calibration = work_dir / "idm_calibration.json"
+    if calibration.exists():
+        doc = json.loads(calibration.read_text())
+        record["calibration_computed_s"] = round(float(doc["elapsed_s"]), 1)
+        record["calibration_cache_hit"] = bool(doc.get("cache_hit", False))
+    for path in sorted(work_dir.glob("causal_matrix_*.json")):
+        doc = json.loads(path.read_text())
+        if doc.get("sam_seconds") is not None:
+            record["sam_computed_s"] = round(float(doc["sam_seconds"]), 1)
+            record["sam_cache_hit"] = bool(doc.get("sam_cache_hit", False))
+    return record
+
+
 def _train(
     cfg: DictConfig, hydra_dir: Path, overrides: list[str], ctx: DistContext
 ) -> float | None:
@@ -150,9 +171,11 @@ def _train(
             raise DataError("data.split", "the training split is empty: nothing to train on")
         counts = data.counts(train_cfg.future, train_cfg.train_stride, train_cfg.eval_stride)
         dt = data.splits["train"][0].dt
+        setup_start = time.perf_counter()
         model, normalizer, init_info = initial_model(
             model_cfg, dt, data, train_cfg.init_from, work_dir, cfg.paths.runs
         )
+        setup = setup_record(model, work_dir, time.perf_counter() - setup_start)
     log.info("data %s (fingerprint %s): %s", data.name, data.fingerprint, json.dumps(counts))
     train_fraction = float(cfg.data.get("train_fraction", 1.0))
     if ctx.is_main and not resume:
@@ -192,6 +215,7 @@ def _train(
         resume=bool(resume),
         ctx=ctx,
         summary_extra={
+            "setup": setup,
             "train_fraction": train_fraction,
             "init_from": init_info,
             "git_revision": extra["git_revision"],

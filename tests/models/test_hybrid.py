@@ -139,6 +139,11 @@ def test_setup_sets_the_causal_prior_from_the_training_split(tmp_path):
         np.testing.assert_allclose(prior, saved, atol=1e-6)
         assert np.all(np.diag(saved) == 0)
         priors[kind] = saved
+        # the run records what SAM took when computed, and whether it read the cache
+        doc = json.loads((tmp_path / name / f"causal_matrix_{kind}.json").read_text())
+        assert doc["sam_seconds"] > 0
+        assert doc["sam_cache_hit"] is (name != "cpl_idm")  # the first model computed it
+        assert set(model.setup_times) == {"causal_s"} and model.setup_times["causal_s"] >= 0
     # the ablations keep SAM's edge strengths but move them
     for kind in ("random", "permuted"):
         np.testing.assert_allclose(np.sort(priors[kind].ravel()), np.sort(priors["sam"].ravel()))

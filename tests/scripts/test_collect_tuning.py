@@ -36,7 +36,7 @@ def test_every_trainable_model_has_a_search_with_the_same_budget():
         train = cfg.train
         budgets.add((sweeper.n_trials, train.time_budget_s, train.max_train_windows, train.epochs))
         params = dict(sweeper.params)
-        assert {"train.lr", "train.gap_weight"} <= set(params)
+        assert "train.lr" in set(params) and "train.gap_weight" not in params  # fixed: it scores
         for key in params:  # a searched key the model does not have would be added silently
             assert OmegaConf.select(cfg, key) is not None, f"tune={name}: no {key} in its config"
     assert budgets == {(6, 60, 6000, 40)}
@@ -64,9 +64,7 @@ def test_a_search_runs_and_its_best_trial_becomes_a_config(tmp_path):
     assert record["n_trials"] == record["trials_run"] == 3
     scores = [t["val_score"] for t in record["trials"]]
     assert record["best"]["val_score"] == min(scores) > 0
-    assert set(record["search_space"]) == {
-        "train.lr", "train.gap_weight", "model.net.data_branch.hidden_size",
-    }  # fmt: skip
+    assert set(record["search_space"]) == {"train.lr", "model.net.data_branch.hidden_size"}
     assert record["budget"]["time_budget_s"] == 1
     summary = (tmp_path / "res" / "summary.md").read_text()
     assert "| lstm | 3 of 3 | 1 s, 256 windows/epoch |" in summary

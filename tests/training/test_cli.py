@@ -104,3 +104,29 @@ def test_user_errors_are_one_line_with_exit_status_2(tmp_path):
     )
     assert train.returncode == 2
     assert "missing column" in train.stderr and "Traceback" not in train.stderr
+
+
+def test_the_setup_record_says_what_the_run_spent_and_what_computing_it_took(tmp_path):
+    import json
+    from types import SimpleNamespace
+
+    from cpidlm.training.session import setup_record
+
+    calibration = {"elapsed_s": 95.04, "cache_hit": True}
+    (tmp_path / "idm_calibration.json").write_text(json.dumps(calibration))
+    (tmp_path / "causal_matrix_sam.json").write_text(
+        json.dumps({"matrix": [], "sam_seconds": 201.26, "sam_cache_hit": False})
+    )
+    model = SimpleNamespace(setup_times={"calibration_s": 0.012, "causal_s": 201.9})
+    record = setup_record(model, tmp_path, 203.456)
+    assert record == {
+        "wall_s": 203.46,
+        "calibration_s": 0.01,
+        "causal_s": 201.9,
+        "calibration_computed_s": 95.0,
+        "calibration_cache_hit": True,
+        "sam_computed_s": 201.3,
+        "sam_cache_hit": False,
+    }
+    # a model without setup parts (a Transformer alone) records the wall time only
+    assert setup_record(SimpleNamespace(), tmp_path / "none", 1.0) == {"wall_s": 1.0}
