@@ -64,6 +64,32 @@ sections:
     columns: [h=5, h=10, h=15, h=20, h=25, h=30, h=50]
     figures: [rmse_vs_horizon.png]
     compare: {model: cpidlm, metric: gap_rmse, columns: [h=20, h=25, h=30, h=50]}
+    ablations:
+      metric: gap_rmse
+      columns: [h=5, h=10, h=20, h=30, h=50]
+      pairs:
+        - [cpidlm, cpidlm_t, "the liquid network (against a Transformer)"]
+        - [cpidlm, cpidlm_l, "the liquid network (against an LSTM)"]
+        - [cpidlm, cpidlm_a, "the adaptive gate (against one fixed k)"]
+        - [cpidlm, cpl_idm, "the data branch (against CPL-IDM, physics alone)"]
+        - [cpl_idm, pl_idm, "the causal graph (against none)"]
+        - [cpl_idm, cpl_idm_r, "SAM's graph (against a random one)"]
+        - [cpl_idm, cpl_idm_p, "SAM's graph (against a permuted one)"]
+  - id: tuning
+    title: "Every trainable model tuned with the same budget (validation only)"
+    about: >-
+      One Optuna search per model (`configs/tune/<model>.yaml`, TPE sampler, seed 0, the
+      first 3 trials random): the same number of trials and the same budget per trial for
+      all 16 trainable models, on the group split's validation platoons
+      (`experiment=paper`). Every model searches the learning rate and its width; the
+      fused models also the weights of their branch-alone objectives, PIL/PIT-IDM the
+      weight of their physics loss. The score is the best validation score of the trial
+      (horizon-balanced, 1 per quantity = constant acceleration, lower is better); the
+      speed and gap weights stay fixed because they weigh that score too. The test split is
+      not read. Each model's best trial becomes `configs/tuned/<model>.yaml`. Trials ran
+      two at a time (two searches side by side) on the 2-core machine.
+    command: python train.py -m tune=cpidlm   # and every other trainable model; then python scripts/collect_tuning.py
+    include: results/tuning/summary.md
   - id: peer
     title: "The peer comparison: follower speed RMSE (m/s) pooled over steps 1..K on every pair window (stride 1) of the peer split's 15 test platoons"
     about: >-

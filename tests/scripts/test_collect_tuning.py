@@ -75,3 +75,10 @@ def test_a_search_runs_and_its_best_trial_becomes_a_config(tmp_path):
     for key, value in best.items():
         assert OmegaConf.select(cfg, key) == value
     assert cfg.train.epochs == 20  # experiment=paper's training, only the tuned keys change
+
+
+def test_the_tables_experiment_trains_every_searched_model_with_three_seeds():
+    spec = OmegaConf.load(CONFIGS / "experiment" / "tables.yaml")
+    params = spec.hydra.sweeper.params
+    assert sorted(params.tuned.split(",")) == sorted(TRAINABLE)
+    assert params.seed == "0,1,2"

@@ -21,6 +21,7 @@ def _eval_dir(root, name, speed):
                 "best_epoch": 0,
                 "train_windows_per_s": 512.0,
                 "history": [{"val_speed_rmse": 0.5, "val_gap_rmse": 1.0}],
+                "setup": {"wall_s": 12.0, "sam_computed_s": 201.3, "calibration_computed_s": 95},
             }
         )
     )
@@ -82,7 +83,8 @@ def test_results_carry_the_table_values_and_provenance(tmp_path):
     assert "| cpidlm | 1 | 0.1234 ± 0.0100 | 1.2500 ± 0.2000 |" in text
     assert "| constant_speed | ref | 0.5000 | 2.0000 |" in text
     assert "git revision: `abc123`" in text and "data fingerprint: `f00`" in text
-    assert "| cpidlm | 1 | 301 | 8 | 512 |" in text  # training time from train_summary.json
+    # setup and training time from train_summary.json
+    assert "| cpidlm | 1 | 12 | SAM 201, calibration 95 | 301 | 8 | 512 |" in text
     # the generated comparison sentences
     assert "- h=1: cpidlm 0.123 is the lowest of all rows." in text
     assert "- h=50: cpidlm 1.250; lower: lstm 1.000." in text
@@ -190,7 +192,8 @@ def test_a_combined_section_lists_its_runs_training_times_once(tmp_path):
             ["--config", str(tmp_path / "results.yaml"), "--out", str(tmp_path / "R.md")]
         ).read_text()
         assert "| cpidlm | 0.100 ± 0.010 | 0.200 ± 0.010 |" in text
-        assert text.count("| cpidlm | 1 | 301 | 8 | 512 |") == int(flag)
+        row = "| cpidlm | 1 | 12 | SAM 201, calibration 95 | 301 | 8 | 512 |"
+        assert text.count(row) == int(flag)
 
 
 def test_the_horizon_figure_of_an_evaluation_folder_is_shown(tmp_path, monkeypatch):
