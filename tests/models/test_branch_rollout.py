@@ -3,27 +3,15 @@ own rollout."""
 
 from pathlib import Path
 
-import numpy as np
 import pytest
 import torch
 from omegaconf import OmegaConf
 
-from cpidlm.data.synthetic import generate_platoons
-from cpidlm.data.windows import Normalizer, make_windows
 from cpidlm.models.branch_rollout import BlockPlan, repeat_rows, roll_blocks
 from cpidlm.training.runs import build_model
 
 MODEL_DIR = Path(__file__).resolve().parents[2] / "configs" / "model"
 BRANCHES = ("fused", "physics", "data")
-
-
-@pytest.fixture(scope="module")
-def tiny():
-    platoons = generate_platoons(n_platoons=4, duration=12.0, seed=5).platoons
-    norm = Normalizer.fit(platoons)
-    pair = make_windows(platoons, history=50, future=20, stride=10, kind="pair")
-    platoon = make_windows(platoons, history=50, future=20, stride=10, kind="platoon")
-    return norm, pair.gather(np.arange(6)), platoon.gather(np.arange(3))
 
 
 def _config(name):

@@ -10,8 +10,6 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
-from cpidlm.data.synthetic import generate_platoons
-from cpidlm.data.windows import Normalizer, make_windows
 from cpidlm.models.hybrid import HybridPredictor, branch_view
 from cpidlm.models.priors import causal_matrix
 from cpidlm.models.reference import ConstantAcceleration
@@ -25,15 +23,6 @@ PAPER_MODELS = [
     "lstm", "lnn", "transformer", "idm", "pl_idm", "pt_idm", "pn_idm", "pil_idm", "pit_idm",
     "cpl_idm", "cpt_idm", "cpl_idm_r", "cpl_idm_p", "cpidlm_t", "cpidlm_l", "cpidlm_a",
 ]  # fmt: skip
-
-
-@pytest.fixture(scope="module")
-def tiny():
-    platoons = generate_platoons(n_platoons=4, duration=12.0, seed=3).platoons
-    norm = Normalizer.fit(platoons)
-    pair = make_windows(platoons, history=50, future=20, stride=10, kind="pair")
-    platoon = make_windows(platoons, history=50, future=20, stride=10, kind="platoon")
-    return norm, pair.gather(np.arange(8)), platoon.gather(np.arange(3))
 
 
 def test_there_are_seventeen_paper_models():
