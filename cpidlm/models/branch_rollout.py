@@ -194,6 +194,15 @@ def block_acceleration(
     return accel, steps
 
 
+def step_idm_params(model: HybridPredictor, context: dict[str, Any]) -> torch.Tensor:
+    """The IDM parameters of every step, (B, n - 1, F, 5): the learned ones, or the
+    calibrated set repeated."""
+    (b, m), learned, n_future = context["shape"], context["learned"], context["future"]
+    if learned is not None:
+        return learned[:, :, :n_future]
+    return model.calibrated_params.expand(b, m, n_future, -1).contiguous()
+
+
 def roll_blocks(
     model: HybridPredictor, batch: WindowBatch, context: dict[str, Any], branches: tuple[str, ...]
 ) -> dict[str, Prediction]:
@@ -202,7 +211,7 @@ def roll_blocks(
     own rollout gives them (``idm_params`` (B, n - 1, F, 5), ``k``, ``a_phys``, ``a_data``
     (B, n - 1, F), ``tau`` (B, n - 1))."""
     plan = BlockPlan(model, branches)
-    nb, (b, m) = len(plan), context["shape"]
+    nb, b = len(plan), context["shape"][0]
     accel, steps = block_acceleration(model, context, plan)
     tau = context["tau"]
     alpha = response_alpha(repeat_rows(tau, nb), model.dt) if tau is not None else None
@@ -216,14 +225,7 @@ def roll_blocks(
     leader = repeat_rows(batch.leader_future(), nb)
     traj = rollout(accel, initial, *leader, model.dt, alpha)
     stacked = {k: torch.stack(v, dim=2) for k, v in steps.items() if v}
-    if plan.n_phys:
-        learned = context["learned"]
-        n_future = context["future"]
-        idm_params = (
-            learned[:, :, :n_future]
-            if learned is not None
-            else model.calibrated_params.expand(b, m, n_future, -1).contiguous()
-        )
+    idm_params = step_idm_params(model, context) if plan.n_phys else None
     out = {}
     for i, (name, fusion) in enumerate(zip(plan.blocks, plan.fusions, strict=True)):
         extras: dict[str, torch.Tensor] = {}

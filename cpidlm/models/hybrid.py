@@ -38,7 +38,12 @@ from cpidlm.data.datamodule import PreparedData
 from cpidlm.data.platoon import FEATURES
 from cpidlm.data.windows import Normalizer, WindowBatch
 from cpidlm.models.base import Prediction, Predictor
-from cpidlm.models.branch_rollout import BlockPlan, block_acceleration, roll_blocks
+from cpidlm.models.branch_rollout import (
+    BlockPlan,
+    block_acceleration,
+    roll_blocks,
+    step_idm_params,
+)
 from cpidlm.models.priors import calibrated_parameters, causal_matrix
 from cpidlm.nn.data_branch import DataBranch
 from cpidlm.nn.gate import AdaptiveGate
@@ -267,13 +272,7 @@ class HybridPredictor(Predictor):
         plan = BlockPlan(self, (self.branch,))
         accel, extras = block_acceleration(self, context, plan)
         if plan.n_phys:
-            b, m = context["shape"]
-            learned, n_future = context["learned"], context["future"]
-            extras["idm_params"] = (
-                learned[:, :, :n_future]
-                if learned is not None
-                else self.calibrated_params.expand(b, m, n_future, -1).contiguous()
-            )
+            extras["idm_params"] = step_idm_params(self, context)
         if context["tau"] is not None:
             extras["tau"] = context["tau"]
         return accel, extras

@@ -54,7 +54,7 @@ def save_checkpoint(path: Path, payload: dict[str, Any]) -> None:
             os.fsync(fd)
         finally:
             os.close(fd)
-    except OSError:
+    except OSError:  # some file systems cannot sync a folder; the rename itself is done
         pass
 
 
