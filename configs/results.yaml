@@ -7,16 +7,20 @@ intro: >-
   Every table below was produced under the protocol of docs/protocol.md (leakage-free group split of
   NGSIM I-80 platoons 60/20/20 by shared vehicles, seed 0; P = 50, dt = 0.1 s; test
   windows every 5 steps; RMSE pooled over steps 1..h and all predicted followers) on
-  this 2-core CPU with one torch thread. Each model was trained with the budget of
-  `configs/experiment/paper.yaml` (up to 20 epochs of 18.2k windows, batch 256, Adam 2e-3,
-  the horizon-balanced objective of `configs/train/default.yaml`, early stopping on its
-  validation score with patience 3; model widths as in `configs/model/`, e.g. CPIDLM:
-  CGAT-LSTM 64 hidden units, liquid network 2 x 64, gate LSTM 16), and every model
-  predicts through the driver response lag of the shared rollout; the training time of
-  every run is listed with the tables. Sections without committed results (their
-  copies under `results/runs/`) say "not run yet" with their command: the models changed
-  (response lag, objective) and the tables are regenerated as their runs are redone. Mean +- sample standard deviation over training seeds where a
-  model has several runs; one seed otherwise. The two reference rows need no training.
+  this 2-core CPU with one torch thread. Tables 1-3, the predicted-leader and the
+  generalization tables are made from `python train.py -m experiment=tables`: every
+  trainable model with the settings its search chose on the validation platoons
+  (`configs/tuned/<model>.yaml`, section "Every trainable model tuned with the same
+  budget"), three seeds each, under the budget of `configs/experiment/paper.yaml` (up to
+  20 epochs of 18.2k windows, batch 256, the horizon-balanced objective of
+  `configs/train/default.yaml`, early stopping on its validation score with patience 3).
+  Every model predicts through the driver response lag of the shared rollout; the
+  training time and the setup time (SAM, IDM calibration) of every run are listed with
+  the tables. Mean +- sample standard deviation over training seeds; the "runs" column of
+  each time table says how many seeds a row has. Sections without committed results
+  (their copies under `results/runs/`) say "not run yet" with their command. The two
+  reference rows need no training. The sections after the tuning table record earlier
+  configurations and the choices made on validation.
 # row order: CPIDLM, the paper's baselines, its ablations, then the reference rows
 model_order: [cpidlm, "cpidlm (physics branch)", "cpidlm (data branch)", cpidlm_h,
   "cpidlm_h (ensemble of 3)", "cpidlm_h (physics branch)", "cpidlm_h (data branch)", lstm,
@@ -27,6 +31,10 @@ model_order: [cpidlm, "cpidlm (physics branch)", "cpidlm (data branch)", cpidlm_
   cpl_idm, cpt_idm, cpl_idm_r, cpl_idm_p, cpidlm_t, cpidlm_l, cpidlm_a, cpidlm_i, constant_speed,
   constant_acceleration]
 train_commands:
+  - python train.py -m experiment=tables    # the 16 tuned trainable models x seeds 0, 1, 2 into multirun/tables/<model>_seed<seed>
+  - python train.py experiment=paper model=idm hydra.run.dir=multirun/tables/idm_seed0    # the calibrated IDM (nothing to tune or seed)
+  - python -m cpidlm.training.leader experiment=paper hydra.run.dir=outputs/leaders/paper    # the learned leader model of the predicted-leader table
+  # earlier configurations (the sections after the tuning table)
   # the runs below were trained while the causal model configs pinned SAM's adversarial
   # objective (the model.net.physics.sam overrides restore it; the defaults now use
   # configs/causal/sam.yaml)
@@ -50,16 +58,16 @@ train_commands:
 sections:
   - id: table1
     title: "Table 1 analogue: `pair` setting, h = 1 (one step ahead)"
-    evaluate: python evaluate.py runs_dir=multirun/table2 eval.setting=pair eval.branches=[physics,data]
-    eval_dir: multirun/table2/eval/pair-test
+    evaluate: python evaluate.py runs_dir=multirun/tables eval.setting=pair eval.branches=[physics,data]
+    eval_dir: multirun/tables/eval/pair-test
     tables: [speed_rmse, gap_rmse, speed_mape, gap_mape]
     columns: [h=1]
     digits: 4
     training_times: true
   - id: table2
     title: "Table 2 analogue: `platoon` setting, h = 5 ... 50"
-    evaluate: python evaluate.py runs_dir=multirun/table2 eval.setting=platoon eval.branches=[physics,data]
-    eval_dir: multirun/table2/eval/platoon-test
+    evaluate: python evaluate.py runs_dir=multirun/tables eval.setting=platoon eval.branches=[physics,data]
+    eval_dir: multirun/tables/eval/platoon-test
     tables: [speed_rmse, gap_rmse]
     columns: [h=5, h=10, h=15, h=20, h=25, h=30, h=50]
     figures: [rmse_vs_horizon.png]
@@ -107,6 +115,8 @@ sections:
       plain baseline of `configs/model/lstm.yaml`. Three seeds each (mean ± sample std), and
       each model's seed ensemble (`eval.ensemble=true`: the mean trajectory of its three
       runs, three trainings). The test platoons were read once with this configuration.
+      The tuned settings of the tables above are not used on this split: they were chosen
+      on the group split's validation platoons, two of which are test platoons here.
     combine:
       "true leader":
         evaluate: python evaluate.py runs_dir=multirun/peer_nonlinear eval.setting=pair eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.ensemble=true eval.out_dir=multirun/peer_nonlinear/eval/pair-test
@@ -328,22 +338,27 @@ sections:
     columns: [h=1]
     digits: 4
   - id: table2_predicted_leader
-    title: "`platoon-predicted-leader` setting (leader extrapolated from its history)"
-    evaluate: python evaluate.py runs_dir=multirun/table2 eval.setting=platoon-predicted-leader
-    eval_dir: multirun/table2/eval/platoon-predicted-leader-constant_acceleration-test
+    title: "`platoon-predicted-leader` setting: the leader predicted by the learned leader model (paper eq. 1), its history only"
+    about: >-
+      The leader model is trained on every vehicle of the group split's training platoons
+      and selected on its validation platoons (`python -m cpidlm.training.leader
+      experiment=paper hydra.run.dir=outputs/leaders/paper`); the followers are predicted
+      behind its forecast instead of the recorded leader.
+    evaluate: python evaluate.py runs_dir=multirun/tables eval.setting=platoon-predicted-leader eval.leader_model=outputs/leaders/paper eval.out_dir=multirun/tables/eval/platoon-predicted-leader-test
+    eval_dir: multirun/tables/eval/platoon-predicted-leader-test
     tables: [speed_rmse, gap_rmse]
     columns: [h=5, h=10, h=20, h=30, h=50]
   - id: table3
     title: "Table 3 analogue: `platoon` setting on the oscillation windows of the test split"
-    evaluate: python evaluate.py runs_dir=multirun/table2 eval.setting=platoon eval.regime=oscillation
-    eval_dir: multirun/table2/eval/platoon-test-oscillation
+    evaluate: python evaluate.py runs_dir=multirun/tables eval.setting=platoon eval.regime=oscillation
+    eval_dir: multirun/tables/eval/platoon-test-oscillation
     tables: [speed_rmse, gap_rmse]
     columns: [h=5, h=10, h=15, h=20, h=25, h=30, h=50]
   - id: generalization
     title: "Generalization: NGSIM-trained models on OpenACC's human-driven runs, fine-tuned with 0 %, 50 % and 100 % of their training period (`platoon` setting, test period)"
     combine:
       "0 %":
-        evaluate: python evaluate.py runs_dir=multirun/table2 dataset=openacc_human eval.setting=platoon eval.figures.enabled=false eval.out_dir=multirun/generalization/eval/f0.0
+        evaluate: python evaluate.py runs_dir=multirun/tables dataset=openacc_human eval.setting=platoon eval.figures.enabled=false eval.out_dir=multirun/generalization/eval/f0.0
         eval_dir: multirun/generalization/eval/f0.0
       "50 %":
         evaluate: python evaluate.py "runs=[multirun/generalization/*_f0.5_seed*]" eval.setting=platoon eval.figures.enabled=false eval.out_dir=multirun/generalization/eval/f0.5
@@ -352,21 +367,23 @@ sections:
         evaluate: python evaluate.py "runs=[multirun/generalization/*_f1.0_seed*]" eval.setting=platoon eval.figures.enabled=false eval.out_dir=multirun/generalization/eval/f1.0
         eval_dir: multirun/generalization/eval/f1.0
     train: >-
-      python train.py -m experiment=generalization model=<all but idm>;
-      python train.py -m experiment=generalization model=idm
+      python train.py -m experiment=generalization (the 16 tuned models, seeds 0-2, each
+      from its own NGSIM run of multirun/tables); python train.py -m
+      experiment=generalization tuned=null model=idm seed=0
       +model.net.physics.calibration.data.window=600 (the calibrated IDM has no weights to
       fine-tune: it is recalibrated on the fraction's training period, simulating 60 s
       windows from their recorded initial states; whole 9-minute trajectories made DIRECT
-      take over 15 minutes). Budget: 3 epochs of 6.7k windows (stride 10), Adam 1e-3, from
-      the seed-0 NGSIM run of the same model; 50 % is one of the two runs' training periods.
+      take over 15 minutes). Budget: 3 epochs of 6.7k windows (stride 10), Adam 1e-3 for
+      every model, from the NGSIM run of the same model and seed; 50 % is one of the two
+      runs' training periods.
     tables: [speed_rmse, gap_rmse]
     columns: [h=20, h=50]
   - id: simulation
     title: "Closed-loop platoon simulation (paper Fig. 10): the leader on its recording, each follower from 5 s of recorded history, then driven by the model for the rest of the recording"
     evaluate: >-
-      python simulate.py "runs={cpidlm:multirun/table2/cpidlm_seed0,lstm:multirun/table2/lstm_seed0}"
-      "exported={cpidlm_exported:multirun/table2/cpidlm_seed0}"
-      (after python export.py run=multirun/table2/cpidlm_seed0)
+      python simulate.py "runs={cpidlm:multirun/tables/cpidlm_seed0,lstm:multirun/tables/lstm_seed0}"
+      "exported={cpidlm_exported:multirun/tables/cpidlm_seed0}"
+      (after python export.py run=multirun/tables/cpidlm_seed0)
     eval_dir: outputs/simulation/ngsim_i80_platoons-66_74_60_84_100_107
     tables: [errors]
     table_titles: {errors: "errors over the simulated part, all followers (speed m/s, gap and position m)"}

@@ -90,7 +90,7 @@ PLAN: dict[str, Run | Skip] = {
     ),
     "python evaluate.py eval.setting=pair eval.split=test": Run(extra=EVAL),
     "python evaluate.py runs_dir=multirun/<date> eval.setting=platoon": Skip(
-        "needs a multirun folder: the same command runs on multirun/table2 below"
+        "needs a multirun folder: the same command runs on multirun/tables below"
     ),
     'python evaluate.py "runs=[outputs/runs/*_ngsim_i80_platoons_*]" '
     "eval.setting=platoon-predicted-leader": Run(extra=EVAL),
@@ -162,13 +162,29 @@ PLAN: dict[str, Run | Skip] = {
     "python train.py data=ngsim_i80_platoons": Run(extra=TRAIN, save="lstm"),
     "export CPIDLM_DATA=/elsewhere/data": Skip("a shell setting, not a command"),
     # The paper's tables
-    "python train.py -m experiment=table2": Run(extra=f"model=idm,pl_idm {TRAIN} {CALIBRATION}"),
-    "python train.py -m experiment=table2 model=cpidlm,pt_idm seed=1,2": Run(
+    "python train.py -m tune=cpidlm": Run(
+        extra=f"hydra.sweeper.n_trials=2 hydra.sweeper.sampler.n_startup_trials=1 "
+        f"train.time_budget_s=1 {TRAIN} {SAM}"
+    ),
+    "python scripts/collect_tuning.py": Skip(
+        "rewrites the committed configs/tuned/ and results/tuning/ from the searches of "
+        "every model, which the tiny search above does not stand for"
+    ),
+    "python train.py -m experiment=tables": Run(
+        extra=f"tuned=lstm,pl_idm seed=0 {TRAIN} {CALIBRATION}"
+    ),
+    "python train.py -m experiment=tables tuned=cpidlm,lstm seed=0": Run(
         extra=f"{TRAIN} {SAM}"
     ),
-    "python evaluate.py runs_dir=multirun/table2 eval.setting=platoon": Run(extra=EVAL),
+    "python train.py experiment=paper model=idm hydra.run.dir=multirun/tables/idm_seed0": Run(
+        extra=f"{TRAIN} {CALIBRATION}"
+    ),
+    "python -m cpidlm.training.leader experiment=paper hydra.run.dir=outputs/leaders/paper": Run(
+        extra=LEADER
+    ),
+    "python evaluate.py runs_dir=multirun/tables eval.setting=platoon": Run(extra=EVAL),
     "python train.py -m experiment=generalization": Run(
-        extra=f"model=idm,pl_idm {TRAIN} {CALIBRATION}"
+        extra=f"tuned=lstm,pl_idm seed=0 {TRAIN}"
     ),
     # from the committed copies under results/runs/: the same RESULTS.md as in the repository
     "python scripts/make_results.py": Run(),
@@ -204,7 +220,7 @@ PLAN: dict[str, Run | Skip] = {
     # Export and simulation
     "python export.py run=outputs/runs/<run>": Run(fill={"outputs/runs/<run>": "{cpidlm}"}),
     "python export.py run=outputs/runs/<idm run>": Run(
-        fill={"outputs/runs/<idm run>": "multirun/table2/idm_seed0"}
+        fill={"outputs/runs/<idm run>": "multirun/tables/idm_seed0"}
     ),
     "python export.py export.source=ekf dataset=ngsim_i80_pairs": Run(),
     "python export.py export.source=calibration "
@@ -222,7 +238,7 @@ PLAN: dict[str, Run | Skip] = {
         fill={
             "cpidlm_exported:<run>": "cpidlm_exported:{cpidlm}",
             "cpidlm:<run>": "cpidlm:{cpidlm}",
-            "idm:<run>": "idm:multirun/table2/idm_seed0",
+            "idm:<run>": "idm:multirun/tables/idm_seed0",
             "lstm:<run>": "lstm:{lstm}",
         }
     ),

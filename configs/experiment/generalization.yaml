@@ -1,18 +1,20 @@
 # @package _global_
-# Generalization (CPIDLM paper Fig. 15, docs/protocol.md): models trained on NGSIM I-80 platoons
-# (experiment=table2, in multirun/table2/<model>_seed<seed>) are fine-tuned on 50 % or
-# 100 % of the training period of OpenACC's human-driven runs and tested on their test
-# period. The 0 % row needs no training: evaluate the NGSIM runs with data=openacc_human.
-#   python train.py -m experiment=generalization                 # all models, 50 and 100 %
-#   python train.py -m experiment=generalization model=cpidlm data.train_fraction=0.5
+# Generalization (CPIDLM paper Fig. 15, docs/protocol.md): the tuned models trained on NGSIM
+# I-80 platoons (experiment=tables, in multirun/tables/<model>_seed<seed>) are fine-tuned
+# on 50 % or 100 % of the training period of OpenACC's human-driven runs and tested on its
+# test period, each seed from the NGSIM run of the same seed. The 0 % row needs no
+# training: evaluate the NGSIM runs with dataset=openacc_human.
+#   python train.py -m experiment=generalization                 # 16 models x 50, 100 % x 3 seeds
+#   python train.py -m experiment=generalization tuned=cpidlm data.train_fraction=0.5 seed=0
+#   python train.py -m experiment=generalization tuned=null model=idm seed=0 \
+#       +model.net.physics.calibration.data.window=600           # the IDM is recalibrated
 defaults:
   - paper
   - override /data: openacc_human
 
 train:
-  init_from: ${paths.root}/multirun/table2/${model.name}_seed${seed}
+  init_from: ${paths.root}/multirun/tables/${model.name}_seed${seed}
   epochs: 3
-  lr: 1.0e-3          # fine-tuning: half the learning rate of training from scratch
   train_stride: 10    # 6.7k of the 66.9k stride-1 windows of the 100 % training period
   patience: 2
 
@@ -22,6 +24,10 @@ hydra:
     subdir: ${model.name}_f${data.train_fraction}_seed${seed}
   sweeper:
     params:
-      model: cpidlm,lstm,lnn,transformer,idm,pl_idm,pt_idm,pn_idm,pil_idm,pit_idm,cpl_idm,cpt_idm,cpl_idm_r,cpl_idm_p,cpidlm_t,cpidlm_l,cpidlm_a
+      tuned: cpidlm,lstm,lnn,transformer,pl_idm,pt_idm,pn_idm,pil_idm,pit_idm,cpl_idm,cpt_idm,cpl_idm_r,cpl_idm_p,cpidlm_t,cpidlm_l,cpidlm_a
       data.train_fraction: 0.5,1.0
-      seed: "0"
+      seed: 0,1,2
+      # fine-tuning: 1e-3 for every model (about half the rates the searches chose for
+      # training from scratch). A sweep parameter, so it wins over configs/tuned/, which
+      # is applied after this experiment
+      train.lr: 1.0e-3

@@ -113,7 +113,22 @@ class LoadedRun:
 
 
 def _runs_below(folder: Path) -> list[Path]:
-    return sorted(p.parent for p in folder.rglob("checkpoint.pt"))
+    """The finished run folders below ``folder``.
+
+    A folder with a checkpoint but no ``train_summary.json`` is still training (or was
+    interrupted): its checkpoint is only the best epoch so far, so it is skipped, with a
+    warning saying how to finish it, rather than evaluated as if it were done.
+    """
+    found = sorted(p.parent for p in folder.rglob("checkpoint.pt"))
+    unfinished = [run for run in found if not (run / "train_summary.json").exists()]
+    for run in unfinished:
+        log.warning(
+            "%s: skipped, its training has not finished (no train_summary.json); "
+            "finish it with: python train.py resume=%s",
+            run,
+            run,
+        )
+    return [run for run in found if run not in unfinished]
 
 
 def resolve_runs(cfg: DictConfig) -> list[Path]:
@@ -133,7 +148,10 @@ def resolve_runs(cfg: DictConfig) -> list[Path]:
         folder = Path(runs_dir)
         found = _runs_below(folder) if folder.is_dir() else []
         if not found:
-            raise DataError(folder, "no run folder (with checkpoint.pt) below runs_dir")
+            raise DataError(
+                folder,
+                "no finished run folder (checkpoint.pt and train_summary.json) below runs_dir",
+            )
         return found
     if entries:
         out: list[Path] = []

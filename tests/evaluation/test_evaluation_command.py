@@ -151,6 +151,23 @@ def test_run_selection(trained):
         resolve_runs(_cfg(cache, [f"runs=[{runs}/*_nothing]"]))
 
 
+def test_unfinished_runs_below_a_folder_are_skipped(trained, tmp_path, caplog):
+    root, runs, cache = trained
+    folder = tmp_path / "sweep"
+    shutil.copytree(runs / "0_lstm", folder / "done")
+    shutil.copytree(runs / "1_lstm", folder / "training")
+    (folder / "training" / "train_summary.json").unlink()  # as while it still trains
+    with caplog.at_level("WARNING", logger="cpidlm"):
+        found = resolve_runs(_cfg(cache, [f"runs_dir={folder}"]))
+    assert found == [folder / "done"]
+    assert "training has not finished" in caplog.text and "resume=" in caplog.text
+    # a run named on its own is evaluated as it is
+    assert resolve_runs(_cfg(cache, [f"run={folder / 'training'}"])) == [folder / "training"]
+    (folder / "done" / "train_summary.json").unlink()
+    with pytest.raises(DataError, match="no finished run folder"):
+        resolve_runs(_cfg(cache, [f"runs_dir={folder}"]))
+
+
 def test_table3_and_predicted_leader_through_the_command_line(trained):
     root, runs, cache = trained
     common = [f"paths.cache={cache}", "eval.horizons=[5,20]", "eval.figures.enabled=false"]
