@@ -71,7 +71,7 @@ sections:
     tables: [speed_rmse, gap_rmse]
     columns: [h=5, h=10, h=15, h=20, h=25, h=30, h=50]
     figures: [rmse_vs_horizon.png]
-    compare: {model: cpidlm, metric: gap_rmse, columns: [h=20, h=25, h=30, h=50]}
+    compare: {model: cpidlm, metric: gap_rmse, columns: [h=20, h=25, h=30, h=50], deterministic: [idm]}
     ablations:
       metric: gap_rmse
       columns: [h=5, h=10, h=20, h=30, h=50]

@@ -171,21 +171,56 @@ def _computed_setup(setup: Mapping[str, Any]) -> str:
 
 
 def comparison(eval_dir: Path, spec: Mapping[str, Any]) -> str:
-    """Which models have a lower mean than ``spec['model']`` in each column: a sentence
-    generated from the table, so the claim cannot drift from the numbers."""
-    mean, _ = read_table(eval_dir, spec["metric"])
+    """Which models have a lower mean than ``spec['model']`` in each column, and whether
+    the model is below every other one beyond the seed spread: sentences generated from
+    the table, so the claim cannot drift from the numbers.
+
+    The margin to the next-best other model (its own branch and ensemble rows are not
+    other models) is judged against their pooled seed standard deviation, as the
+    ablations are (:func:`margin_verdict`). Rows without training seeds (the reference
+    rows, and ``spec['deterministic']``, e.g. the calibrated IDM) have no spread; any
+    other single-seed row leaves the margin unjudged."""
+    mean, std = read_table(eval_dir, spec["metric"])
+    counts = run_counts(eval_dir)
     model = spec["model"]
-    lines = []
+    fixed = set(spec.get("deterministic", []))
+    others = [m for m in mean.index if m != model and not str(m).startswith(f"{model} (")]
+
+    def seed_std(name: str, column: str) -> float:
+        if name in fixed or name not in counts:  # no training seeds: nothing varies
+            return 0.0
+        return float(std.loc[name, column]) if std is not None else math.nan
+
+    lines, beyond, not_beyond = [], [], []
     for c in spec["columns"]:
         ours = mean.loc[model, c]
         better = mean[c][mean[c] < ours].sort_values()
         if better.empty:
             lines.append(f"- {c}: {model} {ours:.3f} is the lowest of all rows.")
         else:
-            others = ", ".join(f"{m} {v:.3f}" for m, v in better.items())
-            lines.append(f"- {c}: {model} {ours:.3f}; lower: {others}.")
+            listed = ", ".join(f"{m} {v:.3f}" for m, v in better.items())
+            lines.append(f"- {c}: {model} {ours:.3f}; lower: {listed}.")
+        nearest = mean.loc[others, c].sort_values()
+        if nearest.empty:
+            continue
+        rival, theirs = nearest.index[0], float(nearest.iloc[0])
+        diff = theirs - float(ours)
+        spread = math.sqrt((seed_std(model, c) ** 2 + seed_std(rival, c) ** 2) / 2)
+        verdict = margin_verdict(diff, spread)
+        lines.append(
+            f"  Next-best other model: {rival} {theirs:.3f} ({diff:+.3f}, pooled seed "
+            f"spread {spread:.3f}): {verdict}."
+        )
+        (beyond if verdict == "helps" else not_beyond).append(c)
     what = spec["metric"].replace("_", " ")
-    return "\n".join([f"Where {model} stands ({what}, mean over its seeds):", "", *lines])
+    summary = [
+        f"{model} is below every other model beyond the seed spread at: "
+        f"{', '.join(beyond) or 'none of these columns'}"
+        + (f"; not at: {', '.join(not_beyond)}." if not_beyond else ".")
+    ]
+    return "\n".join(
+        [f"Where {model} stands ({what}, mean over its seeds):", "", *lines, "", *summary]
+    )
 
 
 def margin_verdict(diff: float, spread: float) -> str:

@@ -88,6 +88,10 @@ def test_results_carry_the_table_values_and_provenance(tmp_path):
     # the generated comparison sentences
     assert "- h=1: cpidlm 0.123 is the lowest of all rows." in text
     assert "- h=50: cpidlm 1.250; lower: lstm 1.000." in text
+    # the margin to the next-best other model against the seed spread (constant_speed has
+    # no seeds; lstm has no runs listed here, so it counts as a fixed row too)
+    assert "Next-best other model: lstm 0.300 (+0.177, pooled seed spread 0.007): helps." in text
+    assert "cpidlm is below every other model beyond the seed spread at: h=1; not at: h=50." in text
     # validation of single runs: 0.5^2 + 0.1 * 1.0^2 = 0.35
     assert f"| base | `{tmp_path / 'run_a'}` | 0.500 | 1.000 | 0.3500 | 8 (301 s) |" in text
     assert "| other | `nowhere` | not run yet |" in text
@@ -350,3 +354,30 @@ def test_the_ablation_statement_judges_each_margin_against_the_seed_spread(tmp_p
     assert "| never run | missing vs full | not run |" in text
     assert margin_verdict(0.04, 0.05) == "within seed spread"
     assert margin_verdict(-0.06, 0.05) == "hurts"
+
+
+def test_the_comparison_leaves_single_seed_rivals_unjudged(tmp_path):
+    from scripts.make_results import comparison
+
+    table = pd.DataFrame(
+        {
+            "h=20": [1.00, 0.90, 1.30, 1.05],
+            "h=20 std": [0.02, float("nan"), float("nan"), float("nan")],
+        },
+        index=pd.Index(["full", "full (data branch)", "idm", "single"], name="model"),
+    )
+    table.to_csv(tmp_path / "gap_rmse.csv")
+    runs = [("full", "a"), ("full", "b"), ("idm", "c"), ("single", "d")]
+    pd.DataFrame(runs, columns=["model", "run"]).to_csv(tmp_path / "runs.csv", index=False)
+    spec = {"model": "full", "metric": "gap_rmse", "columns": ["h=20"]}
+    text = comparison(tmp_path, spec)
+    # its own branch row is lower but is not another model; the nearest other has one seed
+    assert "- h=20: full 1.000; lower: full (data branch) 0.900." in text
+    assert "Next-best other model: single 1.050 (+0.050, pooled seed spread nan)" in text
+    assert "one seed: not judged" in text and "not at: h=20." in text
+    # a deterministic row (the calibrated IDM) has no spread of its own
+    table.loc["single", "h=20"] = 1.5
+    table.to_csv(tmp_path / "gap_rmse.csv")
+    text = comparison(tmp_path, {**spec, "deterministic": ["idm"]})
+    assert "idm 1.300 (+0.300, pooled seed spread 0.014): helps." in text
+    assert "beyond the seed spread at: h=20." in text
