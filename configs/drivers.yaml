@@ -1,4 +1,5 @@
 # python -m cpidlm.drivers.analyze [data=<data config>] [categories=ngsim|paper] [arx.p_grid=[1,2]]
+#                                  [clustering.features=arx|idm|prarx]
 # Driver analytics (Mihaly and Gaspar 2016; Wilhelem et al. 2017): threshold categories, ARX orders chosen on the
 # validation split, per-driver ARX models, benchmark models per category from the training
 # drivers, the share of test drivers best reproduced by their own category's benchmark,
@@ -25,11 +26,15 @@ closed_loop:
   warmup: 50               # recorded steps before the model drives
 clustering:
   features: arx            # arx: per-driver ARX coefficients | idm: per-driver calibrated IDM
+                           # | prarx: per-driver PrARX mode coefficients (theta of every mode)
   k: 4
   n_init: 20
   seed: 0
   # batched per-driver calibration (cpidlm.physics.batch_calibration.BatchSearch)
   idm: {objective: speed, n_design: 256, n_starts: 3, max_iter: 30}
+  # per-driver PrARX (cpidlm.models.prarx.PrARXPredictor.identify on the whole recording):
+  # configs/model/<model>.yaml with these net settings on top
+  prarx: {model: prarx, net: {}}
 example_driver: null       # test driver of the Fig. 10 analogue (null: the first one)
 
 hydra:

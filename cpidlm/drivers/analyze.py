@@ -3,13 +3,22 @@
     python -m cpidlm.drivers.analyze                                   # NGSIM I-80 pairs
     python -m cpidlm.drivers.analyze categories=paper arx.benchmark=pooled
     python -m cpidlm.drivers.analyze clustering.features=idm
+    python -m cpidlm.drivers.analyze clustering.features=prarx
+    python -m cpidlm.drivers.analyze data=openacc_human            # OpenACC, human drivers
 
 On the data config's leakage-free split: threshold categories of every driver; ARX orders
 chosen on the validation drivers; one ARX model per driver; benchmark models per category
 from the training drivers; the share of test drivers best reproduced by their own
 category's benchmark (free-run with recorded inputs, and closed-loop behind the recorded
-leader); a second categorization by k-means on identified parameters and its agreement
-with the first. Tables (Markdown + CSV with provenance) and figures go to the run folder
+leader); a second categorization by k-means on identified parameters (``clustering.features``:
+per-driver ARX coefficients, PrARX mode coefficients or calibrated IDM parameters) and its
+agreement with the first.
+
+A "driver" is a follower's vehicle id in the split data: on NGSIM pairs a person; on a
+time-split data set (OpenACC human runs) one time part of one car's run, so that one person
+gives a train, a validation and a test unit.
+
+Tables (Markdown + CSV with provenance) and figures go to the run folder
 (``outputs/drivers/<time>_<data>/``). Configuration: ``configs/drivers.yaml``.
 """
 
@@ -42,6 +51,9 @@ from cpidlm.entrypoints import hydra_command, set_threads
 from cpidlm.reporting import provenance, to_markdown, write_png, write_tables
 
 log = logging.getLogger(__name__)
+
+FEATURES = ("arx", "idm", "prarx")
+"""``clustering.features``: what the second categorization clusters."""
 
 
 def closed_loop_errors(
@@ -93,6 +105,88 @@ def idm_parameters(platoons, cfg: dict[str, Any]) -> dict[str, np.ndarray]:
     return {d: r.vector() for d, r in results.items()}
 
 
+def prarx_coefficients(
+    records, section: dict[str, Any], dt: float
+) -> tuple[dict[str, np.ndarray], list[str], dict[str, str]]:
+    """Per-driver PrARX (Wilhelem et al. 2017) of every driver's whole recording(s), by
+    :meth:`cpidlm.models.prarx.PrARXPredictor.identify`.
+
+    ``section``: ``model`` (``configs/model/<model>.yaml``) and ``net`` overrides on top.
+
+    Returns:
+        ``(features, names, left_out)``: driver -> the modes' ARX coefficients theta
+        (s * n_regressors,), mode by mode (the partition eta is not a feature: it follows
+        from the fixed acceleration bounds of the modes); the feature names
+        ``mode<i>:<regressor>``; driver -> why it could not be identified (a mode with
+        too few samples).
+    """
+    from cpidlm.drivers.personal import build_prarx, prarx_model_config
+
+    model_cfg = prarx_model_config(section, key="clustering.prarx")
+    by_driver: dict[str, list] = {}
+    for r in records:
+        by_driver.setdefault(r.driver, []).append(
+            r.platoon.pair(r.follower) if r.platoon.n_vehicles > 2 else r.platoon
+        )
+    feats, left_out, names = {}, {}, []
+    for d, pairs in by_driver.items():
+        predictor = build_prarx(model_cfg, dt)
+        names = [
+            f"mode{i + 1}:{n}"
+            for i in range(predictor.theta.shape[0])
+            for n in predictor.structure.regressor_names
+        ]
+        try:
+            feats[d] = predictor.identify(pairs).theta.ravel()
+        except DataError as err:
+            left_out[d] = err.problem
+    return feats, names, left_out
+
+
+def cluster_features(
+    features: str,
+    drivers: list[str],
+    per_driver: dict[str, ARXModel],
+    records,
+    platoons,
+    c: DictConfig,
+) -> tuple[list[str], np.ndarray, list[str], dict[str, str]]:
+    """The parameter vectors the second categorization clusters.
+
+    Args:
+        features: ``arx`` (per-driver ARX coefficients), ``prarx`` (per-driver PrARX mode
+            coefficients, :func:`prarx_coefficients`) or ``idm`` (per-driver calibrated
+            IDM parameters, :func:`idm_parameters`).
+        drivers: driver ids in table order; per_driver: their ARX models.
+        records: their :class:`~cpidlm.drivers.benchmarks.DriverRecord` s; platoons: all
+            platoons (for the IDM calibration); c: the ``clustering`` config.
+
+    Returns:
+        ``(drivers kept, features (N, d), feature names (d,), left out: driver -> reason)``.
+    """
+    left_out: dict[str, str] = {}
+    if features == "arx":
+        params = {d: m.theta for d, m in per_driver.items()}
+        names = list(next(iter(per_driver.values())).structure.regressor_names)
+    elif features == "idm":
+        params = idm_parameters(platoons, OmegaConf.to_container(c.idm, resolve=True))
+        from cpidlm.physics.idm import PARAM_NAMES
+
+        names = list(PARAM_NAMES)
+    elif features == "prarx":
+        params, names, left_out = prarx_coefficients(
+            records, OmegaConf.to_container(c.prarx, resolve=True), platoons[0].dt
+        )
+    else:
+        raise DataError("clustering.features", f"must be one of {FEATURES}, got {features!r}")
+    left_out.update({d: "no parameters identified" for d in drivers
+                     if d not in params and d not in left_out})  # fmt: skip
+    kept = [d for d in drivers if d in params]
+    if not kept:
+        raise DataError("clustering.features", f"no driver has {features} parameters")
+    return kept, np.stack([params[d] for d in kept]), names, left_out
+
+
 def _figures(
     out_dir: Path, cats: pd.DataFrame, example, benchmarks, grid: pd.DataFrame
 ) -> list[Path]:
@@ -142,6 +236,10 @@ def _figures(
 def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     """Run the analysis of the module docstring; returns the headline figures."""
     set_threads(cfg)
+    if cfg.clustering.features not in FEATURES:
+        raise DataError(
+            "clustering.features", f"must be one of {FEATURES}, got {cfg.clustering.features!r}"
+        )
     data = prepare_data(cfg.data, cache_root=cfg.paths.cache)
     th = CategoryThresholds.from_config(cfg.categories)
     a = cfg.arx
@@ -209,19 +307,11 @@ def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
 
     # second categorization: k-means on identified parameters
     c = cfg.clustering
-    drivers = list(cats.index)
-    if c.features == "arx":
-        feats = np.stack([per_driver[d].theta for d in drivers])
-        names = list(structure.regressor_names)
-    elif c.features == "idm":
-        params = idm_parameters(all_platoons, OmegaConf.to_container(c.idm, resolve=True))
-        drivers = [d for d in drivers if d in params]
-        feats = np.stack([params[d] for d in drivers])
-        from cpidlm.physics.idm import PARAM_NAMES
-
-        names = list(PARAM_NAMES)
-    else:
-        raise DataError("clustering.features", f"must be 'arx' or 'idm', got {c.features!r}")
+    drivers, feats, names, left_out = cluster_features(
+        c.features, list(cats.index), per_driver, records, all_platoons, c
+    )
+    if left_out:
+        log.info("%d drivers left out of the clustering: %s", len(left_out), left_out)
     z, _, _ = standardise(feats)
     labels, _, _ = kmeans(z, int(c.k), int(c.n_init), seed=int(c.seed))
     agree = agreement(cats.loc[drivers, "category"].tolist(), labels.tolist())
@@ -252,6 +342,8 @@ def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     )
     results["clustering"] = {
         "features": c.features,
+        "drivers": len(drivers),
+        "left_out": left_out,
         "matched_accuracy": agree["matched_accuracy"],
         "matched_accuracy_p_value": agree["matched_accuracy_p_value"],
         "ari": agree["ari"],
@@ -300,7 +392,8 @@ def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
             "split": "categories: all drivers; ARX orders: val; benchmarks: train; share: test",
             "ARX structure": f"p={structure.p}, q={structure.q}, delay={structure.delay}, "
             f"inputs={list(structure.inputs)}, regressors {list(structure.regressor_names)}",
-            "clustering features": f"{c.features} ({len(names)} per driver), k={c.k}",
+            "clustering features": f"{c.features} ({len(names)} per driver: {names}), k={c.k}, "
+            f"{len(drivers)} drivers ({len(left_out)} left out)",
         },
     )
     md = write_tables(out_dir, f"Driver analytics on {data.name}", tables, prov)

@@ -89,7 +89,19 @@ def _pairs(platoons: Sequence[Platoon]) -> list[Platoon]:
     return [p.pair(i) if p.n_vehicles > 2 else p for p in platoons for i in range(1, p.n_vehicles)]
 
 
-def _prarx(model_cfg: Mapping[str, Any], dt: float):
+def prarx_model_config(section: Mapping[str, Any], key: str = "prarx") -> dict[str, Any]:
+    """The model config ``configs/model/<section["model"]>.yaml`` with ``section["net"]``
+    on top (e.g. the decimation); ``key`` names the config section in an error."""
+    path = CONFIG_DIR / "model" / f"{section['model']}.yaml"
+    if not path.exists():
+        raise DataError(f"{key}.model", f"no model config {path}; name one of configs/model/")
+    model_cfg = OmegaConf.to_container(OmegaConf.load(path), resolve=True)
+    model_cfg["net"].update(dict(section.get("net") or {}))
+    return model_cfg
+
+
+def build_prarx(model_cfg: Mapping[str, Any], dt: float):
+    """An unidentified :class:`~cpidlm.models.prarx.PrARXPredictor` of ``model_cfg``."""
     from cpidlm.training.runs import build_model
 
     return build_model(dict(model_cfg), dt, None)
@@ -124,7 +136,7 @@ def personal_prarx(
     profiles, rows = {}, {}
     for p in pairs:
         cut = cuts[p.platoon_id]
-        model = _prarx(model_cfg, p.dt)
+        model = build_prarx(model_cfg, p.dt)
         try:
             ident = model.identify([p.slice_time(0, cut)], prior, prior_samples)
         except DataError as err:
@@ -299,10 +311,7 @@ def personal_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     history, horizon = int(cfg.history), int(cfg.horizon)
     cuts = {p.platoon_id: cut_index(p.n_steps, float(cfg.fit_fraction), history) for p in pairs}
     vehicle = VehicleParams(**OmegaConf.to_container(cfg.vehicle, resolve=True))
-    model_cfg = OmegaConf.to_container(
-        OmegaConf.load(CONFIG_DIR / "model" / f"{cfg.prarx.model}.yaml")
-    )
-    model_cfg["net"].update(OmegaConf.to_container(cfg.prarx.net, resolve=True))
+    model_cfg = prarx_model_config(OmegaConf.to_container(cfg.prarx, resolve=True))
     dt = pairs[0].dt
 
     profiles: dict[str, dict[str, np.ndarray]] = {"recorded": {p.platoon_id: p.v[1] for p in pairs}}
@@ -315,7 +324,7 @@ def personal_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     notes = {}
     if cfg.pooled_prarx.enabled:
         train = [smooth_pair(p, method, **sm) for p in _pairs(data.splits["train"])]
-        model = _prarx(model_cfg, dt)
+        model = build_prarx(model_cfg, dt)
         pooled = model.identify(train)
         profiles["prarx_pooled"] = {
             p.platoon_id: _drive(model, p, cuts[p.platoon_id], history, horizon, "prarx_pooled")

@@ -66,3 +66,27 @@ def test_clusters_of_calibrated_idm_parameters(tmp_path):
     assert results["clustering"]["features"] == "idm"
     assert set(results["clustering"]["mapping"]) <= {0, 1}
     assert 0.0 < results["clustering"]["matched_accuracy"] <= 1.0
+
+
+@pytest.mark.slow
+def test_clusters_of_prarx_coefficients(tmp_path):
+    overrides = [
+        "data=synthetic",
+        "data.loader.n_platoons=6",
+        "data.loader.n_vehicles=3",
+        "data.loader.duration=60.0",
+        f"paths.cache={tmp_path / 'cache'}",
+        "arx.p_grid=[1]",
+        "arx.q_grid=[0]",
+        "closed_loop.enabled=false",
+        "clustering.features=prarx",
+        "clustering.k=2",
+    ]
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        cfg = compose(config_name="drivers", overrides=overrides)
+    out = tmp_path / "run"
+    results = analyze_main(cfg, out)
+    c = results["clustering"]
+    assert c["features"] == "prarx" and c["drivers"] + len(c["left_out"]) == 6 * 2
+    assert c["drivers"] >= 2 and set(c["mapping"]) <= {0, 1}
+    assert "mode3:inv_headway[k-3]" in (out / "tables.md").read_text()
