@@ -187,6 +187,23 @@ def cluster_features(
     return kept, np.stack([params[d] for d in kept]), names, left_out
 
 
+def period_agreement(category: pd.Series, period: pd.Series, cluster: np.ndarray) -> pd.DataFrame:
+    """How far the categories and the clusters only follow the recording period.
+
+    A category or cluster that mostly tells the periods (NGSIM's three, or OpenACC's two
+    runs) apart reflects the traffic of a period rather than a driving style. Rows
+    ``categories`` and ``clusters`` (of the same drivers, in order): adjusted Rand index
+    with the period and its permutation p-value
+    (:func:`cpidlm.drivers.clustering.agreement`).
+    """
+    rows, period_codes = {}, pd.factorize(period)[0].tolist()
+    for name, labels in (("categories", category.tolist()), ("clusters", cluster.tolist())):
+        a = agreement([str(x) for x in labels], period_codes)
+        rows[name] = {"drivers": len(labels), "periods": int(period.nunique()),
+                      "adjusted_rand_index": a["ari"], "ari_p_value": a["ari_p_value"]}  # fmt: skip
+    return pd.DataFrame.from_dict(rows, orient="index")
+
+
 def _figures(
     out_dir: Path, cats: pd.DataFrame, example, benchmarks, grid: pd.DataFrame
 ) -> list[Path]:
@@ -340,6 +357,8 @@ def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         },
         index=["all drivers", "test drivers"],
     )
+    by_period = period_agreement(cats.loc[drivers, "category"], cats.loc[drivers, "period"],
+                                 labels)  # fmt: skip
     results["clustering"] = {
         "features": c.features,
         "drivers": len(drivers),
@@ -349,6 +368,7 @@ def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         "ari": agree["ari"],
         "ari_p_value": agree["ari_p_value"],
         "mapping": agree["mapping"],
+        "period_ari": by_period["adjusted_rand_index"].to_dict(),
     }
     results["category_counts"] = counts["all"].drop("all").to_dict()
 
@@ -381,6 +401,8 @@ def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         "confusion_test": confusion["test"],
         "cluster_contingency": agree["contingency"],
         "cluster_agreement": agreement_table,
+        "category_by_period": pd.crosstab(cats["category"], cats["period"]),
+        "period_agreement": by_period,
     }
     for t in tables.values():
         t.index = t.index.map(str)
@@ -401,7 +423,8 @@ def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     example = next(r for r in records if r.driver == example_id)
     figs = _figures(out_dir, cats, example, bench, grid)
     print(f"\nDriver analytics on {data.name}\n")
-    for name in ("category_counts", "own_category_share", "cluster_agreement"):
+    for name in ("category_counts", "own_category_share", "cluster_agreement",
+                 "period_agreement"):  # fmt: skip
         print(f"{name}\n{to_markdown(tables[name])}\n")
     print(f"ARX orders chosen on validation: p={structure.p}, q={structure.q}")
     print(f"tables written to {md}; figures: {', '.join(p.name for p in figs)}")

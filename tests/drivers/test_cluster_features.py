@@ -107,3 +107,19 @@ def test_an_unknown_prarx_model_names_its_key():
         prarx_model_config({"model": "prarx_typo"}, key="clustering.prarx")
     cfg = prarx_model_config({"model": "prarx", "net": {"decimation": {"cell_width": 0.2}}})
     assert cfg["net"]["decimation"] == {"cell_width": 0.2} and cfg["net"]["n_modes"] == 3
+
+
+def test_period_agreement_tells_a_period_effect_from_none():
+    import pandas as pd
+
+    from cpidlm.drivers.analyze import period_agreement
+
+    period = pd.Series(["run3"] * 12 + ["run10"] * 12)
+    category = pd.Series(["beginner", "defensive"] * 12)  # alternates: nothing of the period
+    cluster = np.repeat([0, 1], 12)  # the period itself
+    table = period_agreement(category, period, cluster)
+    assert table.loc["clusters", "adjusted_rand_index"] == pytest.approx(1.0)
+    assert table.loc["clusters", "ari_p_value"] < 0.01
+    assert table.loc["categories", "adjusted_rand_index"] < 0.05
+    assert table.loc["categories", "ari_p_value"] > 0.5
+    assert (table["periods"] == 2).all() and (table["drivers"] == 24).all()
