@@ -187,21 +187,36 @@ def cluster_features(
     return kept, np.stack([params[d] for d in kept]), names, left_out
 
 
-def period_agreement(category: pd.Series, period: pd.Series, cluster: np.ndarray) -> pd.DataFrame:
-    """How far the categories and the clusters only follow the recording period.
+def grouping_agreement(
+    category: pd.Series, cluster: np.ndarray, groupings: dict[str, pd.Series]
+) -> pd.DataFrame:
+    """Do the categories and the clusters follow a grouping of the drivers?
 
-    A category or cluster that mostly tells the periods (NGSIM's three, or OpenACC's two
-    runs) apart reflects the traffic of a period rather than a driving style. Rows
-    ``categories`` and ``clusters`` (of the same drivers, in order): adjusted Rand index
-    with the period and its permutation p-value
-    (:func:`cpidlm.drivers.clustering.agreement`).
+    ``groupings``: name -> group of every driver (same order as ``category`` and
+    ``cluster``), e.g. ``period`` (NGSIM's three periods, OpenACC's two runs: a label that
+    tells them apart reflects a period's traffic rather than a driving style) and
+    ``vehicle`` (on a time-split data set the train, validation and test parts of one
+    car's run: one person, whose parts share a label if the label is a trait of the
+    person). A grouping with one group, or one driver per group, says nothing and is left
+    out. One row per ``<labels> vs <grouping>``: the adjusted Rand index and its
+    permutation p-value (:func:`cpidlm.drivers.clustering.agreement`; with the margins
+    fixed this is the test of the number of same-group driver pairs that share a label).
     """
-    rows, period_codes = {}, pd.factorize(period)[0].tolist()
-    for name, labels in (("categories", category.tolist()), ("clusters", cluster.tolist())):
-        a = agreement([str(x) for x in labels], period_codes)
-        rows[name] = {"drivers": len(labels), "periods": int(period.nunique()),
-                      "adjusted_rand_index": a["ari"], "ari_p_value": a["ari_p_value"]}  # fmt: skip
-    return pd.DataFrame.from_dict(rows, orient="index")
+    rows = {}
+    for group_name, groups in groupings.items():
+        if groups.nunique() in (1, len(groups)):
+            continue
+        codes = pd.factorize(groups)[0].tolist()
+        for name, labels in (("categories", category.tolist()), ("clusters", cluster.tolist())):
+            a = agreement([str(x) for x in labels], codes)
+            rows[f"{name} vs {group_name}"] = {
+                "drivers": len(labels),
+                "groups": int(groups.nunique()),
+                "adjusted_rand_index": a["ari"],
+                "ari_p_value": a["ari_p_value"],
+            }
+    columns = ["drivers", "groups", "adjusted_rand_index", "ari_p_value"]
+    return pd.DataFrame.from_dict(rows, orient="index", columns=columns)
 
 
 def _figures(
@@ -357,8 +372,11 @@ def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         },
         index=["all drivers", "test drivers"],
     )
-    by_period = period_agreement(cats.loc[drivers, "category"], cats.loc[drivers, "period"],
-                                 labels)  # fmt: skip
+    vehicle = pd.Series([d.removesuffix(f"@{split_of[d]}") for d in drivers], index=drivers)
+    by_group = grouping_agreement(
+        cats.loc[drivers, "category"], labels,
+        {"period": cats.loc[drivers, "period"], "vehicle": vehicle},
+    )  # fmt: skip
     results["clustering"] = {
         "features": c.features,
         "drivers": len(drivers),
@@ -368,7 +386,7 @@ def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         "ari": agree["ari"],
         "ari_p_value": agree["ari_p_value"],
         "mapping": agree["mapping"],
-        "period_ari": by_period["adjusted_rand_index"].to_dict(),
+        "grouping_ari": by_group["adjusted_rand_index"].to_dict(),
     }
     results["category_counts"] = counts["all"].drop("all").to_dict()
 
@@ -402,7 +420,7 @@ def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         "cluster_contingency": agree["contingency"],
         "cluster_agreement": agreement_table,
         "category_by_period": pd.crosstab(cats["category"], cats["period"]),
-        "period_agreement": by_period,
+        "grouping_agreement": by_group,
     }
     for t in tables.values():
         t.index = t.index.map(str)
@@ -424,7 +442,7 @@ def analyze_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     figs = _figures(out_dir, cats, example, bench, grid)
     print(f"\nDriver analytics on {data.name}\n")
     for name in ("category_counts", "own_category_share", "cluster_agreement",
-                 "period_agreement"):  # fmt: skip
+                 "grouping_agreement"):  # fmt: skip
         print(f"{name}\n{to_markdown(tables[name])}\n")
     print(f"ARX orders chosen on validation: p={structure.p}, q={structure.q}")
     print(f"tables written to {md}; figures: {', '.join(p.name for p in figs)}")

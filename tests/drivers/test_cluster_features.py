@@ -109,17 +109,27 @@ def test_an_unknown_prarx_model_names_its_key():
     assert cfg["net"]["decimation"] == {"cell_width": 0.2} and cfg["net"]["n_modes"] == 3
 
 
-def test_period_agreement_tells_a_period_effect_from_none():
+def test_grouping_agreement_tells_a_group_effect_from_none():
     import pandas as pd
 
-    from cpidlm.drivers.analyze import period_agreement
+    from cpidlm.drivers.analyze import grouping_agreement
 
     period = pd.Series(["run3"] * 12 + ["run10"] * 12)
+    vehicle = pd.Series(np.repeat([f"car{i}" for i in range(8)], 3))  # 3 parts of each run
     category = pd.Series(["beginner", "defensive"] * 12)  # alternates: nothing of the period
     cluster = np.repeat([0, 1], 12)  # the period itself
-    table = period_agreement(category, period, cluster)
-    assert table.loc["clusters", "adjusted_rand_index"] == pytest.approx(1.0)
-    assert table.loc["clusters", "ari_p_value"] < 0.01
-    assert table.loc["categories", "adjusted_rand_index"] < 0.05
-    assert table.loc["categories", "ari_p_value"] > 0.5
-    assert (table["periods"] == 2).all() and (table["drivers"] == 24).all()
+    table = grouping_agreement(
+        category, cluster, {"period": period, "vehicle": vehicle, "one": pd.Series(["x"] * 24)}
+    )
+    assert list(table.index) == ["categories vs period", "clusters vs period",
+                                 "categories vs vehicle", "clusters vs vehicle"]  # fmt: skip
+    assert table.loc["clusters vs period", "adjusted_rand_index"] == pytest.approx(1.0)
+    assert table.loc["clusters vs period", "ari_p_value"] < 0.01
+    assert table.loc["categories vs period", "adjusted_rand_index"] < 0.05
+    assert table.loc["categories vs period", "ari_p_value"] > 0.5
+    # every car's parts share its cluster: agreement beyond shuffled labels
+    assert table.loc["clusters vs vehicle", "ari_p_value"] < 0.01
+    assert table.loc["clusters vs vehicle", "groups"] == 8
+    # one driver per group: nothing to say
+    unique = grouping_agreement(category, cluster, {"vehicle": pd.Series(range(24))})
+    assert unique.empty and list(unique.columns)[-1] == "ari_p_value"
