@@ -107,6 +107,16 @@ def to_markdown(table: pd.DataFrame | Table, digits: int = 3) -> str:
     return "\n".join(lines)
 
 
+def command_line() -> str:
+    """The command as typed: ``python -m <module> <overrides>`` for a module run with ``-m``
+    (whose ``sys.argv[0]`` is the module file's absolute path), else ``sys.argv`` joined."""
+    spec = getattr(sys.modules.get("__main__"), "__spec__", None)
+    if spec is not None and spec.name:
+        module = spec.name.removesuffix(".__main__")
+        return " ".join(["python -m", module, *sys.argv[1:]])
+    return " ".join(sys.argv)
+
+
 def provenance_record(
     config_text: str, data_fingerprint: str, extra: Mapping[str, Any] | None = None
 ) -> dict[str, Any]:
@@ -114,7 +124,7 @@ def provenance_record(
     MAPE columns pass their floor as ``extra["mape_floor"]``
     (:func:`cpidlm.evaluation.metrics.mape_floor_record`)."""
     return {
-        "command": " ".join(sys.argv),
+        "command": command_line(),
         "git_revision": git_revision(),
         "data_fingerprint": data_fingerprint,
         **dict(extra or {}),

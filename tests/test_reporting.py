@@ -8,6 +8,7 @@ import pytest
 from cpidlm.evaluation.metrics import mape_floor_record
 from cpidlm.reporting import (
     Table,
+    command_line,
     provenance_markdown,
     provenance_record,
     to_markdown,
@@ -65,3 +66,17 @@ def test_provenance_without_mape_floor_has_no_floor_line():
     record = provenance_record("a: 1\n", "fp", {"source": "ekf"})
     text = provenance_markdown(record)
     assert "MAPE" not in text and "- source: ekf" in text and "mape_floor" not in record
+
+
+def test_a_module_command_is_recorded_as_typed(monkeypatch):
+    import sys
+    import types
+
+    main = types.ModuleType("__main__")
+    main.__spec__ = types.SimpleNamespace(name="cpidlm.drivers.analyze")
+    monkeypatch.setitem(sys.modules, "__main__", main)
+    monkeypatch.setattr(sys, "argv", ["/abs/cpidlm/drivers/analyze.py", "data=openacc_human"])
+    assert command_line() == "python -m cpidlm.drivers.analyze data=openacc_human"
+    main.__spec__ = None  # python script.py
+    monkeypatch.setattr(sys, "argv", ["train.py", "model=idm"])
+    assert command_line() == "train.py model=idm"
