@@ -133,3 +133,22 @@ def test_grouping_agreement_tells_a_group_effect_from_none():
     # one driver per group: nothing to say
     unique = grouping_agreement(category, cluster, {"vehicle": pd.Series(range(24))})
     assert unique.empty and list(unique.columns)[-1] == "ari_p_value"
+
+
+@pytest.mark.slow
+def test_openacc_human_units_are_time_parts_of_eight_cars(data_root, tmp_path):
+    from tests.conftest import require_folder
+
+    require_folder(data_root, "openacc-astazero")
+    from cpidlm.data.datamodule import prepare_data
+
+    overrides = ["data=openacc_human", f"paths.data_root={data_root}", f"paths.cache={tmp_path}"]
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        cfg = compose(config_name="drivers", overrides=overrides)
+    data = prepare_data(cfg.data, cache_root=cfg.paths.cache)
+    records = driver_records(data.splits, ("gap", "dv", "v"))
+    units = {r.driver: r.split for r in records}
+    cars = {d.removesuffix(f"@{s}") for d, s in units.items()}
+    assert len(units) == 24 and len(cars) == 8  # 2 runs x 4 human followers x 3 parts
+    feats, _, left_out = prarx_coefficients(records, PRARX, data.splits["train"][0].dt)
+    assert not left_out and len(feats) == 24
