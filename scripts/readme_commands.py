@@ -170,9 +170,8 @@ PLAN: dict[str, Run | Skip] = {
         "rewrites the committed configs/tuned/ and results/tuning/ from the searches of "
         "every model, which the tiny search above does not stand for"
     ),
-    "python train.py -m experiment=tables": Run(
-        extra=f"tuned=lstm,pl_idm seed=0 {TRAIN} {CALIBRATION}"
-    ),
+    # (no calibration overrides: ++model.net.physics.* would give the LSTM a physics part)
+    "python train.py -m experiment=tables": Run(extra=f"tuned=lstm,pl_idm seed=0 {TRAIN}"),
     "python train.py -m experiment=tables tuned=cpidlm,lstm seed=0": Run(
         extra=f"{TRAIN} {SAM}"
     ),
