@@ -46,7 +46,7 @@ DISCOVER = "causal.nruns=1 causal.train_steps=200 causal.average_steps=100 causa
 
 # a user's own file in the interchange format (README's "your own file")
 OWN_FILE = (
-    "python -c \"from cpidlm.data.synthetic import generate_platoons; "
+    'python -c "from cpidlm.data.synthetic import generate_platoons; '
     "from cpidlm.data.interchange import write_interchange; "
     "write_interchange(generate_platoons(n_platoons=4, n_vehicles=4, duration=30.0, seed=5)"
     ".platoons, 'outputs/own.csv')\""
@@ -75,9 +75,7 @@ class Skip:
 
 PLAN: dict[str, Run | Skip] = {
     # Set up
-    'pip install -e ".[dev]" && python train.py && python evaluate.py': Run(
-        extra="", save="setup"
-    ),
+    'pip install -e ".[dev]" && python train.py && python evaluate.py': Run(extra="", save="setup"),
     'python -m pytest -n 2 -m "not slow"': Skip("the test suite itself (CI: bash .ci/run)"),
     "python -m pytest -n 2 -m slow": Skip("the test suite itself (CI: bash .ci/run)"),
     # Use
@@ -172,9 +170,7 @@ PLAN: dict[str, Run | Skip] = {
     ),
     # (no calibration overrides: ++model.net.physics.* would give the LSTM a physics part)
     "python train.py -m experiment=tables": Run(extra=f"tuned=lstm,pl_idm seed=0 {TRAIN}"),
-    "python train.py -m experiment=tables tuned=cpidlm,lstm seed=0": Run(
-        extra=f"{TRAIN} {SAM}"
-    ),
+    "python train.py -m experiment=tables tuned=cpidlm,lstm seed=0": Run(extra=f"{TRAIN} {SAM}"),
     "python train.py experiment=paper model=idm hydra.run.dir=multirun/tables/idm_seed0": Run(
         extra=f"{TRAIN} {CALIBRATION}"
     ),
@@ -182,9 +178,7 @@ PLAN: dict[str, Run | Skip] = {
         extra=LEADER
     ),
     "python evaluate.py runs_dir=multirun/tables eval.setting=platoon": Run(extra=EVAL),
-    "python train.py -m experiment=generalization": Run(
-        extra=f"tuned=lstm,pl_idm seed=0 {TRAIN}"
-    ),
+    "python train.py -m experiment=generalization": Run(extra=f"tuned=lstm,pl_idm seed=0 {TRAIN}"),
     # from the committed copies under results/runs/: the same RESULTS.md as in the repository
     "python scripts/make_results.py": Run(),
     "python train.py -m experiment=peer model=cpidlm_h seed=0 hydra.sweep.dir=multirun/peer": Run(
