@@ -85,7 +85,8 @@ def cut_index(n_steps: int, fit_fraction: float, history: int) -> int:
     return int(min(max(round(fit_fraction * n_steps), history), n_steps - 2))
 
 
-def _pairs(platoons: Sequence[Platoon]) -> list[Platoon]:
+def split_pairs(platoons: Sequence[Platoon]) -> list[Platoon]:
+    """Every follower of the platoons as a leader-follower pair (pairs kept as they are)."""
     return [p.pair(i) if p.n_vehicles > 2 else p for p in platoons for i in range(1, p.n_vehicles)]
 
 
@@ -140,6 +141,32 @@ def personal_prarx(
     return profiles, pd.DataFrame.from_dict(rows, orient="index")
 
 
+def calibrate_pairs(
+    pairs: Sequence[Platoon],
+    stops: Mapping[str, int],
+    idm_cfg: Mapping[str, Any],
+    source: str = "first parts",
+) -> dict[str, Any]:
+    """The IDM calibrated on samples ``0 .. stops[pair] - 1`` of each pair, every pair a
+    driver of its own, all in one batched search (:mod:`cpidlm.physics.batch_calibration`;
+    ``idm_cfg``: ``objective`` and :class:`~cpidlm.physics.batch_calibration.BatchSearch`
+    fields); ``{platoon_id: CalibrationResult}``."""
+    from cpidlm.physics.batch_calibration import BatchSearch, calibrate_drivers_batched
+    from cpidlm.physics.calibration import prepare_calibration_data
+
+    cfg = dict(idm_cfg)
+    objective = cfg.pop("objective", "speed")
+    parts = [p.slice_time(0, stops[p.platoon_id]) for p in pairs]
+    # the calibration pools a driver's rows; here every pair is a driver of its own
+    parts = [
+        Platoon(f.platoon_id, (f.vehicle_ids[0], f.platoon_id), f.x, f.v, f.a, f.length, f.dt)
+        for f in parts
+    ]
+    data = prepare_calibration_data(parts, mode="pairs", source=source)
+    return calibrate_drivers_batched(data, objective=objective, search=BatchSearch(**cfg),
+                                     min_samples=1)  # fmt: skip
+
+
 def personal_idm(
     pairs: Sequence[Platoon],
     cuts: Mapping[str, int],
@@ -149,22 +176,10 @@ def personal_idm(
 ) -> tuple[dict[str, np.ndarray], pd.DataFrame]:
     """The IDM calibrated on each pair's first part (all pairs in one batched search),
     driving its rest; ``(profiles by pair, parameter table)``."""
-    from cpidlm.physics.batch_calibration import BatchSearch, calibrate_drivers_batched
-    from cpidlm.physics.calibration import prepare_calibration_data
     from cpidlm.physics.idm import PARAM_NAMES
     from cpidlm.simulation.predictors import ConstantIDM
 
-    cfg = dict(idm_cfg)
-    objective = cfg.pop("objective", "speed")
-    firsts = [p.slice_time(0, cuts[p.platoon_id]) for p in pairs]
-    # the calibration pools a driver's rows; here every pair is a driver of its own
-    firsts = [
-        Platoon(f.platoon_id, (f.vehicle_ids[0], f.platoon_id), f.x, f.v, f.a, f.length, f.dt)
-        for f in firsts
-    ]
-    data = prepare_calibration_data(firsts, mode="pairs", source="first parts")
-    fitted = calibrate_drivers_batched(data, objective=objective, search=BatchSearch(**cfg),
-                                       min_samples=1)  # fmt: skip
+    fitted = calibrate_pairs(pairs, cuts, idm_cfg)
     profiles, rows = {}, {}
     for p in pairs:
         res = fitted[p.platoon_id]
@@ -294,7 +309,7 @@ def personal_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         raise DataError(data.name, f"split {split!r} is empty (use train, val, test or all)")
     sm = OmegaConf.to_container(cfg.smoothing, resolve=True)
     method = sm.pop("method")
-    raw = _pairs(chosen)
+    raw = split_pairs(chosen)
     pairs = [smooth_pair(p, method, **sm) for p in raw]
     history, horizon = int(cfg.history), int(cfg.horizon)
     cuts = {p.platoon_id: cut_index(p.n_steps, float(cfg.fit_fraction), history) for p in pairs}
@@ -314,7 +329,7 @@ def personal_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     )
     notes = {}
     if cfg.pooled_prarx.enabled:
-        train = [smooth_pair(p, method, **sm) for p in _pairs(data.splits["train"])]
+        train = [smooth_pair(p, method, **sm) for p in split_pairs(data.splits["train"])]
         model = _prarx(model_cfg, dt)
         pooled = model.identify(train)
         profiles["prarx_pooled"] = {
