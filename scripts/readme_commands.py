@@ -201,6 +201,12 @@ PLAN: dict[str, Run | Skip] = {
         fill={"<run>": "{cpidlm}"}
     ),
     "python -m cpidlm.drivers.personal": Run(extra="idm.n_design=32 idm.max_iter=5"),
+    "python -m cpidlm.drivers.ekf_recorded learned.run=<run>": Run(
+        extra="calibration.n_design=16 calibration.max_iter=3 noise.trials=2 "
+        "noise.observations=40 noise.converge_by=30 noise.calibration.n_design=8 "
+        "noise.calibration.max_iter=2",
+        fill={"<run>": "{cpidlm}"},
+    ),
     # Export and simulation
     "python export.py run=outputs/runs/<run>": Run(fill={"outputs/runs/<run>": "{cpidlm}"}),
     "python export.py run=outputs/runs/<idm run>": Run(

@@ -190,7 +190,6 @@ def _summary_row(
         "follower": setting.follower,
         "speed_noise_m/s": setting.speed_noise,
         "position_noise_m": setting.position_noise,
-        "process_std": setting.process_std,
         "n": len(ref),
         "T_and_a_max_converged": float(both.mean()),
         **{f"{n}_converged": float(ok[:, i].mean()) for n, i in j.items()},
@@ -268,6 +267,8 @@ def noise_study(
         final = rollout_tracks(followers.rec, hist.theta[:, -1], np.zeros(n_trials, dtype=int))
         rows[s.name] = _summary_row(s, followers, hist.theta, final.speed_rmse, tolerance,
                                     converge_by, fit_factor, fit_margin, hist.time)  # fmt: skip
+        rows[s.name] |= {"filter_observation_std_m/s": config.observation_std,
+                         "filter_process_std": config.process_std}  # fmt: skip
     out = pd.DataFrame.from_dict(rows, orient="index")
     out.index.name = "setting"
     return out

@@ -13,7 +13,9 @@ shared integrator). Parameter sources:
 - ``ekf_online``: the constrained EKF (:mod:`cpidlm.estimation.ekf`) run online over the
   whole recording, observing the recorded follower speed at random intervals
   (``ekf.interval``, s) behind the recorded leader; at each step the simulation uses the
-  estimate after the last observation at or before that step (no look-ahead);
+  estimate after the last observation at or before that step (no look-ahead). The filter
+  keeps observing the *recorded* follower during the window, so this source is tracking
+  with measurements up to each step, not a prediction from the cut;
 - ``ekf_at_cut``: the EKF's estimate at ``cut - 1``, held constant (what the filter knows
   when the window starts, as the calibration);
 - ``calibrated_first_part``: the per-driver batched calibration on samples ``0 .. cut - 1``
@@ -121,6 +123,24 @@ def error_summary(errors: Mapping[str, pd.DataFrame]) -> pd.DataFrame:
     return out
 
 
+def paired_against(errors: Mapping[str, pd.DataFrame], reference: str) -> pd.DataFrame:
+    """Per source, pair by pair against ``reference``: the share of pairs with a lower speed
+    (gap) RMSE and the median of the differences ``source - reference``."""
+    ref = errors[reference]
+    rows = {}
+    for name, err in errors.items():
+        if name == reference:
+            continue
+        d_v, d_g = err["speed_rmse"] - ref["speed_rmse"], err["gap_rmse"] - ref["gap_rmse"]
+        rows[name] = {"lower_speed_rmse_share": float((d_v < 0).mean()),
+                      "speed_rmse_difference_median_m/s": float(d_v.median()),
+                      "lower_gap_rmse_share": float((d_g < 0).mean()),
+                      "gap_rmse_difference_median_m": float(d_g.median())}  # fmt: skip
+    out = pd.DataFrame.from_dict(rows, orient="index")
+    out.index.name = f"parameters vs {reference}"
+    return out
+
+
 def parameter_comparison(
     ekf: np.ndarray, calibrated: np.ndarray, label: str
 ) -> dict[str, dict[str, float]]:
@@ -220,7 +240,9 @@ def recorded_comparison(cfg: DictConfig, data: PreparedData) -> tuple[dict, dict
         columns=[f"{w}_{n}" for w in ("ekf_cut", "ekf_end", "calib_first", "calib_whole")
                  for n in PARAM_NAMES],
     )  # fmt: skip
-    tables = {"closed_loop_error": error_summary(errors), "parameter_comparison": comp}
+    tables = {"closed_loop_error": error_summary(errors),
+              "paired_vs_calibrated_first_part": paired_against(errors, "calibrated_first_part"),
+              "parameter_comparison": comp}  # fmt: skip
     notes["pairs"] = f"{len(pairs)} pairs of split(s) {', '.join(names)}"
     return tables, {"closed_loop_per_pair": per_pair, "estimates_per_pair": estimates}, notes
 
