@@ -25,6 +25,8 @@ ekf:                # cpidlm.estimation.ekf.EKFConfig fields, plus:
   # observation_std 0.001-0.3 m/s x process_std 3e-4-3e-2; results/drivers/README.md)
   observation_std: 0.003 # m/s
   process_std: 0.01      # random walk per sqrt(s), share of each parameter's range
+ekf_variants:       # more filters: name -> EKFConfig fields changed (sources ekf_<name>_*)
+  fixed_driver: {process_std: 3.0e-4}   # the package default random walk (a driver that keeps its parameters)
 calibration:        # batched per-driver calibration (cpidlm.physics.batch_calibration)
   objective: speed
   n_design: 256
@@ -61,6 +63,8 @@ noise:
     idm_noise_free_recorded_filter: {follower: idm, process_std: 0.01}
     idm_speed_0.1_position_0.3_recorded_filter: {follower: idm, speed_noise: 0.1, position_noise: 0.3, process_std: 0.01}
     gipps_noise_free_recorded_filter: {follower: gipps, process_std: 0.01}
+    idm_position_0.3_observation_0.1: {follower: idm, position_noise: 0.3, observation_std: 0.1}
+    gipps_noise_free_observation_0.1: {follower: gipps, observation_std: 0.1}
 
 hydra:
   run:

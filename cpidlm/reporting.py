@@ -107,6 +107,20 @@ def to_markdown(table: pd.DataFrame | Table, digits: int = 3) -> str:
     return "\n".join(lines)
 
 
+def command_line(argv: list[str] | None = None) -> str:
+    """The command as typed: ``python -m cpidlm.x.y ...`` for a module of the package run
+    with ``-m`` (whose ``sys.argv[0]`` is the module's file), else ``argv`` joined."""
+    args = list(sys.argv if argv is None else argv)
+    if not args:
+        return ""
+    first = Path(args[0])
+    package = Path(__file__).resolve().parent
+    if first.suffix == ".py" and first.is_absolute() and package in first.resolve().parents:
+        module = ".".join(first.resolve().relative_to(package.parent).with_suffix("").parts)
+        return " ".join([f"python -m {module}", *args[1:]])
+    return " ".join(args)
+
+
 def provenance_record(
     config_text: str, data_fingerprint: str, extra: Mapping[str, Any] | None = None
 ) -> dict[str, Any]:
@@ -114,7 +128,7 @@ def provenance_record(
     MAPE columns pass their floor as ``extra["mape_floor"]``
     (:func:`cpidlm.evaluation.metrics.mape_floor_record`)."""
     return {
-        "command": " ".join(sys.argv),
+        "command": command_line(),
         "git_revision": git_revision(),
         "data_fingerprint": data_fingerprint,
         **dict(extra or {}),

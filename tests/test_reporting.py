@@ -1,6 +1,7 @@
 """Reporting helpers: Markdown and CSV tables with provenance, provenance records."""
 
 import json
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -65,3 +66,13 @@ def test_provenance_without_mape_floor_has_no_floor_line():
     record = provenance_record("a: 1\n", "fp", {"source": "ekf"})
     text = provenance_markdown(record)
     assert "MAPE" not in text and "- source: ekf" in text and "mape_floor" not in record
+
+
+def test_command_line_names_a_package_module_run_with_dash_m():
+    from cpidlm import reporting
+
+    module_file = str(Path(reporting.__file__).resolve().parent / "drivers" / "personal.py")
+    assert reporting.command_line([module_file, "split=all"]) == (
+        "python -m cpidlm.drivers.personal split=all"
+    )
+    assert reporting.command_line(["train.py", "seed=1"]) == "train.py seed=1"

@@ -63,6 +63,8 @@ class NoiseSetting:
         position_noise: std of the noise on both vehicles' positions, m.
         process_std: the filter's random-walk std (``EKFConfig.process_std``) in this
             setting; None keeps the study's base filter.
+        observation_std: the filter's base observation std (m/s) in this setting, before
+            the speed noise raises it (:func:`filter_config`); None keeps the base filter's.
     """
 
     name: str
@@ -70,6 +72,7 @@ class NoiseSetting:
     speed_noise: float = 0.0
     position_noise: float = 0.0
     process_std: float | None = None
+    observation_std: float | None = None
 
 
 @dataclass
@@ -156,13 +159,17 @@ def measured(
 
 
 def filter_config(
-    base: EKFConfig, speed_noise: float, process_std: float | None = None
+    base: EKFConfig,
+    speed_noise: float,
+    process_std: float | None = None,
+    observation_std: float | None = None,
 ) -> EKFConfig:
-    """The filter of a setting: ``base`` with the observation std raised by the speed noise,
-    ``sqrt(base^2 + 2 speed_noise^2)`` (the innovation carries the noise of the observed
-    speed and of the speed the prediction starts from), and ``process_std`` if given."""
-    std = float(np.hypot(base.observation_std, np.sqrt(2.0) * speed_noise))
-    config = replace(base, observation_std=std)
+    """The filter of a setting: ``base`` (with ``observation_std`` and ``process_std`` if
+    given), its observation std ``r`` raised by the speed noise to ``sqrt(r^2 + 2
+    speed_noise^2)`` (the innovation carries the noise of the observed speed and of the
+    speed the prediction starts from)."""
+    r = base.observation_std if observation_std is None else observation_std
+    config = replace(base, observation_std=float(np.hypot(r, np.sqrt(2.0) * speed_noise)))
     return config if process_std is None else replace(config, process_std=process_std)
 
 
@@ -262,7 +269,7 @@ def noise_study(
         followers = cache[s.follower]
         noise_rng = np.random.default_rng([seed, 1000 + list(settings).index(s)])
         v, v_lead, gap = measured(followers.rec, s.speed_noise, s.position_noise, noise_rng)
-        config = filter_config(base, s.speed_noise, s.process_std)
+        config = filter_config(base, s.speed_noise, s.process_std, s.observation_std)
         hist = run_ekf(v, v_lead, gap, idx, theta0, config, dt)
         final = rollout_tracks(followers.rec, hist.theta[:, -1], np.zeros(n_trials, dtype=int))
         rows[s.name] = _summary_row(s, followers, hist.theta, final.speed_rmse, tolerance,

@@ -196,28 +196,56 @@ def _learned(cfg: DictConfig, data: PreparedData, names, pairs) -> tuple[np.ndar
     return tracks, {"cpidlm_params": note}
 
 
+def _filters(cfg: DictConfig) -> tuple[dict[str, EKFConfig], float | tuple, np.ndarray]:
+    """The main filter (``ekf``) and its variants (``ekf_variants``: name -> EKFConfig
+    fields changed), each named by its source prefix."""
+    config, interval, theta0 = _filter(cfg)
+    variants = OmegaConf.to_container(cfg.ekf_variants, resolve=True) or {}
+    filters = {"ekf": config} | {f"ekf_{k}": replace(config, **v) for k, v in variants.items()}
+    return filters, interval, theta0
+
+
+def _estimates(tracks: Mapping[str, np.ndarray], calib: Mapping[str, np.ndarray], cut, n_steps):
+    """Constant sources (each filter's estimate at the cut, the calibrations), the
+    parameter-comparison rows and the per-pair estimates table."""
+    rows = np.arange(len(cut))
+    const, comparison, columns = {}, {}, dict(calib)
+    for name, track in tracks.items():
+        at_cut, at_end = track[rows, cut - 1], track[rows, n_steps - 1]
+        const[f"{name}_at_cut"] = at_cut
+        columns |= {f"{name}_cut": at_cut, f"{name}_end": at_end}
+        comparison |= parameter_comparison(at_cut, calib["calibrated_first_part"],
+                                           f"{name} at the cut vs first-part fit")  # fmt: skip
+        comparison |= parameter_comparison(at_end, calib["calibrated_whole"],
+                                           f"{name} at the end vs whole-recording fit")  # fmt: skip
+    comp = pd.DataFrame.from_dict(comparison, orient="index")
+    comp.index.name = "comparison"
+    table = pd.DataFrame(np.concatenate(list(columns.values()), axis=1),
+                         columns=[f"{k}_{n}" for k in columns for n in PARAM_NAMES])  # fmt: skip
+    return const, comp, table
+
+
 def recorded_comparison(cfg: DictConfig, data: PreparedData) -> tuple[dict, dict, dict]:
     """Closed-loop errors per source and the parameter comparison on the chosen pairs;
     ``(tables, per-pair frames, notes)``."""
     pairs, names = _chosen_pairs(cfg, data)
     rec = PairRecording.from_pairs(pairs)
-    cuts = {p.platoon_id: cut_index(p.n_steps, float(cfg.fit_fraction), int(cfg.history))
-            for p in pairs}  # fmt: skip
-    cut = np.array([cuts[p.platoon_id] for p in pairs])
-    ends = {p.platoon_id: p.n_steps for p in pairs}
+    ids = [p.platoon_id for p in pairs]
+    cut = np.array([cut_index(p.n_steps, float(cfg.fit_fraction), int(cfg.history)) for p in pairs])
     idm_cfg = OmegaConf.to_container(cfg.calibration, resolve=True)
     log.info("calibrating %d pairs on their first parts and on the whole recordings", len(pairs))
-    first = calibrate_pairs(pairs, cuts, idm_cfg, "first parts")
-    whole = calibrate_pairs(pairs, ends, idm_cfg, "whole recordings")
-    calib_first = np.stack([first[p.platoon_id].vector() for p in pairs])
-    calib_whole = np.stack([whole[p.platoon_id].vector() for p in pairs])
-    config, interval, theta0 = _filter(cfg)
-    log.info("EKF over %d pairs", len(pairs))
-    track = ekf_tracks(pairs, config, interval, theta0, int(cfg.seed))
-    rows = np.arange(len(pairs))
-    at_cut, at_end = track[rows, cut - 1], track[rows, rec.n_steps - 1]
-    sources = {"ekf_online": track, "ekf_at_cut": at_cut, "calibrated_first_part": calib_first,
-               "calibrated_whole": calib_whole}  # fmt: skip
+    calib = {}
+    for name, stops in (("calibrated_first_part", cut), ("calibrated_whole", rec.n_steps)):
+        fitted = calibrate_pairs(pairs, dict(zip(ids, stops, strict=True)), idm_cfg, name)
+        calib[name] = np.stack([fitted[i].vector() for i in ids])
+    filters, interval, theta0 = _filters(cfg)
+    log.info("EKF over %d pairs (%s)", len(pairs), ", ".join(filters))
+    tracks = {f"{name}_online": ekf_tracks(pairs, c, interval, theta0, int(cfg.seed))
+              for name, c in filters.items()}  # fmt: skip
+    const, comp, estimates = _estimates(
+        {k.removesuffix("_online"): v for k, v in tracks.items()}, calib, cut, rec.n_steps
+    )
+    sources = tracks | const | calib
     learned, notes = _learned(cfg, data, names, pairs)
     if learned is not None:
         sources["cpidlm_params"] = learned
@@ -225,25 +253,18 @@ def recorded_comparison(cfg: DictConfig, data: PreparedData) -> tuple[dict, dict
     for name, params in sources.items():
         res = rollout_tracks(rec, params, cut - 1)
         errors[name] = pd.DataFrame({"speed_rmse": res.speed_rmse, "gap_rmse": res.gap_rmse},
-                                    index=[p.platoon_id for p in pairs])  # fmt: skip
-    comparison = parameter_comparison(at_cut, calib_first, "EKF at the cut vs first-part fit")
-    comparison |= parameter_comparison(at_end, calib_whole, "EKF at the end vs whole-recording fit")
-    comp = pd.DataFrame.from_dict(comparison, orient="index")
-    comp.index.name = "comparison"
-    per_pair = pd.concat({k: v for k, v in errors.items()}, axis=1)
+                                    index=ids)  # fmt: skip
+    per_pair = pd.concat(errors, axis=1)
     per_pair.columns = [f"{m}[{s}]" for s, m in per_pair.columns]
     per_pair.insert(0, "window_s", (rec.n_steps - cut) * rec.dt)
     per_pair.insert(0, "fit_s", cut * rec.dt)
-    estimates = pd.DataFrame(
-        np.concatenate([at_cut, at_end, calib_first, calib_whole], axis=1),
-        index=per_pair.index,
-        columns=[f"{w}_{n}" for w in ("ekf_cut", "ekf_end", "calib_first", "calib_whole")
-                 for n in PARAM_NAMES],
-    )  # fmt: skip
+    estimates.index = per_pair.index
     tables = {"closed_loop_error": error_summary(errors),
               "paired_vs_calibrated_first_part": paired_against(errors, "calibrated_first_part"),
               "parameter_comparison": comp}  # fmt: skip
     notes["pairs"] = f"{len(pairs)} pairs of split(s) {', '.join(names)}"
+    notes["filters"] = "; ".join(f"{k}: observation_std {c.observation_std} m/s, process_std "
+                                 f"{c.process_std}" for k, c in filters.items())  # fmt: skip
     return tables, {"closed_loop_per_pair": per_pair, "estimates_per_pair": estimates}, notes
 
 
@@ -286,6 +307,7 @@ def ekf_recorded_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         data.fingerprint,
         {
             "data": f"{data.name}, {notes.pop('pairs')}; smoothing {cfg.smoothing.method}",
+            "filters": notes.pop("filters"),
             "window": f"samples round({cfg.fit_fraction} T) .. T - 1 of each pair, simulated "
                       "closed loop from the recorded state at the sample before",
             "errors": "RMSE over the window per pair; median, quartiles (q1, q3), IQR over pairs",

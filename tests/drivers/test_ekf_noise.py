@@ -39,6 +39,7 @@ def test_the_observation_std_grows_with_the_speed_noise():
     assert filter_config(base, 0.0).observation_std == pytest.approx(0.03)
     assert filter_config(base, 0.1).observation_std == pytest.approx(np.hypot(0.03, 0.1 * 2**0.5))
     assert filter_config(base, 0.0, 0.01).process_std == 0.01
+    assert filter_config(base, 0.0, None, 0.1).observation_std == pytest.approx(0.1)
 
 
 @pytest.mark.slow
