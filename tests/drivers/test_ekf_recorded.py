@@ -76,7 +76,11 @@ def test_command_on_the_ngsim_test_pairs(tmp_path, data_root):
         cfg = compose("ekf_recorded", overrides=overrides)
     summary = ekf_recorded.ekf_recorded_main(cfg, tmp_path / "out")
     errors = summary["closed_loop_error"]
-    assert set(errors) == {"ekf_online", "ekf_at_cut", "calibrated_first_part", "calibrated_whole"}
+    filters = ("ekf", "ekf_fixed_driver")  # the main filter and the config's variant
+    assert set(errors) == {f"{f}_{w}" for f in filters for w in ("online", "at_cut")} | {
+        "calibrated_first_part",
+        "calibrated_whole",
+    }
     assert all(row["n"] == 26 for row in errors.values())
     assert json.loads((tmp_path / "out" / "summary.json").read_text())["parameter_comparison"]
     per_pair = pd.read_csv(tmp_path / "out" / "closed_loop_per_pair.csv", index_col=0)
