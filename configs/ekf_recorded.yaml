@@ -21,8 +21,8 @@ smoothing: {method: none}
 ekf:                # cpidlm.estimation.ekf.EKFConfig fields, plus:
   interval: [0.1, 1.0]   # observation intervals drawn uniformly on the 0.1 s grid, s
   theta0: null           # initial estimate {v0, T, a_max, b, s0}; null: the middle of the bounds
-  # chosen on the training split's windows (online closed-loop speed RMSE, grid
-  # observation_std 0.001-0.3 m/s x process_std 3e-4-3e-2; results/drivers/README.md)
+  # the best online closed-loop speed RMSE on the training split's windows of a grid of
+  # observation_std 0.001-0.3 m/s x process_std 3e-4-3e-2 (results/drivers/README.md)
   observation_std: 0.003 # m/s
   process_std: 0.01      # random walk per sqrt(s), share of each parameter's range
 ekf_variants:       # more filters: name -> EKFConfig fields changed (sources ekf_<name>_*)
