@@ -81,6 +81,7 @@ from cpidlm.reporting import (
     to_markdown,
     write_tables,
 )
+from cpidlm.training.checkpoints import LAST
 from cpidlm.training.runs import find_run, load_run
 
 log = logging.getLogger("cpidlm")
@@ -115,12 +116,15 @@ class LoadedRun:
 def _runs_below(folder: Path) -> list[Path]:
     """The finished run folders below ``folder``.
 
-    A folder with a checkpoint but no ``train_summary.json`` is still training (or was
-    interrupted): its checkpoint is only the best epoch so far, so it is skipped, with a
-    warning saying how to finish it, rather than evaluated as if it were done.
+    A folder with a training state (``last.pt``) but no ``train_summary.json`` is still
+    training (or was interrupted): its checkpoint is only the best epoch so far, so it is
+    skipped, with a warning saying how to finish it, rather than evaluated as if it were
+    done. A model without gradient training (the calibrated IDM) has neither file.
     """
     found = sorted(p.parent for p in folder.rglob("checkpoint.pt"))
-    unfinished = [run for run in found if not (run / "train_summary.json").exists()]
+    unfinished = [
+        run for run in found if (run / LAST).exists() and not (run / "train_summary.json").exists()
+    ]
     for run in unfinished:
         log.warning(
             "%s: skipped, its training has not finished (no train_summary.json); "
@@ -150,7 +154,8 @@ def resolve_runs(cfg: DictConfig) -> list[Path]:
         if not found:
             raise DataError(
                 folder,
-                "no finished run folder (checkpoint.pt and train_summary.json) below runs_dir",
+                "no finished run folder below runs_dir (checkpoint.pt, and train_summary.json "
+                "where training left a last.pt)",
             )
         return found
     if entries:

@@ -157,12 +157,17 @@ def test_unfinished_runs_below_a_folder_are_skipped(trained, tmp_path, caplog):
     shutil.copytree(runs / "0_lstm", folder / "done")
     shutil.copytree(runs / "1_lstm", folder / "training")
     (folder / "training" / "train_summary.json").unlink()  # as while it still trains
+    assert (folder / "training" / "last.pt").exists()
+    shutil.copytree(runs / "1_lstm", folder / "fitted")  # a model fitted in setup: no
+    (folder / "fitted" / "train_summary.json").unlink()  # summary and no training state
+    (folder / "fitted" / "last.pt").unlink()
     with caplog.at_level("WARNING", logger="cpidlm"):
         found = resolve_runs(_cfg(cache, [f"runs_dir={folder}"]))
-    assert found == [folder / "done"]
+    assert found == [folder / "done", folder / "fitted"]
     assert "training has not finished" in caplog.text and "resume=" in caplog.text
     # a run named on its own is evaluated as it is
     assert resolve_runs(_cfg(cache, [f"run={folder / 'training'}"])) == [folder / "training"]
+    shutil.rmtree(folder / "fitted")
     (folder / "done" / "train_summary.json").unlink()
     with pytest.raises(DataError, match="no finished run folder"):
         resolve_runs(_cfg(cache, [f"runs_dir={folder}"]))
