@@ -28,7 +28,9 @@ model_order: [cpidlm, "cpidlm (physics branch)", "cpidlm (data branch)", cpidlm_
   "cpidlm_h_random (physics branch)", cpidlm_h_permuted, "cpidlm_h_permuted (physics branch)",
   cpidlm_h_full, "cpidlm_h_full (physics branch)", cpidlm_h_empty,
   "cpidlm_h_empty (physics branch)", lnn, transformer, idm, pl_idm, pt_idm, pn_idm, pil_idm, pit_idm,
-  cpl_idm, cpt_idm, cpl_idm_r, cpl_idm_p, cpidlm_t, cpidlm_l, cpidlm_a, cpidlm_i, constant_speed,
+  cpl_idm, cpt_idm, cpl_idm_r, cpl_idm_p, cpidlm_t, "cpidlm_t (physics branch)",
+  "cpidlm_t (data branch)", cpidlm_l, "cpidlm_l (physics branch)", "cpidlm_l (data branch)",
+  cpidlm_a, "cpidlm_a (physics branch)", "cpidlm_a (data branch)", cpidlm_i, constant_speed,
   constant_acceleration]
 train_commands:
   - python train.py -m experiment=tables    # the 16 tuned trainable models x seeds 0, 1, 2 into multirun/tables/<model>_seed<seed>

@@ -207,9 +207,13 @@ def comparison(eval_dir: Path, spec: Mapping[str, Any]) -> str:
         diff = theirs - float(ours)
         spread = math.sqrt((seed_std(model, c) ** 2 + seed_std(rival, c) ** 2) / 2)
         verdict = margin_verdict(diff, spread)
+        said = {
+            "helps": f"{model} lower beyond the seed spread",
+            "hurts": f"{model} higher beyond the seed spread",
+        }.get(verdict, verdict)
         lines.append(
             f"  Next-best other model: {rival} {theirs:.3f} ({diff:+.3f}, pooled seed "
-            f"spread {spread:.3f}): {verdict}."
+            f"spread {spread:.3f}): {said}."
         )
         (beyond if verdict == "helps" else not_beyond).append(c)
     what = spec["metric"].replace("_", " ")

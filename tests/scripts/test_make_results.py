@@ -90,7 +90,10 @@ def test_results_carry_the_table_values_and_provenance(tmp_path):
     assert "- h=50: cpidlm 1.250; lower: lstm 1.000." in text
     # the margin to the next-best other model against the seed spread (constant_speed has
     # no seeds; lstm has no runs listed here, so it counts as a fixed row too)
-    assert "Next-best other model: lstm 0.300 (+0.177, pooled seed spread 0.007): helps." in text
+    assert (
+        "Next-best other model: lstm 0.300 (+0.177, pooled seed spread 0.007): "
+        "cpidlm lower beyond the seed spread." in text
+    )
     assert "cpidlm is below every other model beyond the seed spread at: h=1; not at: h=50." in text
     # validation of single runs: 0.5^2 + 0.1 * 1.0^2 = 0.35
     assert f"| base | `{tmp_path / 'run_a'}` | 0.500 | 1.000 | 0.3500 | 8 (301 s) |" in text
@@ -379,5 +382,5 @@ def test_the_comparison_leaves_single_seed_rivals_unjudged(tmp_path):
     table.loc["single", "h=20"] = 1.5
     table.to_csv(tmp_path / "gap_rmse.csv")
     text = comparison(tmp_path, {**spec, "deterministic": ["idm"]})
-    assert "idm 1.300 (+0.300, pooled seed spread 0.014): helps." in text
+    assert "idm 1.300 (+0.300, pooled seed spread 0.014): full lower beyond" in text
     assert "beyond the seed spread at: h=20." in text
