@@ -85,18 +85,29 @@ def ekf_tracks(
 
 
 def learned_tracks(
-    model: Any, data: PreparedData, splits: Sequence[str], pairs: Sequence[Platoon], stride: int
+    model: Any,
+    data: PreparedData,
+    splits: Sequence[str],
+    pairs: Sequence[Platoon],
+    stride: int,
+    keys: Mapping[str, tuple[str, str]] | None = None,
 ) -> tuple[np.ndarray, pd.DataFrame]:
     """CPIDLM's emitted IDM parameters known at each sample of each pair, (N, T_max, 5),
     and the long table they come from. A row at time ``t`` holds the parameters of the
-    window whose last history sample is ``t - dt``: known at that sample."""
+    window whose last history sample is ``t - dt``: known at that sample. ``keys``: the
+    ``(platoon, driver)`` of each pair's rows in the table, for pairs cut out of longer
+    platoons (default: the rows of the pair's own platoon id)."""
     from cpidlm.export.parameters import parameter_sequences
 
     table = pd.concat([parameter_sequences(model, data, s, stride=stride) for s in splits])
     n_t = max(p.n_steps for p in pairs)
     out = np.empty((len(pairs), n_t, 5))
     for i, p in enumerate(pairs):
-        rows = table[table["platoon"] == p.platoon_id].sort_values("t")
+        sel = table["platoon"] == p.platoon_id
+        if keys is not None:
+            platoon, driver = keys[p.platoon_id]
+            sel = (table["platoon"] == platoon) & (table["driver"] == driver)
+        rows = table[sel].sort_values("t")
         if rows.empty:
             raise DataError(p.platoon_id, "the model emitted no parameters for this pair")
         known_at = np.round((rows["t"].to_numpy() - p.t0) / p.dt).astype(int) - 1
@@ -169,8 +180,14 @@ def _chosen_pairs(cfg: DictConfig, data: PreparedData) -> tuple[list[Platoon], l
     return pairs, names
 
 
-def _filter(cfg: DictConfig) -> tuple[EKFConfig, float | tuple[float, float], np.ndarray]:
-    ekf = OmegaConf.to_container(cfg.ekf, resolve=True)
+def filter_settings(
+    section: Mapping[str, Any],
+) -> tuple[EKFConfig, float | tuple[float, float], np.ndarray]:
+    """A config section of :class:`~cpidlm.estimation.ekf.EKFConfig` fields plus
+    ``interval`` (observation interval, s, or ``[min, max]``) and ``theta0`` (the initial
+    estimate ``{v0, T, a_max, b, s0}``, null: the middle of the bounds); returns the
+    filter config, the interval and the initial estimate (5,)."""
+    ekf = dict(section)
     interval = ekf.pop("interval")
     interval = tuple(interval) if isinstance(interval, list) else float(interval)
     theta0 = ekf.pop("theta0")
@@ -180,20 +197,43 @@ def _filter(cfg: DictConfig) -> tuple[EKFConfig, float | tuple[float, float], np
     return config, interval, start
 
 
+def _filter(cfg: DictConfig) -> tuple[EKFConfig, float | tuple[float, float], np.ndarray]:
+    return filter_settings(OmegaConf.to_container(cfg.ekf, resolve=True))
+
+
 def _learned(cfg: DictConfig, data: PreparedData, names, pairs) -> tuple[np.ndarray | None, dict]:
     """CPIDLM's parameter tracks, or None with the reason."""
     run = cfg.learned.run
     if run is None:
         return None, {"cpidlm_params": "left out (learned.run is null)"}
+    tracks, note = learned_source(str(run), int(cfg.learned.stride), data, names, pairs)
+    return tracks, {"cpidlm_params": note}
+
+
+def learned_source(
+    run: str,
+    stride: int,
+    data: PreparedData,
+    splits: Sequence[str],
+    pairs: Sequence[Platoon],
+    key: str = "learned.run",
+    keys: Mapping[str, tuple[str, str]] | None = None,
+) -> tuple[np.ndarray, str]:
+    """The parameter tracks (N, T_max, 5) of the trained run folder ``run`` on the pairs
+    (:func:`learned_tracks`) and a note on where they come from; a folder without a
+    checkpoint raises a :class:`DataError` naming the config ``key``."""
     from cpidlm.training.runs import load_run
 
+    if not (Path(run) / "checkpoint.pt").is_file():
+        raise DataError(key, f"no trained run at {run} (no checkpoint.pt): give a run folder "
+                             "written by train.py, or null to leave the row out")  # fmt: skip
     model, ckpt = load_run(Path(run))
-    tracks, table = learned_tracks(model, data, names, pairs, int(cfg.learned.stride))
+    tracks, table = learned_tracks(model, data, splits, pairs, stride, keys)
     trained_on = (ckpt.get("data_cfg") or {}).get("name", "?")
     note = (f"{run} (trained on {trained_on}, revision {ckpt.get('git_revision', '?')}); "
             f"median gate weight k of the data branch {table['k'].median():.2f}: the IDM "
             "with these parameters is only the physics branch of the model")  # fmt: skip
-    return tracks, {"cpidlm_params": note}
+    return tracks, note
 
 
 def _filters(cfg: DictConfig) -> tuple[dict[str, EKFConfig], float | tuple, np.ndarray]:

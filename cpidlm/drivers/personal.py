@@ -15,6 +15,11 @@ the simulated rest is compared with that of the recorded rest (paper eq. 6):
   the paper's learning-data decimation (:mod:`cpidlm.drivers.prarx`);
 - ``idm_personal``: the IDM calibrated on the driver's first part (closed-loop speed
   RMSE; every driver at once, :mod:`cpidlm.physics.batch_calibration`);
+- ``idm_ekf``: the constrained EKF's IDM estimate at the cut, the filter having run online
+  over the recorded first part only, held constant (:mod:`cpidlm.drivers.personal_tracked`,
+  with the reference ``idm_ekf_online``, which keeps observing the recorded follower);
+- ``cpidlm_exported``: the IDM parameters a trained CPIDLM emits (``cpidlm_exported.run``,
+  null leaves it out), at each step those of the window ending there;
 - ``prarx_pooled``: one PrARX identified on the whole recordings of the training split
   (the same settings), for reference: what personalisation adds.
 
@@ -108,7 +113,7 @@ def build_prarx(model_cfg: Mapping[str, Any], dt: float):
     return build_model(dict(model_cfg), dt, None)
 
 
-def _drive(model, pair: Platoon, cut: int, history: int, horizon: int, label: str) -> np.ndarray:
+def drive(model, pair: Platoon, cut: int, history: int, horizon: int, label: str) -> np.ndarray:
     """Follower speed (T,) with the model driving from sample ``cut`` on."""
     import torch
 
@@ -149,7 +154,7 @@ def personal_prarx(
                                            "decimation_max_factor", "one_step_rmse")},
             "samples_per_mode": "/".join(str(c) for c in ident.info["samples_per_mode"]),
         }  # fmt: skip
-        profiles[p.platoon_id] = _drive(model, p, cut, history, horizon, label)
+        profiles[p.platoon_id] = drive(model, p, cut, history, horizon, label)
     return profiles, pd.DataFrame.from_dict(rows, orient="index")
 
 
@@ -196,7 +201,7 @@ def personal_idm(
     for p in pairs:
         res = fitted[p.platoon_id]
         model = ConstantIDM(res.vector(), dt=p.dt, name="idm_personal")
-        profiles[p.platoon_id] = _drive(model, p, cuts[p.platoon_id], history, horizon,
+        profiles[p.platoon_id] = drive(model, p, cuts[p.platoon_id], history, horizon,
                                         "idm_personal")  # fmt: skip
         rows[p.platoon_id] = {**res.params, "fit_rmse_speed": res.rmse_speed}
     table = pd.DataFrame.from_dict(rows, orient="index")
@@ -329,6 +334,10 @@ def personal_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     model_cfg = prarx_model_config(OmegaConf.to_container(cfg.prarx, resolve=True))
     dt = pairs[0].dt
 
+    from cpidlm.drivers.personal_tracked import tracked_rows
+
+    names = list(data.splits) if split == "all" else [split]  # first: a wrong run fails at once
+    tracked, tracked_tables, notes = tracked_rows(cfg, data, chosen, names, raw, pairs, cuts)
     profiles: dict[str, dict[str, np.ndarray]] = {"recorded": {p.platoon_id: p.v[1] for p in pairs}}
     log.info("personal PrARX on %d pairs", len(pairs))
     profiles["prarx_personal"], ident = personal_prarx(pairs, cuts, model_cfg, history, horizon)
@@ -336,13 +345,13 @@ def personal_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     profiles["idm_personal"], idm_table = personal_idm(
         pairs, cuts, OmegaConf.to_container(cfg.idm, resolve=True), history, horizon
     )
-    notes = {}
+    profiles |= tracked
     if cfg.pooled_prarx.enabled:
         train = [smooth_pair(p, method, **sm) for p in split_pairs(data.splits["train"])]
         model = build_prarx(model_cfg, dt)
         pooled = model.identify(train)
         profiles["prarx_pooled"] = {
-            p.platoon_id: _drive(model, p, cuts[p.platoon_id], history, horizon, "prarx_pooled")
+            p.platoon_id: drive(model, p, cuts[p.platoon_id], history, horizon, "prarx_pooled")
             for p in pairs
         }
         notes["prarx_pooled"] = (
@@ -371,6 +380,8 @@ def personal_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     smooth_pp.to_csv(out_dir / "smoothing_per_pair.csv")
     ident.to_csv(out_dir / "prarx_identification.csv")
     idm_table.to_csv(out_dir / "idm_parameters.csv")
+    for name, table in tracked_tables.items():
+        table.to_csv(out_dir / f"{name}.csv")
     tables = {"energy_relative_error": errors, "smoothing_effect": smooth_summary}
     head = (f"{data.name}, {split} split, {len(pairs)} pairs: first {cfg.fit_fraction:.0%} of "
             f"each recording identifies, the rest is simulated; smoothing {method}")  # fmt: skip
