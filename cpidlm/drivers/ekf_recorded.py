@@ -210,6 +210,14 @@ def _learned(cfg: DictConfig, data: PreparedData, names, pairs) -> tuple[np.ndar
     return tracks, {"cpidlm_params": note}
 
 
+def require_run(run: str, key: str) -> None:
+    """Raise a one-line :class:`DataError` naming the config ``key`` unless ``run`` is a
+    folder with a ``checkpoint.pt``."""
+    if not (Path(run) / "checkpoint.pt").is_file():
+        raise DataError(key, f"no trained run at {run} (no checkpoint.pt): give a run folder "
+                             "written by train.py, or null to leave the row out")  # fmt: skip
+
+
 def learned_source(
     run: str,
     stride: int,
@@ -224,9 +232,7 @@ def learned_source(
     checkpoint raises a :class:`DataError` naming the config ``key``."""
     from cpidlm.training.runs import load_run
 
-    if not (Path(run) / "checkpoint.pt").is_file():
-        raise DataError(key, f"no trained run at {run} (no checkpoint.pt): give a run folder "
-                             "written by train.py, or null to leave the row out")  # fmt: skip
+    require_run(run, key)
     model, ckpt = load_run(Path(run))
     tracks, table = learned_tracks(model, data, splits, pairs, stride, keys)
     trained_on = (ckpt.get("data_cfg") or {}).get("name", "?")

@@ -32,7 +32,7 @@ import pandas as pd
 
 from cpidlm.data.datamodule import PreparedData
 from cpidlm.data.platoon import Platoon
-from cpidlm.drivers.ekf_recorded import ekf_tracks, filter_settings, learned_source
+from cpidlm.drivers.ekf_recorded import ekf_tracks, filter_settings, learned_source, require_run
 from cpidlm.drivers.personal import drive
 from cpidlm.physics.idm import PARAM_NAMES
 from cpidlm.simulation.parameter_tracks import PairRecording, rollout_tracks
@@ -131,6 +131,9 @@ def tracked_rows(
     ``splits`` the pairs were cut from, ``raw`` the pairs before smoothing."""
     from omegaconf import OmegaConf
 
+    run = cfg.cpidlm_exported.run
+    if run is not None:
+        require_run(str(run), "cpidlm_exported.run")  # before the filter runs
     profiles, tables, notes = {}, {}, {}
     ekf = OmegaConf.to_container(cfg.idm_ekf, resolve=True)
     if ekf["enabled"]:
@@ -146,7 +149,6 @@ def tracked_rows(
             profiles["idm_ekf_online"] = drive_tracks(pairs, ekf_online(raw, ekf), cuts)
             notes["idm_ekf_online"] = ("reference, not a prediction: the same EKF over the whole "
                                        "recording, the estimate known at each step")  # fmt: skip
-    run = cfg.cpidlm_exported.run
     if run is None:
         log.info("cpidlm_exported left out: cpidlm_exported.run is null")
         notes["cpidlm_exported"] = "left out (cpidlm_exported.run is null)"
