@@ -295,7 +295,7 @@ def _figure(out_dir: Path, errors: pd.DataFrame, per_pair: pd.DataFrame, title: 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.5, 4))
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
     names = list(errors.index)
     pos = np.arange(len(names))
     ax.errorbar(pos, errors["mean_%"], yerr=errors["std_%"], fmt="o", capsize=6, color="k",
@@ -306,7 +306,7 @@ def _figure(out_dir: Path, errors: pd.DataFrame, per_pair: pd.DataFrame, title: 
         ax.scatter(i + jitter, col, s=10, alpha=0.5)
     ax.axhspan(-3, 3, color="tab:green", alpha=0.1, label="+-3 %")
     ax.axhline(0, color="grey", lw=0.8)
-    ax.set_xticks(pos, names)
+    ax.set_xticks(pos, names, rotation=25, ha="right", fontsize=8)
     ax.set_yscale("symlog", linthresh=50.0)  # linear within +-50 %, a runaway model still shows
     ax.set_ylabel("energy error of the simulated rest (%)")
     ax.set_title("\n".join(textwrap.wrap(title, 80)), fontsize=8)
