@@ -375,13 +375,6 @@ def personal_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     per_pair.insert(1, "fit_s", [cuts[p.platoon_id] * dt for p in pairs])
     per_pair.insert(2, "rest_s", [(p.n_steps - cuts[p.platoon_id]) * dt for p in pairs])
     smooth_pp, smooth_summary = smoothing_effect(raw, pairs, cuts, vehicle)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    per_pair.to_csv(out_dir / "energy_per_pair.csv")
-    smooth_pp.to_csv(out_dir / "smoothing_per_pair.csv")
-    ident.to_csv(out_dir / "prarx_identification.csv")
-    idm_table.to_csv(out_dir / "idm_parameters.csv")
-    for name, table in tracked_tables.items():
-        table.to_csv(out_dir / f"{name}.csv")
     tables = {"energy_relative_error": errors, "smoothing_effect": smooth_summary}
     head = (f"{data.name}, {split} split, {len(pairs)} pairs: first {cfg.fit_fraction:.0%} of "
             f"each recording identifies, the rest is simulated; smoothing {method}")  # fmt: skip
@@ -396,6 +389,14 @@ def personal_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
             **{f"model {k}": v for k, v in notes.items()},
         },
     )
+    # the provenance (git revision) first: the files written below may be tracked ones
+    out_dir.mkdir(parents=True, exist_ok=True)
+    per_pair.to_csv(out_dir / "energy_per_pair.csv")
+    smooth_pp.to_csv(out_dir / "smoothing_per_pair.csv")
+    ident.to_csv(out_dir / "prarx_identification.csv")
+    idm_table.to_csv(out_dir / "idm_parameters.csv")
+    for name, table in tracked_tables.items():
+        table.to_csv(out_dir / f"{name}.csv")
     md = write_tables(out_dir, "Energy of personalised driver models", tables, prov)
     fig = _figure(out_dir, errors, per_pair, head)
     print(f"\n{head}\n")
