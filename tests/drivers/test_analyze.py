@@ -12,6 +12,13 @@ CONFIG_DIR = str(Path(__file__).resolve().parents[2] / "configs")
 
 
 @pytest.mark.slow
+def _analyze(overrides: list[str], out):
+    """The driver-analytics command on the composed ``drivers`` config, into ``out``."""
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        cfg = compose(config_name="drivers", overrides=overrides)
+    return analyze_main(cfg, out)
+
+
 def test_analyze_writes_tables_and_figures(tmp_path):
     overrides = [
         "data=synthetic",
@@ -26,10 +33,8 @@ def test_analyze_writes_tables_and_figures(tmp_path):
         "categories.min_speeding_fraction=0.02",
         "categories.min_speed_excess=0.5",
     ]
-    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        cfg = compose(config_name="drivers", overrides=overrides)
     out = tmp_path / "run"
-    results = analyze_main(cfg, out)
+    results = _analyze(overrides, out)
     assert results["arx_order"]["q"] == 0 and results["arx_order"]["p"] in (1, 2)
     assert sum(results["category_counts"].values()) == 10 * 5  # every follower once
     share = results["own_category_share"]["test: free run, recorded inputs"]
@@ -60,9 +65,7 @@ def test_clusters_of_calibrated_idm_parameters(tmp_path):
         "clustering.idm.n_starts=1",
         "clustering.idm.max_iter=3",
     ]
-    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        cfg = compose(config_name="drivers", overrides=overrides)
-    results = analyze_main(cfg, tmp_path / "run")
+    results = _analyze(overrides, tmp_path / "run")
     assert results["clustering"]["features"] == "idm"
     assert set(results["clustering"]["mapping"]) <= {0, 1}
     assert 0.0 < results["clustering"]["matched_accuracy"] <= 1.0
@@ -82,10 +85,8 @@ def test_clusters_of_prarx_coefficients(tmp_path):
         "clustering.features=prarx",
         "clustering.k=2",
     ]
-    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        cfg = compose(config_name="drivers", overrides=overrides)
     out = tmp_path / "run"
-    results = analyze_main(cfg, out)
+    results = _analyze(overrides, out)
     c = results["clustering"]
     assert c["features"] == "prarx" and c["drivers"] + len(c["left_out"]) == 6 * 2
     assert c["drivers"] >= 2 and set(c["mapping"]) <= {0, 1}
