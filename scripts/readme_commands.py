@@ -170,7 +170,8 @@ PLAN: dict[str, Run | Skip] = {
     ),
     # (no calibration overrides: ++model.net.physics.* would give the LSTM a physics part)
     "python train.py -m experiment=tables": Run(extra=f"tuned=lstm,pl_idm seed=0 {TRAIN}"),
-    "python train.py -m experiment=tables tuned=cpidlm,lstm seed=0": Run(extra=f"{TRAIN} {SAM}"),
+    # two causal models: the SAM overrides would give the LSTM a physics part
+    "python train.py -m experiment=tables tuned=cpidlm,cpl_idm seed=0": Run(extra=f"{TRAIN} {SAM}"),
     "python train.py experiment=paper model=idm hydra.run.dir=multirun/tables/idm_seed0": Run(
         extra=f"{TRAIN} {CALIBRATION}"
     ),
