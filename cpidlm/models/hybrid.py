@@ -125,7 +125,14 @@ class HybridPredictor(Predictor):
         self.physics_loss_weight = float(physics_loss_weight)
         self.bounds = IDMBounds()
         self.param_net: ParameterNetwork | None = None
-        mode = self.physics_cfg.get("params", "learned") if physics is not None else None
+        if physics is not None and "params" not in self.physics_cfg:
+            # what a ++model.net.physics.* override leaves on a model without a physics
+            # branch (physics: null): it would silently build one from defaults
+            raise ValueError(
+                "model.net.physics has no 'params' (learned or calibrated): this model has no "
+                "physics branch; drop the model.net.physics.* overrides"
+            )
+        mode = self.physics_cfg["params"] if physics is not None else None
         if mode not in (None, "learned", "calibrated"):
             raise ValueError(
                 f"model.net.physics.params must be 'learned' or 'calibrated', got {mode!r}"

@@ -86,6 +86,9 @@ def test_inconsistent_configs_are_refused():
         HybridPredictor(data_branch={"kind": "lstm"}, fusion="physics")
     with pytest.raises(ValueError, match="fusion"):
         HybridPredictor(physics={"params": "learned"}, fusion="average")
+    # a ++model.net.physics.* override on the LSTM (physics: null) must not build a branch
+    with pytest.raises(ValueError, match="has no 'params'.*no physics branch"):
+        HybridPredictor(physics={"sam": {"nruns": 1}}, data_branch={"kind": "lstm"}, fusion="data")
 
 
 @pytest.mark.slow
