@@ -56,31 +56,48 @@ def main(argv: list[str] | None = None) -> int:
     command = "python benchmarks/sam_recovery.py " + " ".join(argv or sys.argv[1:])
     blocks = [f"Command: `{command.strip()}` (git {revision})", "", f"SAM settings: {settings}", ""]
     print("\n".join(blocks), flush=True)
-    results = {}
+    results: dict[str, list[dict]] = {}
+    tables: list[str] = []
     for name in names:
         dense = name in DENSE_GRAPH_SETS
-        rows = run_recovery({**GRAPH_SETS, **DENSE_GRAPH_SETS}[name], cfg, dense=dense)
+        graphs = {**GRAPH_SETS, **DENSE_GRAPH_SETS}[name]
         label = {
             "holdout": "held-out graphs (holdout)",
             "test": "earlier held-out graphs (test, seen by two earlier candidates)",
             "dense_holdout": "held-out dense graphs (dense_holdout, >= 1.5 edges per variable)",
+            "dense_fresh": "fresh held-out dense graphs (dense_fresh, >= 1.5 edges per variable)",
             "dense_dev": "dense tuning graphs (dense_dev, >= 1.5 edges per variable)",
         }.get(name, f"tuning graphs ({name})")
-        table = format_table(rows, f"{label}, nruns = {cfg.nruns}, threshold = {cfg.threshold}")
+        rows: list[dict] = []
+        for graph in graphs:  # one graph at a time, written as it ends (long runs)
+            rows += run_recovery([graph], cfg, dense=dense)
+            done = "" if len(rows) == len(graphs) else f" [{len(rows)} of {len(graphs)} graphs]"
+            table = _tables(rows, f"{label}, nruns = {cfg.nruns}, threshold = {cfg.threshold}")
+            results[name] = [
+                {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in r.items()}
+                for r in rows
+            ]
+            if args.out is not None:
+                _write(args.out, blocks + tables + [table + done, ""], cfg, revision, results)
         print(table + "\n", flush=True)
-        blocks += [table, ""]
-        results[name] = [
-            {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in r.items()} for r in rows
-        ]
-    if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "sam_recovery.md").write_text("\n".join(blocks))
-        (args.out / "sam_recovery.json").write_text(
-            json.dumps(
-                {"config": cfg.to_dict(), "git_revision": revision, "results": results}, indent=1
-            )
-        )
+        tables += [table, ""]
     return 0
+
+
+def _tables(rows: list[dict], title: str) -> str:
+    """The table of ``rows``; with ``reorient`` also the table of SAM's own orientation."""
+    table = format_table(rows, title)
+    if all("sam_scores" in r for r in rows):
+        sam_rows = [{"graph": r["graph"], "d": r["d"], **r["sam_scores"]} for r in rows]
+        table += "\n\n" + format_table(sam_rows, title + ", SAM's own orientation (reorient: none)")
+    return table
+
+
+def _write(out: Path, blocks: list[str], cfg, revision: str, results: dict) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "sam_recovery.md").write_text("\n".join(blocks))
+    doc = {"config": cfg.to_dict(), "git_revision": revision, "results": results}
+    (out / "sam_recovery.json").write_text(json.dumps(doc, indent=1))
 
 
 if __name__ == "__main__":

@@ -42,6 +42,14 @@ instance_noise: 0.05      # std of noise on the discriminator's inputs (standard
 gate_temperature: 1.0     # Gumbel-sigmoid temperature (straight_through, relaxed)
 gate_init: 2.0            # initial gate logit (pairwise: P = sigmoid(2) / 2 = 0.44)
 threshold: 0.5            # fixed: edges are strengths >= threshold
+# reorient: keep the skeleton of the averaged matrix (pairs with A[i, j] + A[j, i] >=
+# threshold) and orient it as an additive-noise model (cpidlm/causal/orient.py):
+# entropy (the causal order of least summed residual entropy, additive spline regressions)
+# | hsic (RESIT's sink search by HSIC p-values) | none (SAM's own orientation).
+# Chosen post hoc on the SAM matrices of the tuning graphs: recall / FDR dev 93 / 7 % ->
+# 100 / 0 % (hsic 98 / 2 %), dev_extra 89 / 12 % -> 98 / 3 % (hsic 87 / 14 %); on the
+# true skeletons of 9 dense tuning graphs entropy oriented 99 % of the edges right.
+reorient: entropy
 standardise: true
 num_threads: 1            # torch threads while training (per worker); null keeps the current setting
 workers: 1                # processes the nruns independent runs are spread over (same matrix)

@@ -10,7 +10,9 @@ net:
     cgat: {embed_dim: 8, out_dim: 8, heads: 2, beta_init: 1.0}
     # SAM on the training split with the defaults of configs/causal/sam.yaml (cached);
     # a setting given here overrides its default
-    sam: {nruns: 8, n_samples: 20000, train_steps: 3000, average_steps: 1000, seed: 0}
+    # reorient pinned off: the trained models keep the graph they were trained with
+    sam: {nruns: 8, n_samples: 20000, train_steps: 3000, average_steps: 1000, seed: 0,
+          reorient: none}
   # the data branch also reads the acceleration of the vehicle ahead, and outputs a change
   # to the present acceleration (peer-split validation score 0.697 against 0.713 without)
   data_branch: {kind: transformer, hidden_size: 64, layers: 2, heads: 4,

@@ -10,6 +10,8 @@ net:
     cgat: {embed_dim: 8, out_dim: 8, heads: 2, beta_init: 1.0}
     # SAM on the training split with the defaults of configs/causal/sam.yaml (cached);
     # a setting given here overrides its default
-    sam: {nruns: 8, n_samples: 20000, train_steps: 3000, average_steps: 1000, seed: 0}
+    # reorient pinned off: the trained models keep the graph they were trained with
+    sam: {nruns: 8, n_samples: 20000, train_steps: 3000, average_steps: 1000, seed: 0,
+          reorient: none}
   data_branch: null
   fusion: physics

@@ -52,8 +52,16 @@ def _plain(cfg: Any) -> dict[str, Any]:
 def cache_key(
     train_fingerprint: str, sam_cfg: SAMConfig, spec: CarFollowingSamples | None = None
 ) -> str:
-    """16 hex digits from the training data and every setting that changes the matrix."""
+    """16 hex digits from the training data and every setting that changes the matrix.
+
+    ``threshold`` changes the matrix only through ``reorient`` (which orients the pairs
+    above it), and ``reorient: none`` is left out, so the keys of SAM without the
+    orientation step are those from before it existed."""
     settings = {k: v for k, v in sam_cfg.to_dict().items() if k not in ("threshold", "workers")}
+    if sam_cfg.reorient == "none":
+        del settings["reorient"]
+    else:
+        settings["threshold"] = sam_cfg.threshold
     settings["samples"] = (spec or CarFollowingSamples()).to_dict()
     return combine(
         train_fingerprint, fingerprint_config(settings), f"sam-v{SAM_IMPLEMENTATION_VERSION}"

@@ -19,6 +19,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "orientation": ("independent", "pairwise"),
     "objective": ("adversarial", "residual"),
     "reconstruction": ("nll", "log_mse", "mse"),
+    "reorient": ("none", "entropy", "hsic"),
 }
 
 
@@ -95,6 +96,11 @@ class SAMConfig:
         gate_init: initial gate logit (0 = probability 0.5 for every edge).
         threshold: edges with averaged strength ``>= threshold`` form the thresholded
             graph (a fixed value, never tuned per dataset).
+        reorient: after the runs, keep the skeleton of the averaged matrix (pairs with
+            ``A[i, j] + A[j, i] >= threshold``) and orient it as an additive-noise model
+            (:mod:`cpidlm.causal.orient`): ``entropy`` (the causal order of least summed
+            residual entropy), ``hsic`` (RESIT's sink search) or ``none`` (SAM's own
+            orientation).
         standardise: scale every variable to zero mean and unit variance first.
         num_threads: torch CPU threads during training (restored afterwards); None keeps
             the current setting. One thread is nearly as fast for these small layers and
@@ -139,6 +145,7 @@ class SAMConfig:
     gate_temperature: float = 1.0
     gate_init: float = 2.0
     threshold: float = 0.5
+    reorient: str = "entropy"
     standardise: bool = True
     num_threads: int | None = 1
     workers: int = 1

@@ -20,6 +20,7 @@ from itertools import repeat
 import numpy as np
 import torch
 
+from cpidlm.causal.orient import ResitSettings, reorient_matrix
 from cpidlm.causal.sam.config import SAMConfig
 from cpidlm.causal.sam.generators import GatedGenerators
 from cpidlm.causal.sam.inputs import check_samples, exact_dependencies, standardise, subsample
@@ -177,6 +178,8 @@ class SAMResult:
         n_samples: samples used (after subsampling).
         seconds: wall time of all runs.
         notes: warnings about the data (e.g. exact linear dependencies).
+        sam_matrix: the mean over runs before ``cfg.reorient`` oriented its skeleton,
+            shape (d, d); None when ``reorient`` is ``none`` (then it is ``matrix``).
     """
 
     names: tuple[str, ...]
@@ -186,6 +189,7 @@ class SAMResult:
     n_samples: int
     seconds: float
     notes: list[str] = field(default_factory=list)
+    sam_matrix: np.ndarray | None = None
 
 
 @contextlib.contextmanager
@@ -290,12 +294,20 @@ def fit_sam(
         runs.append(adjacency)
         traces.append(trace)
     stacked = np.stack(runs)
+    matrix, sam_matrix = stacked.mean(axis=0), None
+    if cfg.reorient != "none":
+        forbidden = None if allowed is None else allowed.numpy() == 0
+        settings = ResitSettings(method=cfg.reorient, seed=cfg.seed)
+        with torch_settings(cfg):
+            sam_matrix = matrix
+            matrix = reorient_matrix(matrix, samples, cfg.threshold, forbidden, settings)
     return SAMResult(
         names=names,
-        matrix=stacked.mean(axis=0),
+        matrix=matrix,
         runs=stacked,
         traces=traces,
         n_samples=len(samples),
         seconds=time.perf_counter() - start,
         notes=notes,
+        sam_matrix=sam_matrix,
     )
