@@ -44,6 +44,10 @@ DENSE_GRAPH_SETS: dict[str, tuple[tuple[int, int], ...]] = {
     # before any run on them
     "dense_dev": ((6, 301), (7, 302), (8, 303)),
     "dense_holdout": ((6, 401), (7, 402), (8, 403), (6, 404), (7, 405), (8, 406)),
+    # fresh dense held-out graphs (the sizes of dense_holdout), fixed before any run on
+    # them: dense_holdout judged SAM's own orientation, so it no longer judges the
+    # orientation step (reorient) chosen after it
+    "dense_fresh": ((6, 501), (7, 502), (8, 503), (6, 504), (7, 505), (8, 506)),
 }
 DENSE_DEGREE = 3.0
 DENSE_EDGES_PER_VARIABLE = 1.5
@@ -92,7 +96,8 @@ def run_recovery(
 
     Returns:
         One row per graph: the :class:`~cpidlm.causal.metrics.EdgeScores` fields plus
-        ``graph``, ``d``, ``seconds`` and the matrix.
+        ``graph``, ``d``, ``seconds``, the matrix and, when ``cfg.reorient`` oriented it,
+        ``sam_matrix`` (SAM's own average) and ``sam_scores`` (its scores).
     """
     rows = []
     for d, seed in graphs:
@@ -104,16 +109,19 @@ def run_recovery(
         started = time.perf_counter()
         result = fit_sam(dag.samples, dag.names, cfg, where=f"graph d={d} seed={seed}")
         scores = score_graph(dag.adjacency, result.matrix >= cfg.threshold)
-        rows.append(
-            {
-                "graph": f"d{d}-s{seed}",
-                "d": d,
-                **scores.to_dict(),
-                "seconds": time.perf_counter() - started,
-                "matrix": result.matrix,
-                "true_adjacency": dag.adjacency,
-            }
-        )
+        row = {
+            "graph": f"d{d}-s{seed}",
+            "d": d,
+            **scores.to_dict(),
+            "seconds": time.perf_counter() - started,
+            "matrix": result.matrix,
+            "true_adjacency": dag.adjacency,
+        }
+        if result.sam_matrix is not None:
+            row["sam_matrix"] = result.sam_matrix
+            sam_scores = score_graph(dag.adjacency, result.sam_matrix >= cfg.threshold)
+            row["sam_scores"] = sam_scores.to_dict() | {"seconds": row["seconds"]}
+        rows.append(row)
     return rows
 
 
