@@ -101,11 +101,7 @@ def run_recovery(
     """
     rows = []
     for d, seed in graphs:
-        if dense:
-            min_edges = math.ceil(DENSE_EDGES_PER_VARIABLE * d)
-            dag = sample_nonlinear_dag(d, n_samples, seed, DENSE_DEGREE, min_edges)
-        else:
-            dag = sample_nonlinear_dag(d, n_samples, seed, min_edges=d - 1)
+        dag = graph_samples(d, seed, dense, n_samples)
         started = time.perf_counter()
         result = fit_sam(dag.samples, dag.names, cfg, where=f"graph d={d} seed={seed}")
         scores = score_graph(dag.adjacency, result.matrix >= cfg.threshold)
@@ -253,3 +249,65 @@ def format_car_following_table(rows: list[dict[str, Any]], title: str) -> str:
     lines.append("| **mean** | " + " | ".join(f"{np.mean([r[k] for r in rows]):.2f}" for k in keys)
                  + f" | {sum(r['seconds'] for r in rows):.0f} |")
     return "\n".join(lines)
+
+
+def graph_samples(d: int, seed: int, dense: bool, n_samples: int = N_SAMPLES) -> Any:
+    """The :class:`~cpidlm.causal.synthetic_dags.SyntheticDAG` of one benchmark graph
+    (the draw of :func:`run_recovery`)."""
+    if dense:
+        min_edges = math.ceil(DENSE_EDGES_PER_VARIABLE * d)
+        return sample_nonlinear_dag(d, n_samples, seed, DENSE_DEGREE, min_edges)
+    return sample_nonlinear_dag(d, n_samples, seed, min_edges=d - 1)
+
+
+def reorient_saved_rows(
+    rows: Iterable[Mapping[str, Any]], cfg: SAMConfig, dense: bool
+) -> list[dict[str, Any]]:
+    """Apply ``cfg.reorient`` to SAM matrices saved by ``benchmarks/sam_recovery.py``.
+
+    The samples are drawn again (same seed, so the same samples); the orientation step
+    runs on each saved ``matrix`` (SAM's own average, ``reorient: none``) exactly as
+    :func:`~cpidlm.causal.sam.fit_sam` would run it after its runs.
+
+    Args:
+        rows: rows of the benchmark's JSON (``graph`` ``"d<d>-s<seed>"``, ``matrix``).
+        cfg: settings (``reorient``, ``threshold``, ``seed``, ``n_samples``).
+        dense: the rows are of a dense set (``DENSE_GRAPH_SETS``).
+
+    Returns:
+        Rows like :func:`run_recovery`'s, ``seconds`` being the orientation step's.
+
+    Raises:
+        ValueError: when a saved true adjacency differs from the regenerated graph.
+    """
+    from cpidlm.causal.orient import ResitSettings, reorient_matrix
+    from cpidlm.causal.sam.inputs import subsample
+
+    out = []
+    for row in rows:
+        d, seed = (int(v) for v in row["graph"][1:].split("-s"))
+        dag = graph_samples(d, seed, dense)
+        if "true_adjacency" in row and not np.array_equal(dag.adjacency, row["true_adjacency"]):
+            raise ValueError(f"graph {row['graph']}: the saved graph is not the regenerated one")
+        sam = np.asarray(row["matrix"], dtype=np.float64)
+        started = time.perf_counter()
+        matrix = sam
+        if cfg.reorient != "none":
+            samples = subsample(dag.samples, cfg.n_samples, cfg.seed)
+            settings = ResitSettings(method=cfg.reorient, seed=cfg.seed)
+            matrix = reorient_matrix(sam, samples, cfg.threshold, None, settings)
+        scores = score_graph(dag.adjacency, matrix >= cfg.threshold)
+        sam_scores = score_graph(dag.adjacency, sam >= cfg.threshold).to_dict()
+        out.append(
+            {
+                "graph": row["graph"],
+                "d": d,
+                **scores.to_dict(),
+                "seconds": time.perf_counter() - started,
+                "matrix": matrix,
+                "sam_matrix": sam,
+                "sam_scores": sam_scores | {"seconds": 0.0},
+                "true_adjacency": dag.adjacency,
+            }
+        )
+    return out

@@ -23,6 +23,7 @@ TINY = {
     "discriminator_hidden": 16,
     "generator_hidden": 8,
     "n_samples": None,
+    "reorient": "none",  # SAM's own matrix; the orientation step: tests/causal/test_orient.py
 }
 
 
@@ -343,7 +344,9 @@ def test_exact_linear_relation_still_gives_an_acyclic_graph(settings):
     x0 = rng.standard_normal(2000)
     x1 = np.tanh(2 * x0) + 0.4 * rng.standard_normal(2000)
     data = np.column_stack([x0, x1, x0 - x1])
-    cfg = SAMConfig(nruns=1, train_steps=2000, average_steps=500, n_samples=None, **settings)
+    cfg = SAMConfig(
+        nruns=1, train_steps=2000, average_steps=500, n_samples=None, reorient="none", **settings
+    )
     result = fit_sam(data, ("x0", "x1", "x2"), cfg)
     edges = result.matrix >= cfg.threshold
     assert float(acyclicity(torch.as_tensor(edges, dtype=torch.float64))) == 0.0, result.matrix
@@ -460,7 +463,8 @@ def test_residual_objective_with_pairwise_orientation_orients_a_sin_edge(cause_f
     # (benchmarks/sam_bivariate.py); the residual objective's likelihood and
     # independence terms favour the causal direction.
     cfg = SAMConfig(
-        nruns=1, n_samples=None, objective="residual", orientation="pairwise", gate_init=2.0
+        nruns=1, n_samples=None, objective="residual", orientation="pairwise", gate_init=2.0,
+        reorient="none",
     )
     m = fit_sam(_sin_pair(cause_first=cause_first), ("a", "b"), cfg).matrix
     forward, reverse = (m[0, 1], m[1, 0]) if cause_first else (m[1, 0], m[0, 1])

@@ -1,0 +1,78 @@
+"""The orientation step (``reorient``) applied to SAM matrices a benchmark run saved.
+
+    python benchmarks/sam_reorient.py results/causal/sam_recovery_final_holdout/sam_recovery.json
+    python benchmarks/sam_reorient.py <json> --set reorient=hsic --out results/causal/<name>
+
+The step runs after SAM's runs on their average only, so it can be judged on the
+matrices of an earlier ``benchmarks/sam_recovery.py`` run (saved with ``reorient: none``)
+and the regenerated samples (same seeds): ``cpidlm.causal.recovery.reorient_saved_rows``.
+Prints, per graph set of the JSON, the table with the step and the table of SAM's own
+orientation; ``--out`` also writes them (and the matrices as JSON).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from cpidlm.causal.recovery import (
+    DENSE_GRAPH_SETS,
+    default_sam_config,
+    format_table,
+    parse_overrides,
+    reorient_saved_rows,
+)
+from cpidlm.reporting import git_revision
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("matrices", type=Path, help="sam_recovery.json of a reorient: none run")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a SAM setting of configs/causal/sam.yaml")
+    parser.add_argument("--out", type=Path, default=None, help="folder for tables and JSON")
+    args = parser.parse_args(argv)
+    saved = json.loads(args.matrices.read_text())
+    if saved["config"].get("reorient", "none") != "none":
+        raise SystemExit(f"{args.matrices}: its matrices are already reoriented")
+    # the SAM settings of the saved run, the orientation step's from the config (--set)
+    step = {"n_samples": None, **parse_overrides(args.set)}
+    base = {k: v for k, v in saved["config"].items() if k != "reorient"}
+    cfg = default_sam_config({**base, **step})
+    revision = git_revision()
+    command = "python benchmarks/sam_reorient.py " + " ".join(argv or sys.argv[1:])
+    blocks = [
+        f"Command: `{command.strip()}` (git {revision}); SAM matrices of git "
+        f"{saved.get('git_revision')} ({args.matrices.as_posix()}), reorient = {cfg.reorient}",
+        "",
+    ]
+    results = {}
+    for name, rows in saved["results"].items():
+        out = reorient_saved_rows(rows, cfg, dense=name in DENSE_GRAPH_SETS)
+        title = f"{name}, SAM nruns = {cfg.nruns}, threshold = {cfg.threshold}"
+        sam_rows = [{"graph": r["graph"], "d": r["d"], **r["sam_scores"]} for r in out]
+        blocks += [
+            format_table(out, f"{title}, reorient: {cfg.reorient} (s: the step's time)"),
+            "",
+            format_table(sam_rows, f"{title}, SAM's own orientation (reorient: none)"),
+            "",
+        ]
+        results[name] = [
+            {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in r.items()} for r in out
+        ]
+    print("\n".join(blocks), flush=True)
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "sam_reorient.md").write_text("\n".join(blocks))
+        doc = {"config": cfg.to_dict(), "git_revision": revision,
+               "sam_matrices": args.matrices.as_posix(), "results": results}
+        (args.out / "sam_reorient.json").write_text(json.dumps(doc, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
