@@ -93,6 +93,13 @@ def main(argv: list[str]) -> int:
             f"{c} -> a {graph.matrix[i, a]:.2f} -> {matrix[i, a]:.2f}"
             for c, i in ((c, FEATURES.index(c)) for c in ("gap", "dv", "v", "v_lead"))
         ),
+        "",
+        "With a_sink every edge of a points into a whatever the order, and the step keeps "
+        "each pair's strength, so the edges into a cannot change; the step orients the "
+        "pairs among the other variables. With exact_relation: implied the saved graph "
+        "holds the definition's v -> dv = 1 instead of SAM's own v-dv strengths, which the "
+        "step inside fit_sam sees; both put the pair in the skeleton when SAM linked it, "
+        "and the definition's edges replace its orientation afterwards either way.",
     ]
     print("\n".join(lines))
     if args.out is not None:
