@@ -441,9 +441,18 @@ sections:
       gates held for the first 30 % of the steps) on dev (run with the same settings as
       `--set` overrides before they became the defaults), dev_extra, holdout and test. Then
       the earlier adversarial SAM (joint-noise generators, revision 23c9811),
-      then its additive-noise variant.
+      then its additive-noise variant. The orientation step (`reorient: entropy`, SAM's
+      skeleton oriented as an additive-noise model, `cpidlm/causal/orient.py`) comes first:
+      on fresh dense held-out graphs (`dense_fresh`, fixed before any run on them, run
+      once), then applied after the fact to the saved SAM matrices of the sparse held-out
+      graphs and of the tuning graphs it was chosen on, then to SAM's NGSIM graph.
     command: python benchmarks/sam_recovery.py --graphs holdout
     include:
+      - results/causal/sam_recovery_reorient_dense_fresh/sam_recovery.md
+      - results/causal/sam_reorient_holdout/sam_reorient.md
+      - results/causal/sam_reorient_dev/sam_reorient.md
+      - results/causal/sam_reorient_dev_extra/sam_reorient.md
+      - results/causal/ngsim_reorient/ngsim_i80_platoons.md
       - results/causal/sam_recovery_final_holdout/sam_recovery.md
       - results/causal/sam_recovery_final_dense_holdout/sam_recovery.md
       - results/causal/sam_recovery_residual_dev.md

@@ -48,7 +48,9 @@ threshold: 0.5            # fixed: edges are strengths >= threshold
 # | hsic (RESIT's sink search by HSIC p-values) | none (SAM's own orientation).
 # Chosen post hoc on the SAM matrices of the tuning graphs: recall / FDR dev 93 / 7 % ->
 # 100 / 0 % (hsic 98 / 2 %), dev_extra 89 / 12 % -> 98 / 3 % (hsic 87 / 14 %); on the
-# true skeletons of 9 dense tuning graphs entropy oriented 99 % of the edges right.
+# true skeletons of 9 dense tuning graphs entropy oriented 99 % of the edges right (hsic
+# 88 %). Sparse held-out graphs, post hoc on their saved matrices: 95 / 7 % -> 98 / 5 %
+# (results/causal/sam_reorient_*). The model configs pin it to none (their trained graph).
 reorient: entropy
 standardise: true
 num_threads: 1            # torch threads while training (per worker); null keeps the current setting
