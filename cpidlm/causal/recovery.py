@@ -43,6 +43,9 @@ DENSE_GRAPH_SETS: dict[str, tuple[tuple[int, int], ...]] = {
     # an independent check once found most edges of a 6-variable graph reversed; fixed
     # before any run on them
     "dense_dev": ((6, 301), (7, 302), (8, 303)),
+    # more dense tuning graphs, for the orientation step on the true skeletons only
+    # (benchmarks/sam_reorient.py --true-skeleton): no SAM run
+    "dense_dev_extra": ((6, 311), (7, 312), (8, 313), (6, 314), (7, 315), (8, 316)),
     "dense_holdout": ((6, 401), (7, 402), (8, 403), (6, 404), (7, 405), (8, 406)),
     # fresh dense held-out graphs (the sizes of dense_holdout), fixed before any run on
     # them: dense_holdout judged SAM's own orientation, so it no longer judges the
@@ -258,6 +261,16 @@ def graph_samples(d: int, seed: int, dense: bool, n_samples: int = N_SAMPLES) ->
         min_edges = math.ceil(DENSE_EDGES_PER_VARIABLE * d)
         return sample_nonlinear_dag(d, n_samples, seed, DENSE_DEGREE, min_edges)
     return sample_nonlinear_dag(d, n_samples, seed, min_edges=d - 1)
+
+
+def true_skeleton_rows(graphs: Iterable[tuple[int, int]], dense: bool) -> list[dict[str, Any]]:
+    """Rows of :func:`reorient_saved_rows`'s input whose matrix is the true skeleton
+    (strength 1 both ways): the orientation step judged on its own."""
+    rows = []
+    for d, seed in graphs:
+        truth = graph_samples(d, seed, dense).adjacency
+        rows.append({"graph": f"d{d}-s{seed}", "matrix": (truth | truth.T).astype(float)})
+    return rows
 
 
 def reorient_saved_rows(

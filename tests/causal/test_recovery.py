@@ -64,3 +64,13 @@ def test_dense_graph_sets_have_at_least_one_and_a_half_edges_per_variable():
     for d, seed in DENSE_GRAPH_SETS["dense_holdout"]:
         dag = sample_nonlinear_dag(d, 10, seed, DENSE_DEGREE, math.ceil(1.5 * d))
         assert dag.n_edges >= DENSE_EDGES_PER_VARIABLE * d
+
+
+def test_dense_sets_share_no_graph_with_any_other_set():
+    from cpidlm.causal.recovery import DENSE_GRAPH_SETS
+
+    seeds = [s for sets in (GRAPH_SETS, DENSE_GRAPH_SETS) for g in sets.values() for _, s in g]
+    assert len(set(seeds)) == len(seeds)
+    # the fresh dense held-out set has the shapes of the earlier one
+    fresh, earlier = DENSE_GRAPH_SETS["dense_fresh"], DENSE_GRAPH_SETS["dense_holdout"]
+    assert [d for d, _ in fresh] == [d for d, _ in earlier]
