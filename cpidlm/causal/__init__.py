@@ -1,6 +1,8 @@
 """Causal discovery over the car-following variables: SAM, graph I/O and plots.
 
 - :mod:`cpidlm.causal.sam`: Structural Agnostic Modeling (``fit_sam``, ``SAMConfig``).
+- :mod:`cpidlm.causal.orient`: SAM's skeleton oriented as an additive-noise model (the
+  ``reorient`` step after SAM's runs).
 - :mod:`cpidlm.causal.car_following`: which samples of car-following data SAM sees
   (the exact relation ``dv = v_lead - v``, a response lag) and the (5, 5) matrix it gives.
 - :mod:`cpidlm.causal.graph`: :class:`CausalGraph` (CSV/JSON) and the Fig. 7 style drawing.

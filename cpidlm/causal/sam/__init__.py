@@ -29,7 +29,10 @@ regressions were not yet fitted when the orientations were decided).
 dev 93 % / 7 %, dev_extra 89 % / 12 %, and 95 % / 7 % on the fresh held-out graphs
 (``holdout``, run once); 92 % / 8 % on the earlier held-out graphs (``test``), where the
 adversarial objective gave 67 % / 30 %. With ``gate_warmup`` 0.1 the dev graphs gave
-74 % / 27 %.
+74 % / 27 %. On dense graphs (>= 1.5 edges per variable) the skeletons were mostly right
+but edges at hubs reversed (``dense_holdout`` 66 % / 30 %); the default ``reorient:
+entropy`` therefore re-orients the averaged matrix's skeleton after the runs
+(:mod:`cpidlm.causal.orient`).
 """
 
 from cpidlm.causal.sam.config import CHOICES, SAMConfig
