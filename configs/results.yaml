@@ -445,13 +445,16 @@ sections:
       skeleton oriented as an additive-noise model, `cpidlm/causal/orient.py`) comes first:
       on fresh dense held-out graphs (`dense_fresh`, fixed before any run on them, run
       once), then applied after the fact to the saved SAM matrices of the sparse held-out
-      graphs and of the tuning graphs it was chosen on, then to SAM's NGSIM graph.
+      graphs and of the tuning graphs it was chosen on, then to the true skeletons of the
+      dense tuning graphs (entropy, then hsic), then to SAM's NGSIM graph.
     command: python benchmarks/sam_recovery.py --graphs holdout
     include:
       - results/causal/sam_recovery_reorient_dense_fresh/sam_recovery.md
       - results/causal/sam_reorient_holdout/sam_reorient.md
       - results/causal/sam_reorient_dev/sam_reorient.md
       - results/causal/sam_reorient_dev_extra/sam_reorient.md
+      - results/causal/sam_reorient_true_skeletons/sam_reorient.md
+      - results/causal/sam_reorient_true_skeletons_hsic/sam_reorient.md
       - results/causal/ngsim_reorient/ngsim_i80_platoons.md
       - results/causal/sam_recovery_final_holdout/sam_recovery.md
       - results/causal/sam_recovery_final_dense_holdout/sam_recovery.md
