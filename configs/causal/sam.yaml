@@ -50,7 +50,9 @@ threshold: 0.5            # fixed: edges are strengths >= threshold
 # 100 / 0 % (hsic 98 / 2 %), dev_extra 89 / 12 % -> 98 / 3 % (hsic 87 / 14 %); on the
 # true skeletons of 9 dense tuning graphs entropy oriented 99 % of the edges right (hsic
 # 88 %). Sparse held-out graphs, post hoc on their saved matrices: 95 / 7 % -> 98 / 5 %
-# (results/causal/sam_reorient_*). The model configs pin it to none (their trained graph).
+# (results/causal/sam_reorient_*). Fresh dense held-out graphs (dense_fresh, run once):
+# 69 / 23 % -> 82 / 11 %, reversed edges per graph 1.2 -> 0.2, skeleton F1 0.85.
+# The model configs pin it to none (their trained graph).
 reorient: entropy
 standardise: true
 num_threads: 1            # torch threads while training (per worker); null keeps the current setting
