@@ -43,7 +43,14 @@ DENSE_GRAPH_SETS: dict[str, tuple[tuple[int, int], ...]] = {
     # an independent check once found most edges of a 6-variable graph reversed; fixed
     # before any run on them
     "dense_dev": ((6, 301), (7, 302), (8, 303)),
+    # more dense tuning graphs, for the orientation step on the true skeletons only
+    # (benchmarks/sam_reorient.py --true-skeleton): no SAM run
+    "dense_dev_extra": ((6, 311), (7, 312), (8, 313), (6, 314), (7, 315), (8, 316)),
     "dense_holdout": ((6, 401), (7, 402), (8, 403), (6, 404), (7, 405), (8, 406)),
+    # fresh dense held-out graphs (the sizes of dense_holdout), fixed before any run on
+    # them: dense_holdout judged SAM's own orientation, so it no longer judges the
+    # orientation step (reorient) chosen after it
+    "dense_fresh": ((6, 501), (7, 502), (8, 503), (6, 504), (7, 505), (8, 506)),
 }
 DENSE_DEGREE = 3.0
 DENSE_EDGES_PER_VARIABLE = 1.5
@@ -92,28 +99,28 @@ def run_recovery(
 
     Returns:
         One row per graph: the :class:`~cpidlm.causal.metrics.EdgeScores` fields plus
-        ``graph``, ``d``, ``seconds`` and the matrix.
+        ``graph``, ``d``, ``seconds``, the matrix and, when ``cfg.reorient`` oriented it,
+        ``sam_matrix`` (SAM's own average) and ``sam_scores`` (its scores).
     """
     rows = []
     for d, seed in graphs:
-        if dense:
-            min_edges = math.ceil(DENSE_EDGES_PER_VARIABLE * d)
-            dag = sample_nonlinear_dag(d, n_samples, seed, DENSE_DEGREE, min_edges)
-        else:
-            dag = sample_nonlinear_dag(d, n_samples, seed, min_edges=d - 1)
+        dag = graph_samples(d, seed, dense, n_samples)
         started = time.perf_counter()
         result = fit_sam(dag.samples, dag.names, cfg, where=f"graph d={d} seed={seed}")
         scores = score_graph(dag.adjacency, result.matrix >= cfg.threshold)
-        rows.append(
-            {
-                "graph": f"d{d}-s{seed}",
-                "d": d,
-                **scores.to_dict(),
-                "seconds": time.perf_counter() - started,
-                "matrix": result.matrix,
-                "true_adjacency": dag.adjacency,
-            }
-        )
+        row = {
+            "graph": f"d{d}-s{seed}",
+            "d": d,
+            **scores.to_dict(),
+            "seconds": time.perf_counter() - started,
+            "matrix": result.matrix,
+            "true_adjacency": dag.adjacency,
+        }
+        if result.sam_matrix is not None:
+            row["sam_matrix"] = result.sam_matrix
+            sam_scores = score_graph(dag.adjacency, result.sam_matrix >= cfg.threshold)
+            row["sam_scores"] = sam_scores.to_dict() | {"seconds": row["seconds"]}
+        rows.append(row)
     return rows
 
 
@@ -245,3 +252,75 @@ def format_car_following_table(rows: list[dict[str, Any]], title: str) -> str:
     lines.append("| **mean** | " + " | ".join(f"{np.mean([r[k] for r in rows]):.2f}" for k in keys)
                  + f" | {sum(r['seconds'] for r in rows):.0f} |")
     return "\n".join(lines)
+
+
+def graph_samples(d: int, seed: int, dense: bool, n_samples: int = N_SAMPLES) -> Any:
+    """The :class:`~cpidlm.causal.synthetic_dags.SyntheticDAG` of one benchmark graph
+    (the draw of :func:`run_recovery`)."""
+    if dense:
+        min_edges = math.ceil(DENSE_EDGES_PER_VARIABLE * d)
+        return sample_nonlinear_dag(d, n_samples, seed, DENSE_DEGREE, min_edges)
+    return sample_nonlinear_dag(d, n_samples, seed, min_edges=d - 1)
+
+
+def true_skeleton_rows(graphs: Iterable[tuple[int, int]], dense: bool) -> list[dict[str, Any]]:
+    """Rows of :func:`reorient_saved_rows`'s input whose matrix is the true skeleton
+    (strength 1 both ways): the orientation step judged on its own."""
+    rows = []
+    for d, seed in graphs:
+        truth = graph_samples(d, seed, dense).adjacency
+        rows.append({"graph": f"d{d}-s{seed}", "matrix": (truth | truth.T).astype(float)})
+    return rows
+
+
+def reorient_saved_rows(
+    rows: Iterable[Mapping[str, Any]], cfg: SAMConfig, dense: bool
+) -> list[dict[str, Any]]:
+    """Apply ``cfg.reorient`` to SAM matrices saved by ``benchmarks/sam_recovery.py``.
+
+    The samples are drawn again (same seed, so the same samples); the orientation step
+    runs on each saved ``matrix`` (SAM's own average, ``reorient: none``) exactly as
+    :func:`~cpidlm.causal.sam.fit_sam` would run it after its runs.
+
+    Args:
+        rows: rows of the benchmark's JSON (``graph`` ``"d<d>-s<seed>"``, ``matrix``).
+        cfg: settings (``reorient``, ``threshold``, ``seed``, ``n_samples``).
+        dense: the rows are of a dense set (``DENSE_GRAPH_SETS``).
+
+    Returns:
+        Rows like :func:`run_recovery`'s, ``seconds`` being the orientation step's.
+
+    Raises:
+        ValueError: when a saved true adjacency differs from the regenerated graph.
+    """
+    from cpidlm.causal.orient import ResitSettings, reorient_matrix
+    from cpidlm.causal.sam.inputs import subsample
+
+    out = []
+    for row in rows:
+        d, seed = (int(v) for v in row["graph"][1:].split("-s"))
+        dag = graph_samples(d, seed, dense)
+        if "true_adjacency" in row and not np.array_equal(dag.adjacency, row["true_adjacency"]):
+            raise ValueError(f"graph {row['graph']}: the saved graph is not the regenerated one")
+        sam = np.asarray(row["matrix"], dtype=np.float64)
+        started = time.perf_counter()
+        matrix = sam
+        if cfg.reorient != "none":
+            samples = subsample(dag.samples, cfg.n_samples, cfg.seed)
+            settings = ResitSettings(method=cfg.reorient, seed=cfg.seed)
+            matrix = reorient_matrix(sam, samples, cfg.threshold, None, settings)
+        scores = score_graph(dag.adjacency, matrix >= cfg.threshold)
+        sam_scores = score_graph(dag.adjacency, sam >= cfg.threshold).to_dict()
+        out.append(
+            {
+                "graph": row["graph"],
+                "d": d,
+                **scores.to_dict(),
+                "seconds": time.perf_counter() - started,
+                "matrix": matrix,
+                "sam_matrix": sam,
+                "sam_scores": sam_scores | {"seconds": 0.0},
+                "true_adjacency": dag.adjacency,
+            }
+        )
+    return out
