@@ -86,14 +86,34 @@ def test_matrix_comes_from_the_training_split_and_is_cached(tmp_path, monkeypatc
         raise AssertionError("SAM ran again despite the cache")
 
     monkeypatch.setattr(discover, "fit_sam", fail)
-    again = causal_matrix_for(data, {**TINY_SAM, "threshold": 0.3}, cache_root=tmp_path)
+    again = causal_matrix_for(data, TINY_SAM, cache_root=tmp_path)
     assert np.array_equal(again.matrix, graph.matrix)
-    assert again.threshold == 0.3  # the threshold does not change the matrix: no recompute
+    # the orientation step orients the pairs above the threshold: another threshold is
+    # another matrix, so another cache entry
+    with pytest.raises(AssertionError, match="despite the cache"):
+        causal_matrix_for(data, {**TINY_SAM, "threshold": 0.3}, cache_root=tmp_path)
     # another SAM setting is another cache entry
     with pytest.raises(AssertionError, match="despite the cache"):
         causal_matrix_for(data, {**TINY_SAM, "seed": 1}, cache_root=tmp_path)
     with pytest.raises(AssertionError, match="despite the cache"):
         causal_matrix_for(data, TINY_SAM, cache_root=tmp_path, force=True)
+
+
+def test_without_the_orientation_step_the_threshold_reuses_the_cached_matrix(
+    tmp_path, monkeypatch
+):
+    data = _small_data()
+    plain = {**TINY_SAM, "reorient": "none"}
+    graph = causal_matrix_for(data, plain, cache_root=tmp_path)
+
+    def fail(*args, **kwargs):
+        raise AssertionError("SAM ran again despite the cache")
+
+    monkeypatch.setattr(discover, "fit_sam", fail)
+    again = causal_matrix_for(data, {**plain, "threshold": 0.3}, cache_root=tmp_path)
+    assert np.array_equal(again.matrix, graph.matrix)
+    assert again.threshold == 0.3
+    assert np.array_equal(again.adjacency(), graph.matrix >= 0.3)
 
 
 def test_empty_training_split_is_a_data_error():
