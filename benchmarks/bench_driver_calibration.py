@@ -42,14 +42,23 @@ def _uptime() -> str:
         return f"load average {os.getloadavg()}"
 
 
-def run_old(data, sample: list[str], save: Path | None = None) -> dict:
+def run_old(data, sample: list[str], save: Path | None = None, resume: bool = False) -> dict:
     """DIRECT + SLSQP one driver after the other; the figures so far are written to ``save``
-    after every driver (a slow machine may stop the run before the sample is done)."""
+    after every driver (a slow machine may stop the run before the sample is done). With
+    ``resume``, the drivers already in ``save`` are kept and the times add up."""
     up = _uptime()
-    print(f"[old] DIRECT + SLSQP on {len(sample)} drivers, one after the other; {up}")
     out: dict = {"elapsed_s": 0.0, "cpu_s": 0.0, "uptime_start": up, "drivers": {}}
-    start, cpu = time.perf_counter(), time.process_time()
-    for driver in sample:
+    if resume and save is not None and save.exists():
+        out = json.loads(save.read_text())["old"]
+        out.setdefault("resumed", []).append(up)
+        if "cpu_s" not in out:  # saved before CPU time was recorded
+            out["cpu_s"], out["cpu_s_covers"] = 0.0, "the resumed parts only"
+    todo = [d for d in sample if d not in out["drivers"]]
+    print(f"[old] DIRECT + SLSQP on {len(todo)} of {len(sample)} drivers, one after the "
+          f"other; {up}")  # fmt: skip
+    start = time.perf_counter() - out["elapsed_s"]
+    cpu = time.process_time() - out["cpu_s"]
+    for driver in todo:
         rows = [i for i, ids in enumerate(data.follower_ids) if ids[0] == driver]
         for d, r in calibrate_per_driver(data.select(rows)).items():
             out["drivers"][d] = {
@@ -136,6 +145,9 @@ def main() -> None:
     parser.add_argument("--old-results", type=Path, help="JSON of an earlier --part old run")
     parser.add_argument("--new-results", type=Path, help="JSON of an earlier --part new run")
     parser.add_argument("--save", type=Path, help="write the measured figures here (JSON)")
+    parser.add_argument(
+        "--resume", action="store_true", help="--part old: keep the drivers already in --save"
+    )
     args = parser.parse_args()
     torch.set_num_threads(1)
     platoons, source = _load_split(args.data, "all")
@@ -146,7 +158,9 @@ def main() -> None:
     print(f"{source}: {len(drivers)} drivers, sample of {len(sample)} (seed {args.seed})")
     record: dict = {"source": source, "sample": list(sample), "torch_threads": 1}
     if args.part in ("both", "old"):
-        record["old"] = run_old(data, list(sample), args.save if args.part == "old" else None)
+        record["old"] = run_old(
+            data, list(sample), args.save if args.part == "old" else None, args.resume
+        )
     elif args.old_results:
         record["old"] = json.loads(args.old_results.read_text())["old"]
         print(
