@@ -66,6 +66,16 @@ manoeuvre:
   disturbance:                # [start s, end s, factor on the front traction force]
     - [15.0, 17.5, 0.9]       # climbing
     - [17.5, 20.0, 1.1]       # descending
+  # Traction control of the front drive (off: the driver's torque as it is). A PI law on
+  # the front tread speed above the slip target takes torque away, so a torque above the
+  # grip spins the wheels at a bounded slip (see TractionControl in manoeuvre.py).
+  traction_control:
+    enabled: false
+    slip_limit: 0.15          # -, a usual traction-control target (10-20 %); the Fiala
+                              # force peaks near 0.1 and is 1.5 % lower at 0.15
+    gain: 150.0               # N m per m/s: half of I_f / (R dt) = 300, the torque that
+                              # removes 1 m/s of spin excess in one 20 ms step
+    integral_gain: 1500.0     # N m per m/s per s: a tenth of that per step (I_f / (R dt^2) = 15e3)
 
 # The plant's noise. Measurement variances as the paper's measured errors (Table 6:
 # 0.0376 for both velocities, 3.76e-5 yaw rate, 3.76 wheel spins); lateral acceleration

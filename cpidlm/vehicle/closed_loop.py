@@ -6,7 +6,9 @@ tyre model and the noise kind, :data:`SUBSETS`), and optionally the adaptive fil
 All cells run together, vectorised: one plant batch, one batch of plain EKFs and one of
 adaptive EKFs, advanced in lock-step at the sampling step. The drivers see the true
 state; the rear-wheel steer uses each cell's own estimated forward speed, as in the
-paper (so a poor estimate also changes its plant's path).
+paper (so a poor estimate also changes its plant's path). The optional traction control
+of the drive (:class:`~cpidlm.vehicle.manoeuvre.TractionControl`) sees the true state
+too; the filters get the torque it leaves as their known input.
 """
 
 from __future__ import annotations
@@ -241,9 +243,16 @@ def simulate(
 
     scale = tyre_scale()
     trues, meass, ests, inputs, scales = [x], [meas], [est.clone()], [], [scale.clone()]
+    tc = manoeuvre.traction_control
+    tc_integral = torch.zeros(n, dtype=dtype)
     for k in range(n_steps):
         t = k * dt
         torque = manoeuvre.torque(x[:, 0])
+        if tc.enabled:
+            excess = tc.excess(x[:, 0], x[:, 3], veh.wheel_radius, veh.slip_speed_floor)
+            torque, tc_integral = tc.apply(
+                torque, excess, tc_integral, dt, manoeuvre.torque_min, manoeuvre.torque_max
+            )
         steer_f = manoeuvre.front_steer(x[:, 2], t)
         steer_r = rws * rear_steer_gain(est[:, 0], veh, tyre) * steer_f
         u = torch.stack([torque, steer_f, steer_r], dim=-1)

@@ -13,6 +13,11 @@ The plant disturbance scales the front traction force the body receives by
 ``traction_factor`` on stated intervals (x 0.9 then x 1.1 between 15 and 20 s: climbing
 and descending a gradient). Noise is stationary, or time-varying with its variance
 multiplied by ``1 + A sin(2 pi t / P)`` (mean 1, so the average variance is the stated one).
+
+Optional traction control (:class:`TractionControl`, off by default): the speed driver's
+torque is reduced by a PI law on the driven front wheel's spin above a slip target, so
+a drive torque above the front grip spins the wheels at a bounded slip instead of
+letting them run away (the paper gives no torque limit and no such law).
 """
 
 from __future__ import annotations
@@ -26,6 +31,98 @@ import torch
 
 from cpidlm.data.errors import DataError
 from cpidlm.vehicle.params import TyreParams, VehicleParams
+
+
+@dataclass(frozen=True)
+class TractionControl:
+    """Traction control of the front-wheel drive: a PI law on the front wheel's tread
+    speed above the slip target takes torque away from the speed driver.
+
+    With the spin excess ``e = R omega_f - vx - kappa* max(vx, u_min)`` (m/s; positive:
+    the front slip ``(R omega_f - vx) / max(vx, u_min)`` is above ``kappa*``), sampled
+    from the plant's true state like the other drivers, the integral part
+    ``s_k = clip(s_{k-1} + K_i e_k dt, 0, s_max)`` and the drive torque
+    ``T = clip(T_driver - max(K_p e_k + s_k, 0), T_min, T_max)``: the law only ever
+    removes torque, and gives it back (``s`` unwinds) once the slip is below target.
+    Over one sampling step with the torque held, a spinning wheel's excess changes by
+    about ``(R dt / I_f) (T - R F_x)``; the gains are chosen as fractions of
+    ``I_f / (R dt)``, the torque that removes 1 m/s of excess in one step (see
+    ``configs/vehicle.yaml``).
+
+    Attributes:
+        enabled: False (default): the speed driver's torque is applied unchanged.
+        slip_limit: slip target ``kappa*`` of the front wheels, - (0.15: 15 %).
+        gain: ``K_p``, N m per m/s of spin excess.
+        integral_gain: ``K_i``, N m per m/s of spin excess per second (N m / m).
+    """
+
+    enabled: bool = False
+    slip_limit: float = 0.15
+    gain: float = 150.0
+    integral_gain: float = 1500.0
+
+    def __post_init__(self) -> None:
+        if not self.slip_limit > 0 or self.gain < 0 or self.integral_gain < 0:
+            raise DataError(
+                "manoeuvre.traction_control",
+                f"traction control needs slip_limit > 0 and gains >= 0, got "
+                f"slip_limit={self.slip_limit}, gain={self.gain}, "
+                f"integral_gain={self.integral_gain}",
+            )
+
+    @classmethod
+    def from_config(cls, node: Mapping[str, Any]) -> TractionControl:
+        known = {f.name for f in fields(cls)}
+        unknown = set(node) - known
+        if unknown:
+            raise DataError(
+                "manoeuvre.traction_control",
+                f"unknown traction-control key(s) {sorted(unknown)}; known: {sorted(known)}",
+            )
+        kwargs: dict[str, Any] = {k: float(v) for k, v in node.items() if k != "enabled"}
+        if "enabled" in node:
+            if not isinstance(node["enabled"], bool):
+                raise DataError(
+                    "manoeuvre.traction_control", "traction_control.enabled must be true or false"
+                )
+            kwargs["enabled"] = node["enabled"]
+        return cls(**kwargs)
+
+    def excess(
+        self, vx: torch.Tensor, omega_f: torch.Tensor, radius: float, speed_floor: float
+    ) -> torch.Tensor:
+        """Front tread speed above the slip target, m/s (N,), from the forward speed
+        (m/s) and front spin (rad/s); ``speed_floor`` as the tyre's slip denominator."""
+        return radius * omega_f - vx - self.slip_limit * vx.clamp(min=speed_floor)
+
+    def apply(
+        self,
+        demand: torch.Tensor,
+        excess: torch.Tensor,
+        integral: torch.Tensor,
+        dt: float,
+        torque_min: float,
+        torque_max: float,
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """One sampling step of the law.
+
+        Args:
+            demand: the speed driver's torque, N m, (N,).
+            excess: :meth:`excess`, m/s, (N,).
+            integral: the integral part ``s`` of the previous step, N m, (N,) (zeros at
+                the start).
+            dt: sampling step, s.
+            torque_min, torque_max: the drive's torque limits, N m.
+
+        Returns:
+            ``(torque, integral)``: the drive torque, N m, and the new integral part.
+        """
+        # anti-windup: s never exceeds what the drive can take away
+        integral = (integral + self.integral_gain * excess * dt).clamp(
+            0.0, torque_max - torque_min
+        )
+        cut = (self.gain * excess + integral).clamp(min=0.0)
+        return (demand - cut).clamp(torque_min, torque_max), integral
 
 
 @dataclass(frozen=True)
@@ -44,6 +141,8 @@ class Manoeuvre:
         yaw_gain: proportional gain of the lateral driver, rad of steer per rad/s.
         steer_limit: largest front steer angle, rad.
         disturbance: ``(start, end, traction factor)`` intervals, s, s, -.
+        traction_control: the optional traction control of the drive
+            (:class:`TractionControl`, off by default).
     """
 
     duration: float = 25.0
@@ -60,6 +159,7 @@ class Manoeuvre:
     disturbance: tuple[tuple[float, float, float], ...] = field(
         default=((15.0, 17.5, 0.9), (17.5, 20.0, 1.1))
     )
+    traction_control: TractionControl = field(default_factory=TractionControl)
 
     @classmethod
     def from_config(cls, node: Mapping[str, Any]) -> Manoeuvre:
@@ -69,7 +169,10 @@ class Manoeuvre:
             raise DataError(
                 "manoeuvre", f"unknown manoeuvre key(s) {sorted(unknown)}; known: {sorted(known)}"
             )
-        kwargs = {k: float(v) for k, v in node.items() if k != "disturbance"}
+        nested = ("disturbance", "traction_control")
+        kwargs: dict[str, Any] = {k: float(v) for k, v in node.items() if k not in nested}
+        if "traction_control" in node:
+            kwargs["traction_control"] = TractionControl.from_config(node["traction_control"])
         if "disturbance" in node:
             kwargs["disturbance"] = tuple(
                 tuple(float(a) for a in row) for row in node["disturbance"]
