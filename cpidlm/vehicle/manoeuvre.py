@@ -118,9 +118,7 @@ class TractionControl:
             ``(torque, integral)``: the drive torque, N m, and the new integral part.
         """
         # anti-windup: s never exceeds what the drive can take away
-        integral = (integral + self.integral_gain * excess * dt).clamp(
-            0.0, torque_max - torque_min
-        )
+        integral = (integral + self.integral_gain * excess * dt).clamp(0.0, torque_max - torque_min)
         cut = (self.gain * excess + integral).clamp(min=0.0)
         return (demand - cut).clamp(torque_min, torque_max), integral
 
