@@ -72,7 +72,7 @@ manoeuvre:
   traction_control:
     enabled: false
     slip_limit: 0.15          # -, a usual traction-control target (10-20 %); the Fiala
-                              # force peaks near 0.1 and is 1.5 % lower at 0.15
+                              # force peaks at 0.08 (2.49 kN) and is 1.7 % lower at 0.15
     gain: 150.0               # N m per m/s: half of I_f / (R dt) = 300, the torque that
                               # removes 1 m/s of spin excess in one 20 ms step
     integral_gain: 1500.0     # N m per m/s per s: a tenth of that per step (I_f / (R dt^2) = 15e3)
