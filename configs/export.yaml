@@ -25,7 +25,7 @@ export:
   ekf:                       # source=ekf: observation interval (s) and EKFConfig fields
     interval: 0.5
   sumo:
-    settings:                # cpidlm/export/sumo.py::SumoSettings
+    settings:                # cpidlm/export/sumo/settings.py::SumoSettings
       step_length: 0.1       # s; also the vTypes' IDM `stepping` (one internal step per step)
       max_speed: 55.0        # vType maxSpeed (physical cap), m/s; v0 goes to desiredMaxSpeed
       lane_speed: 60.0       # speed limit of the check's road, m/s (above every v0)
@@ -37,7 +37,8 @@ export:
       ballistic: true        # the check's position update (--step-method.ballistic), as our rollout
       # driver response time tau (s, models with a response lag): action_step = vType
       # actionStepLength of equal mean delay (round(2/alpha - 1) steps, alpha = 1 - exp(-dt/tau))
-      # plus <param key="cpidlm.tau_response">; param = the param only (cpidlm/export/sumo.py)
+      # plus <param key="cpidlm.tau_response">; param = the param only
+      # (cpidlm/export/sumo/response.py)
       response: action_step
       verbose: false         # true: TraCI's connection retries and SUMO's stdout on the terminal
     load_check: true         # let SUMO load drivers.rou.xml and report warnings (needs SUMO)

@@ -264,3 +264,16 @@ def test_param_only_mapping_and_no_response_without_tau(tmp_path):
     assert "cpidlm.tau_response" not in plain.read_text()
     with pytest.raises(DataError, match="must be one of"):
         sumo.SumoSettings(response="EIDM")
+
+
+def test_public_face_keeps_every_name():
+    # the names export.py, the tests and the docs use, all from cpidlm.export.sumo
+    names = {
+        "DRIVER_DISTRIBUTION", "FITTED_DISTRIBUTION", "INSTALL_HINT", "RESPONSE_MAPPINGS",
+        "TAU_PARAM", "VTYPE_OF_PARAM", "SumoRun", "SumoSettings", "action_step_length",
+        "action_step_steps", "find_sumo", "fit_distribution", "load_check", "mapped_tau",
+        "read_route_file", "reference_followers", "sample_distribution", "simulate_in_sumo",
+        "sumo_check", "sumo_ids", "vtype_attributes", "write_route_file",
+        "write_straight_network",
+    }  # fmt: skip
+    assert names <= set(sumo.__all__) and all(hasattr(sumo, n) for n in names)
