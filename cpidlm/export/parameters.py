@@ -43,6 +43,7 @@ from cpidlm.physics.idm import PARAM_NAMES, IDMBounds
 
 if TYPE_CHECKING:
     from cpidlm.data.datamodule import PreparedData
+    from cpidlm.data.windows import WindowSet
     from cpidlm.estimation.ekf import EKFConfig
     from cpidlm.models.base import Predictor
 
@@ -142,6 +143,38 @@ def parameter_sequences(
         )
     windows = data.windows(split, 1, int(stride), kind="pair")
     times, platoons = _window_times(data, split, windows)
+    order, values, kvals, taus = _emitted_parameters(
+        model, model_name, windows, batch_size, fallback_k
+    )
+    # a window's follower is vehicle window_first + 1 of its platoon
+    plat = windows.window_platoon[order]
+    follower = windows.window_first[order] + 1
+    df = pd.DataFrame(
+        {
+            "driver": [platoons[p].vehicle_ids[f] for p, f in zip(plat, follower, strict=True)],
+            "platoon": [platoons[p].platoon_id for p in plat],
+            "t": np.round(times[order], 9),
+            **{n: values[:, i] for i, n in enumerate(PARAM_NAMES)},
+            "delta": model_delta(model),
+            "k": kvals,
+        }
+    )
+    if taus is not None:
+        df[RESPONSE_COLUMN] = taus
+    return _finish(df)
+
+
+@torch.inference_mode()
+def _emitted_parameters(
+    model: Predictor, model_name: str, windows: WindowSet, batch_size: int, fallback_k: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+    """What the model emits at the first predicted step of every window, batch by batch.
+
+    Returns:
+        ``(order, params, k, tau)``: the window indices in the order of the rows (W,), the
+        IDM parameters (W, 5), the gate weight k (W,; ``fallback_k`` for a model that emits
+        none) and the response time tau (W,), s, or None for a model without a lag.
+    """
     model.eval()
     params, ks, taus, order = [], [], [], []
     for index in windows.batches(batch_size):
@@ -162,25 +195,12 @@ def parameter_sequences(
             taus.append(tau[:, 0].double().numpy())  # (B,), s
     if taus and len(taus) != len(order):
         raise DataError(model_name, "the model emitted the response time for some windows only")
-    order = np.concatenate(order)
-    values = np.concatenate(params)
-    kvals = np.concatenate(ks)
-    # a window's follower is vehicle window_first + 1 of its platoon
-    plat = windows.window_platoon[order]
-    follower = windows.window_first[order] + 1
-    df = pd.DataFrame(
-        {
-            "driver": [platoons[p].vehicle_ids[f] for p, f in zip(plat, follower, strict=True)],
-            "platoon": [platoons[p].platoon_id for p in plat],
-            "t": np.round(times[order], 9),
-            **{n: values[:, i] for i, n in enumerate(PARAM_NAMES)},
-            "delta": model_delta(model),
-            "k": kvals,
-        }
+    return (
+        np.concatenate(order),
+        np.concatenate(params),
+        np.concatenate(ks),
+        np.concatenate(taus) if taus else None,
     )
-    if taus:
-        df[RESPONSE_COLUMN] = np.concatenate(taus)
-    return _finish(df)
 
 
 def constant_parameter_sequences(
