@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import logging
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -98,34 +99,64 @@ def exported_table(
     return table
 
 
-def run_simulation(cfg: DictConfig) -> dict[str, Any]:
-    """``python simulate.py``: see the module docstring."""
-    runs = dict(cfg.runs or {})
-    exported = dict(cfg.exported or {})
-    if not runs and not exported:
-        raise DataError("runs", "nothing to simulate: give runs={label: run folder} or exported")
-    models: dict[str, Predictor] = {}
-    run_dirs: dict[str, Path] = {}
-    first_ckpt = first_dir = None
-    for label, folder in runs.items():
+@dataclass
+class TrainedRuns:
+    """The ``runs`` of ``simulate.py``, loaded.
+
+    Attributes:
+        models: label -> predictor with its best weights.
+        run_dirs: label -> run folder.
+        first_ckpt, first_dir: the first run's checkpoint and folder (None without runs):
+            they give the data and its saved split.
+    """
+
+    models: dict[str, Predictor]
+    run_dirs: dict[str, Path]
+    first_ckpt: dict[str, Any] | None = None
+    first_dir: Path | None = None
+
+
+def load_trained_runs(cfg: DictConfig) -> TrainedRuns:
+    """Every ``runs`` entry, checked to use the configured history."""
+    loaded = TrainedRuns(models={}, run_dirs={})
+    for label, folder in dict(cfg.runs or {}).items():
         run_dir = find_run(folder, cfg.paths.runs)
         model, ckpt = load_run(run_dir)
         if int(ckpt.get("history", cfg.history)) != int(cfg.history):
             raise DataError(
                 run_dir, f"trained with history {ckpt.get('history')}, not {cfg.history}"
             )
-        models[str(label)], run_dirs[str(label)] = model, run_dir
-        if first_ckpt is None:
-            first_ckpt, first_dir = ckpt, run_dir
-    data, data_name = load_dataset(cfg, first_ckpt, first_dir)
-    platoon = choose_platoon(list(data.splits[str(cfg.split)]), cfg.platoon, cfg.min_vehicles)
+        loaded.models[str(label)], loaded.run_dirs[str(label)] = model, run_dir
+        if loaded.first_ckpt is None:
+            loaded.first_ckpt, loaded.first_dir = ckpt, run_dir
+    return loaded
+
+
+def warn_trained_on_platoon(run_dirs: dict[str, Path], platoon: Platoon) -> None:
+    """A warning per run whose training split holds vehicles of ``platoon`` (then the
+    simulation is no held-out test for it)."""
     for label, run_dir in run_dirs.items():
         seen = _train_vehicles(run_dir) & set(platoon.vehicle_ids)
         if seen:
             log.warning(
                 "run %s (%s) trained on vehicles %s of this platoon", label, run_dir, sorted(seen)
             )
-    for label, entry in exported.items():
+
+
+def exported_models(
+    cfg: DictConfig,
+    platoon: Platoon,
+    data: PreparedData,
+    data_name: str,
+    first_dir: Path | None,
+) -> dict[str, Predictor]:
+    """Every ``exported`` entry as the IDM with each follower's median exported parameters.
+
+    Raises:
+        DataError: an export of other data, or one without parameters for a follower.
+    """
+    models: dict[str, Predictor] = {}
+    for label, entry in dict(cfg.exported or {}).items():
         own = cfg.dataset is None and first_dir is not None and Path(entry) == first_dir
         table = exported_table(Path(entry), data, data_name, str(cfg.split), own)
         params = formats.driver_parameters(table)
@@ -140,15 +171,25 @@ def run_simulation(cfg: DictConfig) -> dict[str, Any]:
         models[str(label)] = ConstantIDM.for_platoon(
             params, platoon, delta=float(table["delta"].median()), name=str(label)
         )
-    references: dict[str, Predictor] = {}
-    if cfg.reference_rows:  # docs/protocol.md: every table carries them (not drawn)
-        references = {
-            "constant_speed": ConstantSpeed(dt=platoon.dt),
-            "constant_acceleration": ConstantAcceleration(dt=platoon.dt),
-        }
+    return models
 
-    def simulate(label: str, model: Predictor) -> ClosedLoopResult:
-        return simulate_closed_loop(
+
+def reference_models(cfg: DictConfig, dt: float) -> dict[str, Predictor]:
+    """The constant-speed and constant-acceleration rows (``reference_rows``; ``dt`` in s)."""
+    if not cfg.reference_rows:  # docs/protocol.md: every table carries them (not drawn)
+        return {}
+    return {
+        "constant_speed": ConstantSpeed(dt=dt),
+        "constant_acceleration": ConstantAcceleration(dt=dt),
+    }
+
+
+def simulate_models(
+    cfg: DictConfig, platoon: Platoon, models: dict[str, Predictor]
+) -> list[ClosedLoopResult]:
+    """Each model drives the followers of ``platoon`` after ``warmup`` recorded steps."""
+    return [
+        simulate_closed_loop(
             model,
             platoon,
             int(cfg.warmup),
@@ -157,14 +198,60 @@ def run_simulation(cfg: DictConfig) -> dict[str, Any]:
             replan=None if cfg.replan is None else int(cfg.replan),
             label=label,
         )
+        for label, model in models.items()
+    ]
 
-    results = [simulate(label, model) for label, model in models.items()]
-    reference_results = [simulate(label, model) for label, model in references.items()]
-    out_dir = (
-        Path(cfg.out_dir)
-        if cfg.out_dir
-        else Path(cfg.paths.root) / "outputs" / "simulation" / f"{data_name}-{platoon.platoon_id}"
+
+def simulation_out_dir(cfg: DictConfig, data_name: str, platoon: Platoon) -> Path:
+    """``out_dir``, else ``outputs/simulation/<data>-<platoon>`` below the project root."""
+    if cfg.out_dir:
+        return Path(cfg.out_dir)
+    return Path(cfg.paths.root) / "outputs" / "simulation" / f"{data_name}-{platoon.platoon_id}"
+
+
+def simulation_record(
+    cfg: DictConfig, data: PreparedData, run_dirs: dict[str, Path], platoon: Platoon
+) -> dict[str, Any]:
+    """The provenance record (:func:`cpidlm.reporting.provenance_record`) of one simulation."""
+    return provenance_record(
+        OmegaConf.to_yaml(cfg),
+        data.fingerprint,
+        {
+            "mape_floor": mape_floor_record(),
+            "runs": {k: str(v) for k, v in run_dirs.items()},
+            "exported": {k: str(v) for k, v in dict(cfg.exported or {}).items()},
+            "platoon": platoon.platoon_id,
+            "vehicles": list(platoon.vehicle_ids),
+            "warmup_steps": int(cfg.warmup),
+            "horizon_steps": int(cfg.horizon),
+            "replan_steps": int(cfg.replan or cfg.horizon),
+        },
     )
+
+
+ERRORS_NOTE = (
+    "Followers after the warm-up, pooled over positions (speed m/s, gap and "
+    "position m, MAPE % with floors 1 m/s and 1 m); `_f<i>` columns: follower i. "
+    "Reference rows: constant speed / constant acceleration held from each follower's "
+    "last warm-up step (closed loop: its own simulated state)."
+)
+
+
+def run_simulation(cfg: DictConfig) -> dict[str, Any]:
+    """``python simulate.py``: see the module docstring."""
+    if not cfg.runs and not cfg.exported:
+        raise DataError("runs", "nothing to simulate: give runs={label: run folder} or exported")
+    trained = load_trained_runs(cfg)
+    data, data_name = load_dataset(cfg, trained.first_ckpt, trained.first_dir)
+    platoon = choose_platoon(list(data.splits[str(cfg.split)]), cfg.platoon, cfg.min_vehicles)
+    warn_trained_on_platoon(trained.run_dirs, platoon)
+    models = dict(trained.models)
+    models.update(exported_models(cfg, platoon, data, data_name, trained.first_dir))
+    references = reference_models(cfg, platoon.dt)
+    results = simulate_models(cfg, platoon, models)
+    reference_results = simulate_models(cfg, platoon, references)
+
+    out_dir = simulation_out_dir(cfg, data_name, platoon)
     table = error_table(results + reference_results)
     title = (
         f"closed-loop simulation of platoon {platoon.platoon_id} ({platoon.n_vehicles} vehicles, "
@@ -178,26 +265,8 @@ def run_simulation(cfg: DictConfig) -> dict[str, Any]:
         + "\nleader black; followers recorded dashed, simulated solid; grey: warm-up end",
     )
     trajectory_table(results).to_csv(out_dir / "trajectories.csv", index=False)
-    record = provenance_record(
-        OmegaConf.to_yaml(cfg),
-        data.fingerprint,
-        {
-            "mape_floor": mape_floor_record(),
-            "runs": {k: str(v) for k, v in run_dirs.items()},
-            "exported": {k: str(v) for k, v in exported.items()},
-            "platoon": platoon.platoon_id,
-            "vehicles": list(platoon.vehicle_ids),
-            "warmup_steps": int(cfg.warmup),
-            "horizon_steps": int(cfg.horizon),
-            "replan_steps": int(cfg.replan or cfg.horizon),
-        },
-    )
-    notes = {
-        "errors": "Followers after the warm-up, pooled over positions (speed m/s, gap and "
-        "position m, MAPE % with floors 1 m/s and 1 m); `_f<i>` columns: follower i. "
-        "Reference rows: constant speed / constant acceleration held from each follower's "
-        "last warm-up step (closed loop: its own simulated state)."
-    }
+    record = simulation_record(cfg, data, trained.run_dirs, platoon)
+    notes = {"errors": ERRORS_NOTE}
     md = write_tables(out_dir, title, {"errors": table}, provenance_markdown(record), record, notes)
     print(f"\n{title}\n")
     print(table[["speed_rmse", "gap_rmse", "position_rmse"]].to_string(float_format="%.3f"))
