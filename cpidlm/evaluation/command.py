@@ -55,7 +55,7 @@ from cpidlm.evaluation.result_tables import METRICS, result_tables, table_notes
 from cpidlm.evaluation.run_selection import LoadedRun, check_compatible, load_runs, resolve_runs
 from cpidlm.reporting import provenance_markdown, write_tables
 
-# the names this module has always offered (tests, cpidlm.export.command, scripts)
+# the public names of this module from before its split into the modules above
 __all__ = [
     "METRICS",
     "LoadedRun",
