@@ -8,34 +8,23 @@ import torch
 from cpidlm.estimation.kalman import batched_jacobian
 from cpidlm.vehicle.closed_loop import (
     Cell,
-    FilterSettings,
-    NoiseSettings,
     Trajectories,
     derived_measurements,
     simulate,
 )
 from cpidlm.vehicle.filter import PARTIAL, FilterModel, VehicleEKF, channel_mask
-from cpidlm.vehicle.manoeuvre import Manoeuvre, NoiseProfile
+from cpidlm.vehicle.manoeuvre import Manoeuvre
 from cpidlm.vehicle.params import TyreParams, VehicleParams
+from tests.vehicle.settings import NOISE, filter_settings, t64
 
 F64 = torch.float64
 VEH, TYRE = VehicleParams(), TyreParams()
 
 
-def _t(*values):
-    return torch.tensor(values, dtype=F64)
+_t = t64
 
 
-NOISE = NoiseSettings(
-    measurement_var=_t(0.0376, 0.0376, 3.76e-5, 3.76, 3.76, 1e-3),
-    input_var=_t(10.0, 1e-6, 0.0),
-    profile=NoiseProfile(),
-)
-SETTINGS = FilterSettings(
-    process_var=_t(1e-4, 1e-4, 1e-4, 1e-4, 1e-4),
-    input_var=_t(10.0, 1e-4, 0.0),
-    measurement_var=_t(0.0376, 0.0376, 3.76e-5, 3.76, 3.76, 1e-3),
-    initial_var=_t(0.01, 0.01, 1e-4, 1.0, 1.0),
+SETTINGS = filter_settings(
     adapt=("mu",),
     adapt_initial=_t(2.5),
     adapt_initial_var=_t(0.5),

@@ -10,30 +10,20 @@ import torch
 from omegaconf import OmegaConf
 
 from cpidlm.data.errors import DataError
-from cpidlm.vehicle.closed_loop import Cell, FilterSettings, NoiseSettings, simulate
-from cpidlm.vehicle.manoeuvre import Manoeuvre, NoiseProfile, TractionControl
+from cpidlm.vehicle.closed_loop import Cell, simulate
+from cpidlm.vehicle.manoeuvre import Manoeuvre, TractionControl
 from cpidlm.vehicle.params import TyreParams, VehicleParams
+from tests.vehicle.settings import NOISE, filter_settings, t64
 
 F64 = torch.float64
 VEH, TYRE = VehicleParams(), TyreParams()
 CONFIG = Path(__file__).resolve().parents[2] / "configs" / "vehicle.yaml"
 
 
-def _t(*values):
-    return torch.tensor(values, dtype=F64)
+_t = t64
 
 
-NOISE = NoiseSettings(
-    measurement_var=_t(0.0376, 0.0376, 3.76e-5, 3.76, 3.76, 1e-3),
-    input_var=_t(10.0, 1e-6, 0.0),
-    profile=NoiseProfile(),
-)
-SETTINGS = FilterSettings(
-    process_var=_t(1e-4, 1e-4, 1e-4, 1e-4, 1e-4),
-    input_var=_t(10.0, 1e-4, 0.0),
-    measurement_var=_t(0.0376, 0.0376, 3.76e-5, 3.76, 3.76, 1e-3),
-    initial_var=_t(0.01, 0.01, 1e-4, 1.0, 1.0),
-)
+SETTINGS = filter_settings()
 # 700 N m: 3.5 kN of traction at 0.2 m, 1.4 x the Fiala front peak (2.49 kN)
 ABOVE_GRIP = dict(torque_max=700.0, speed_gain=300.0, torque_min=-300.0, disturbance=())
 
