@@ -370,9 +370,10 @@ sections:
         eval_dir: multirun/generalization/eval/f1.0
     train: >-
       python train.py -m experiment=generalization (the 16 tuned models, seeds 0-2, each
-      from its own NGSIM run of multirun/tables); python train.py -m
-      experiment=generalization tuned=null model=idm seed=0
-      +model.net.physics.calibration.data.window=600 (the calibrated IDM has no weights to
+      from its own NGSIM run of multirun/tables); python train.py
+      experiment=generalization model=idm seed=0 data.train_fraction=<0.5|1.0>
+      +model.net.physics.calibration.data.window=600
+      hydra.run.dir=multirun/generalization/idm_f<0.5|1.0>_seed0 (the calibrated IDM has no weights to
       fine-tune: it is recalibrated on the fraction's training period, simulating 60 s
       windows from their recorded initial states; whole 9-minute trajectories made DIRECT
       take over 15 minutes). Budget: 3 epochs of 6.7k windows (stride 10), Adam 1e-3 for

@@ -180,6 +180,11 @@ PLAN: dict[str, Run | Skip] = {
     ),
     "python evaluate.py runs_dir=multirun/tables eval.setting=platoon": Run(extra=EVAL),
     "python train.py -m experiment=generalization": Run(extra=f"tuned=lstm,pl_idm seed=0 {TRAIN}"),
+    # the IDM recalibrated on a fraction's training period (a single run: in the sweep the
+    # experiment's tuned list would apply to it)
+    "python train.py experiment=generalization model=idm data.train_fraction=0.5 "
+    "+model.net.physics.calibration.data.window=600 "
+    "hydra.run.dir=multirun/generalization/idm_f0.5_seed0": Run(extra=f"{TRAIN} {CALIBRATION}"),
     # from the committed copies under results/runs/: the same RESULTS.md as in the repository
     "python scripts/make_results.py": Run(),
     "python train.py -m experiment=peer model=cpidlm_h seed=0 hydra.sweep.dir=multirun/peer": Run(

@@ -6,8 +6,11 @@
 # training: evaluate the NGSIM runs with dataset=openacc_human.
 #   python train.py -m experiment=generalization                 # 16 models x 50, 100 % x 3 seeds
 #   python train.py -m experiment=generalization tuned=cpidlm data.train_fraction=0.5 seed=0
-#   python train.py -m experiment=generalization tuned=null model=idm seed=0 \
-#       +model.net.physics.calibration.data.window=600           # the IDM is recalibrated
+#   python train.py experiment=generalization model=idm seed=0 data.train_fraction=0.5 \
+#       +model.net.physics.calibration.data.window=600 \
+#       hydra.run.dir=multirun/generalization/idm_f0.5_seed0       # the IDM is recalibrated
+# (the IDM as a single run, once per fraction: in a -m sweep the tuned list of this file
+# would apply to it)
 defaults:
   - paper
   - override /data: openacc_human
