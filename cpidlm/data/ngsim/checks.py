@@ -7,6 +7,7 @@ Used for both the official trajectory layout and the ``ngsim-i80-pairs-lanes`` t
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -106,3 +107,14 @@ def check_plausible_units(table: pd.DataFrame, to_m: float, units: str, where: o
                 f"{med:.2f} m, outside the plausible {lo}-{hi} m of road vehicles; the file "
                 f"looks like it is in {other} ({fix})",
             )
+
+
+def read_parquet_table(path: Path) -> pd.DataFrame:
+    """The parquet file at ``path`` as a DataFrame; a missing or unreadable file is a
+    :class:`DataError` naming it."""
+    if not path.is_file():
+        raise DataError(path, "file not found")
+    try:
+        return pd.read_parquet(path)
+    except Exception as err:
+        raise DataError(path, f"cannot read as parquet ({type(err).__name__}: {err})") from None

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from cpidlm.data.errors import DataError
-from cpidlm.data.ngsim.checks import Rows, require_columns
+from cpidlm.data.ngsim.checks import Rows, read_parquet_table, require_columns
 from cpidlm.data.ngsim.layout import NGSIM_COLUMNS, REQUIRED_COLUMNS, canonical_column_names
 from cpidlm.data.ngsim.official import ngsim_table_to_raw
 from cpidlm.data.ngsim.pairs_lanes import pairs_lanes_to_raw
@@ -177,12 +177,7 @@ def read_ngsim(
     if suffix == ".mat":
         return read_ngsim_mat(path, period, **kwargs)
     if suffix == ".parquet":
-        if not path.is_file():
-            raise DataError(path, "file not found")
-        try:
-            table = pd.read_parquet(path)
-        except Exception as err:
-            raise DataError(path, f"cannot read as parquet ({type(err).__name__}: {err})") from None
+        table = read_parquet_table(path)
         if "preceding_local_y" in {str(c).lower() for c in table.columns}:
             report = LoadReport(str(path))
             return pairs_lanes_to_raw(table, period or "i80-0400", str(path), report), report

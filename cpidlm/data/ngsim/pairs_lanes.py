@@ -20,6 +20,7 @@ from cpidlm.data.ngsim.checks import (
     Rows,
     check_integral,
     coerce_numeric,
+    read_parquet_table,
     require_columns,
 )
 from cpidlm.data.platoon import Platoon
@@ -128,13 +129,7 @@ def _check_front_bumper(out: pd.DataFrame, where: object, report: LoadReport) ->
 
 def _read_pairs_lanes_table(path: str | Path, report: LoadReport) -> pd.DataFrame:
     path = Path(path)
-    if not path.is_file():
-        raise DataError(path, "file not found")
-    try:
-        table = pd.read_parquet(path)
-    except Exception as err:
-        raise DataError(path, f"cannot read as parquet ({type(err).__name__}: {err})") from None
-    return check_pairs_lanes_table(table, path, report)
+    return check_pairs_lanes_table(read_parquet_table(path), path, report)
 
 
 # -- as 2-vehicle platoons ----------------------------------------------------------------
