@@ -57,6 +57,7 @@ train_commands:
   - python -m cpidlm.training.leader experiment=peer hydra.run.dir=outputs/leaders/peer
   # with the default SAM settings
   - python train.py experiment=peer model=cpidlm_h model.name=cpidlm_h_sam model.net.physics.causal=sam seed=0 hydra.run.dir=multirun/peer_graphs/sam_seed0    # and seeds 1, 2, and causal=random, permuted, full, empty (model.name=cpidlm_h_<graph>, folder <graph>_seed<seed>)
+  - python train.py experiment=peer model=<model> seed=<0|1|2> hydra.run.dir=multirun/peer_all/<model>_seed<seed>    # cpidlm_h and every model of the tables with its own config (not the tuned settings); model=idm seed=0 only
 sections:
   - id: table1
     title: "Table 1 analogue: `pair` setting, h = 1 (one step ahead)"
@@ -126,6 +127,28 @@ sections:
       "learned leader":
         evaluate: python evaluate.py runs_dir=multirun/peer_nonlinear eval.setting=pair-predicted-leader eval.leader_model=outputs/leaders/peer eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.ensemble=true eval.out_dir=multirun/peer_nonlinear/eval/pair-predicted-leader-test
         eval_dir: multirun/peer_nonlinear/eval/pair-predicted-leader-test
+    tables: [speed_rmse]
+    columns: [h=1, h=5, h=10, h=20]
+    digits: 4
+    training_times: true
+  - id: peer_all
+    title: "The peer comparison for every model: follower speed RMSE (m/s) pooled over steps 1..K on every pair window (stride 1) of the peer split's 15 test platoons, three seeds each"
+    about: >-
+      `python train.py experiment=peer model=<model> seed=<seed>
+      hydra.run.dir=multirun/peer_all/<model>_seed<seed>`: CPIDLM-H (the choices made on
+      this split's validation platoons), CPIDLM and every model of the tables with its own
+      config in `configs/model/`, not the tuned settings (their searches read the group
+      split's validation platoons, two of which are test platoons here), on the current
+      defaults (the causal models with the SAM graph of their configs). Mean ± sample std over seeds
+      0-2; the calibrated IDM is deterministic. The CPIDLM paper's public code, measured on
+      the same windows with its own learned leader model: 0.072 at K = 10, 0.221 at K = 20.
+    combine:
+      "true leader":
+        evaluate: python evaluate.py runs_dir=multirun/peer_all eval.setting=pair eval.stride=1 eval.horizons=[1,5,10,20] eval.out_dir=multirun/peer_all/eval/pair-test
+        eval_dir: multirun/peer_all/eval/pair-test
+      "learned leader":
+        evaluate: python evaluate.py runs_dir=multirun/peer_all eval.setting=pair-predicted-leader eval.leader_model=outputs/leaders/peer eval.stride=1 eval.horizons=[1,5,10,20] eval.out_dir=multirun/peer_all/eval/pair-predicted-leader-test
+        eval_dir: multirun/peer_all/eval/pair-predicted-leader-test
     tables: [speed_rmse]
     columns: [h=1, h=5, h=10, h=20]
     digits: 4
