@@ -504,16 +504,28 @@ def _copy(source: Path, target: Path) -> bool:
     return True
 
 
-def _copy_summary(source: Path, target: Path, source_root: Path) -> bool:
-    """A run's train_summary.json, its file paths made relative to ``source_root`` (the
-    copies name no folder of the machine that trained the run)."""
+def _relative_path(value: str, source_root: Path, run: Path) -> str:
+    """``value`` relative to ``source_root`` when it is under it; an absolute path into the
+    run's own folder written by another checkout of the repository (``.../<run>/...``)
+    from the run folder on; anything else unchanged."""
+    prefix = str(source_root.resolve()) + "/"
+    if value.startswith(prefix):
+        return value[len(prefix) :]
+    marker = "/" + run.as_posix().strip("/") + "/"
+    if value.startswith("/") and marker in value:
+        return value[value.index(marker) + 1 :]
+    return value
+
+
+def _copy_summary(source: Path, target: Path, source_root: Path, run: Path) -> bool:
+    """A run's train_summary.json, its file paths made relative (the copies name no folder
+    of the machine that trained the run), see :func:`_relative_path`."""
     if not source.is_file():
         return False
     summary = json.loads(source.read_text())
-    prefix = str(source_root.resolve()) + "/"
     for key, value in summary.items():
-        if isinstance(value, str) and value.startswith(prefix):
-            summary[key] = value[len(prefix) :]
+        if isinstance(value, str):
+            summary[key] = _relative_path(value, source_root, run)
     target.parent.mkdir(parents=True, exist_ok=True)
     target.write_text(json.dumps(summary, indent=1) + "\n")
     return True
@@ -540,10 +552,12 @@ def collect(cfg: Mapping[str, Any], source_root: Path = ROOT, runs: Path | None 
             if listed.is_file():
                 for run in pd.read_csv(listed)["run"]:
                     name = Path(run) / "train_summary.json"
-                    copied += _copy_summary(source_root / name, runs / name, source_root)
+                    copied += _copy_summary(
+                        source_root / name, runs / name, source_root, Path(run)
+                    )
         for run in sec.get("validation_runs", {}).values():
             name = Path(run) / "train_summary.json"
-            copied += _copy_summary(source_root / name, runs / name, source_root)
+            copied += _copy_summary(source_root / name, runs / name, source_root, Path(run))
     return copied
 
 
