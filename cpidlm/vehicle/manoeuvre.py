@@ -30,7 +30,7 @@ from typing import Any
 import torch
 
 from cpidlm.data.errors import DataError
-from cpidlm.vehicle.params import TyreParams, VehicleParams
+from cpidlm.vehicle.params import TyreParams, VehicleParams, check_config_keys
 
 
 @dataclass(frozen=True)
@@ -72,13 +72,8 @@ class TractionControl:
 
     @classmethod
     def from_config(cls, node: Mapping[str, Any]) -> TractionControl:
-        known = {f.name for f in fields(cls)}
-        unknown = set(node) - known
-        if unknown:
-            raise DataError(
-                "manoeuvre.traction_control",
-                f"unknown traction-control key(s) {sorted(unknown)}; known: {sorted(known)}",
-            )
+        known = sorted(f.name for f in fields(cls))
+        check_config_keys(node, known, "manoeuvre.traction_control", "traction-control key(s)")
         kwargs: dict[str, Any] = {k: float(v) for k, v in node.items() if k != "enabled"}
         if "enabled" in node:
             if not isinstance(node["enabled"], bool):
@@ -161,12 +156,8 @@ class Manoeuvre:
 
     @classmethod
     def from_config(cls, node: Mapping[str, Any]) -> Manoeuvre:
-        known = {f.name for f in fields(cls)}
-        unknown = set(node) - known
-        if unknown:
-            raise DataError(
-                "manoeuvre", f"unknown manoeuvre key(s) {sorted(unknown)}; known: {sorted(known)}"
-            )
+        known = sorted(f.name for f in fields(cls))
+        check_config_keys(node, known, "manoeuvre", "manoeuvre key(s)")
         nested = ("disturbance", "traction_control")
         kwargs: dict[str, Any] = {k: float(v) for k, v in node.items() if k not in nested}
         if "traction_control" in node:

@@ -8,7 +8,7 @@ the paper does not give (or gives illegibly) are explained.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -39,6 +39,14 @@ def index(layout: tuple[str, ...], name: str) -> int:
         return layout.index(name)
     except ValueError:
         raise KeyError(f"{name!r} is not one of {layout}") from None
+
+
+def check_config_keys(node: Mapping[str, Any], known: Sequence[str], where: str, what: str) -> None:
+    """Raise a :class:`DataError` at config key ``where`` when ``node`` holds keys outside
+    ``known`` (listed in the message in the order given); ``what`` names them."""
+    unknown = set(node) - set(known)
+    if unknown:
+        raise DataError(where, f"unknown {what} {sorted(unknown)}; known: {list(known)}")
 
 
 @dataclass(frozen=True)
@@ -104,12 +112,7 @@ class VehicleParams:
 
     @classmethod
     def from_config(cls, node: Mapping[str, Any]) -> VehicleParams:
-        known = {f.name for f in fields(cls)}
-        unknown = set(node) - known
-        if unknown:
-            raise DataError(
-                "vehicle", f"unknown parameter(s) {sorted(unknown)}; known: {sorted(known)}"
-            )
+        check_config_keys(node, sorted(f.name for f in fields(cls)), "vehicle", "parameter(s)")
         return cls(**{k: float(v) for k, v in node.items()})
 
 
@@ -149,9 +152,5 @@ class TyreParams:
 
     @classmethod
     def from_config(cls, node: Mapping[str, Any]) -> TyreParams:
-        unknown = set(node) - set(TYRE)
-        if unknown:
-            raise DataError(
-                "tyre", f"unknown tyre parameter(s) {sorted(unknown)}; known: {list(TYRE)}"
-            )
+        check_config_keys(node, list(TYRE), "tyre", "tyre parameter(s)")
         return cls(**{k: float(v) for k, v in node.items()})
