@@ -10,10 +10,7 @@ net:
     cgat: {embed_dim: 8, out_dim: 8, heads: 2, beta_init: 1.0}
     # SAM on the training split with the defaults of configs/causal/sam.yaml (cached);
     # a setting given here overrides its default
-    # reorient: none, chosen on validation: CPIDLM's validation score (group split, seeds
-    # 0-2) 0.687 +- 0.023 with SAM's own orientation, 0.707 +- 0.014 with the step
-    # (python train.py experiment=paper tuned=cpidlm seed=<s>
-    #  ++model.net.physics.sam.reorient=entropy)
+    # reorient: none (SAM's own orientation), chosen on validation: README, Causal discovery
     sam: {nruns: 8, n_samples: 20000, train_steps: 3000, average_steps: 1000, seed: 0,
           reorient: none}
   # the data branch also reads the acceleration of the vehicle ahead, and outputs a change
