@@ -110,7 +110,7 @@ PLAN: dict[str, Run | Skip] = {
     ),
     "python -m cpidlm.data.fetch dataset=ngsim_i80": Skip(
         "the official NGSIM files: several GB from the U.S. DOT site, not mirrored "
-        "(tests/data/test_fetch.py checks the download code)"
+        "(tests/data/fetch/ checks the download code)"
     ),
     "python -m cpidlm.data.summary ngsim_i80_platoons openacc_astazero": Run(),
     "python train.py resume=outputs/runs/<run folder>": Run(
