@@ -27,9 +27,9 @@ import pandas as pd
 from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
 from cpidlm.data.quality import GapPolicy, apply_gap_policy
-from cpidlm.data.readers import check_time_column
 from cpidlm.data.report import LoadReport, LoadResult
 from cpidlm.data.resample import Piece, VehicleTrack, regrid
+from cpidlm.data.table_checks import check_time_column
 from cpidlm.data.units import DEFAULT_DT
 
 COLUMNS: tuple[str, ...] = (
