@@ -37,7 +37,8 @@ import torch
 from cpidlm.data.units import DEFAULT_VEHICLE_LENGTH
 from cpidlm.drivers.gipps import GIPPS_PARAM_NAMES, gipps_equilibrium_gap, gipps_follower
 from cpidlm.estimation.convergence import TRUE_BOX, converged_index, make_leaders
-from cpidlm.estimation.ekf import EKFConfig, observation_indices, run_ekf
+from cpidlm.estimation.ekf import EKFConfig
+from cpidlm.estimation.ekf_offline import observation_indices, run_ekf
 from cpidlm.physics.idm import PARAM_NAMES, equilibrium_gap
 from cpidlm.physics.synthetic import idm_follower
 from cpidlm.simulation.parameter_tracks import PairRecording, rollout_tracks

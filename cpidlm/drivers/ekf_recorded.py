@@ -52,7 +52,8 @@ from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import FEATURE_INDEX, Platoon
 from cpidlm.drivers.personal import calibrate_pairs, cut_index, smooth_pair, split_pairs
 from cpidlm.entrypoints import hydra_command, set_threads
-from cpidlm.estimation.ekf import EKFConfig, observation_indices, run_ekf
+from cpidlm.estimation.ekf import EKFConfig
+from cpidlm.estimation.ekf_offline import observation_indices, run_ekf
 from cpidlm.physics.idm import PARAM_NAMES
 from cpidlm.reporting import provenance, to_markdown, write_tables
 from cpidlm.simulation.parameter_tracks import PairRecording, known_parameters, rollout_tracks

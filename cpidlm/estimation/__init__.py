@@ -1,13 +1,8 @@
 """Online IDM parameter estimation (constrained EKF) and Kalman smoothing of trajectories."""
 
-from cpidlm.estimation.ekf import (
-    ConstrainedIDMEKF,
-    EKFConfig,
-    EKFHistory,
-    observation_indices,
-    project_onto_box,
-    run_ekf,
-)
+from cpidlm.estimation.box_projection import project_onto_box
+from cpidlm.estimation.ekf import ConstrainedIDMEKF, EKFConfig
+from cpidlm.estimation.ekf_offline import EKFHistory, observation_indices, run_ekf
 from cpidlm.estimation.kalman_smoother import kalman_smooth, kalman_smooth_batch, rts_smooth
 
 __all__ = [

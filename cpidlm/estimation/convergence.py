@@ -16,7 +16,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from cpidlm.estimation.ekf import EKFConfig, EKFHistory, observation_indices, run_ekf
+from cpidlm.estimation.ekf import EKFConfig
+from cpidlm.estimation.ekf_offline import EKFHistory, observation_indices, run_ekf
 from cpidlm.physics.idm import PARAM_NAMES, IDMBounds, equilibrium_gap
 from cpidlm.physics.synthetic import aggregate_leader, idm_follower
 

@@ -285,7 +285,8 @@ def ekf_parameter_sequences(
     Returns:
         DataFrame with :data:`SEQUENCE_COLUMNS` (k = 0, delta of the filter).
     """
-    from cpidlm.estimation.ekf import EKFConfig, observation_indices, run_ekf
+    from cpidlm.estimation.ekf import EKFConfig
+    from cpidlm.estimation.ekf_offline import observation_indices, run_ekf
 
     config = config or EKFConfig()
     bounds: IDMBounds = config.bounds

@@ -11,7 +11,8 @@ from cpidlm.drivers.ekf_noise import (
     noise_study,
     simulate_followers,
 )
-from cpidlm.estimation.ekf import EKFConfig, observation_indices, run_ekf
+from cpidlm.estimation.ekf import EKFConfig
+from cpidlm.estimation.ekf_offline import observation_indices, run_ekf
 
 
 def _wave_leaders(n: int, steps: int):
