@@ -28,11 +28,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from cpidlm.physics.calibration import (
-    _load_split,
-    calibrate_per_driver,
-    prepare_calibration_data,
-)
+from cpidlm.physics.calibration import _load_split, calibrate_per_driver
+from cpidlm.physics.calibration_data import prepare_calibration_data
 
 
 def _uptime() -> str:

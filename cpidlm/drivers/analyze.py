@@ -89,7 +89,7 @@ def idm_parameters(platoons, cfg: dict[str, Any]) -> dict[str, np.ndarray]:
     settings (``n_design``, ``n_starts``, ``max_iter``, ...).
     """
     from cpidlm.physics.batch_calibration import BatchSearch, calibrate_drivers_batched
-    from cpidlm.physics.calibration import prepare_calibration_data
+    from cpidlm.physics.calibration_data import prepare_calibration_data
 
     cfg = dict(cfg)
     objective = cfg.pop("objective", "speed")

@@ -132,7 +132,7 @@ def simulate_followers(
 def best_idm_fit(rec: PairRecording, search: Mapping | None = None) -> np.ndarray:
     """Per-follower IDM calibrated on the whole noise-free trajectory (speed RMSE), (N, 5)."""
     from cpidlm.physics.batch_calibration import BatchSearch, calibrate_drivers_batched
-    from cpidlm.physics.calibration import CalibrationData
+    from cpidlm.physics.calibration_data import CalibrationData
 
     n = rec.leader_x.shape[0]
     data = CalibrationData(

@@ -169,7 +169,7 @@ def calibrate_pairs(
     ``idm_cfg``: ``objective`` and :class:`~cpidlm.physics.batch_calibration.BatchSearch`
     fields); ``{platoon_id: CalibrationResult}``."""
     from cpidlm.physics.batch_calibration import BatchSearch, calibrate_drivers_batched
-    from cpidlm.physics.calibration import prepare_calibration_data
+    from cpidlm.physics.calibration_data import prepare_calibration_data
 
     cfg = dict(idm_cfg)
     objective = cfg.pop("objective", "speed")

@@ -26,7 +26,8 @@ def cache_file(run_dir: Path, name: str) -> Path:
 def calibrated_parameters(data: PreparedData, cfg: dict[str, Any], run_dir: Path) -> np.ndarray:
     """Global IDM parameters (5,) calibrated on the training split (DIRECT + SLSQP), cached
     in the data cache by fingerprint and written to ``run_dir/idm_calibration.json``."""
-    from cpidlm.physics.calibration import calibrate_idm, prepare_calibration_data
+    from cpidlm.physics.calibration import calibrate_idm
+    from cpidlm.physics.calibration_data import prepare_calibration_data
 
     key = fingerprint_config(cfg)[:12]
     cache = data.cache_dir / f"idm_calibration-{key}.json" if data.cache_dir else None

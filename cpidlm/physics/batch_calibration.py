@@ -38,8 +38,17 @@ import numpy as np
 import torch
 from scipy.stats import qmc
 
-from cpidlm.physics.calibration import OBJECTIVES, CalibrationData, CalibrationResult, Objective
-from cpidlm.physics.idm import DEFAULT_SAFETY, PARAM_NAMES, PARAM_UNITS, IDMBounds, IDMSafety
+from cpidlm.physics.calibration_data import CalibrationData
+from cpidlm.physics.calibration_problem import (
+    REPORTED_ERROR,
+    CalibrationResult,
+    Objective,
+    UnitBox,
+    check_calibration_settings,
+    named_bounds,
+    named_parameters,
+)
+from cpidlm.physics.idm import DEFAULT_SAFETY, PARAM_UNITS, IDMBounds, IDMSafety
 from cpidlm.physics.rollout import simulate_platoon
 
 log = logging.getLogger(__name__)
@@ -115,21 +124,8 @@ class _Problem:
         self.rows_by_driver = np.argsort(self.row_driver, kind="stable")
         self.driver_n_rows = np.bincount(self.row_driver, minlength=len(self.drivers))
         self.driver_start = np.cumsum(self.driver_n_rows) - self.driver_n_rows
-        self.lo, self.hi = bounds.low_numpy(), bounds.high_numpy()
-        self.free = np.array([n not in fixed for n in PARAM_NAMES])
-        self.base = np.array([fixed.get(n, np.nan) for n in PARAM_NAMES], dtype=np.float64)
+        self.box = UnitBox(bounds, fixed)
         self.chunk_elements = int(chunk_elements)
-
-    @property
-    def n_free(self) -> int:
-        return int(self.free.sum())
-
-    def to_params(self, u: np.ndarray) -> np.ndarray:
-        """Parameters (..., 5) of unit-box points (..., n_free)."""
-        p = np.broadcast_to(self.base, (*u.shape[:-1], 5)).copy()
-        lo, hi = self.lo[self.free], self.hi[self.free]
-        p[..., self.free] = lo + (hi - lo) * np.clip(u, 0.0, 1.0)
-        return p
 
     def _simulate(self, params: np.ndarray, rows: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
         """Follower position and speed errors (N, T) of parameter sets (N, 5) on ``rows`` (N,),
@@ -216,7 +212,7 @@ def _sum_per_candidate(values: np.ndarray, cand: np.ndarray, m: int) -> np.ndarr
 def _cost(problem: _Problem, cand_driver: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Objective (M,) of unit-box points u (M, n_free) of drivers ``cand_driver`` (M,)."""
     rows, cand = _expand(problem, cand_driver)
-    res = problem.residuals(problem.to_params(u[cand]), rows)
+    res = problem.residuals(problem.box.to_params(u[cand]), rows)
     return _sum_per_candidate((res**2).sum(1).numpy(), cand, len(u))
 
 
@@ -232,7 +228,7 @@ def _lm_system(
     pts[:, 1:] += np.eye(n) * steps[:, None]
     rows, cand = _expand(problem, cand_driver)  # (N,)
     flat_rows = np.repeat(rows, n + 1)
-    res = problem.residuals(problem.to_params(pts[cand].reshape(-1, n)), flat_rows)
+    res = problem.residuals(problem.box.to_params(pts[cand].reshape(-1, n)), flat_rows)
     res = res.reshape(len(rows), n + 1, -1)  # (N, n + 1, R)
     r0 = res[:, 0]
     jac = (res[:, 1:] - r0[:, None]) / torch.as_tensor(steps[cand])[:, :, None]
@@ -300,6 +296,103 @@ def levenberg_marquardt(
     return u, cost, n_sims
 
 
+def _drivers_with_samples(data: CalibrationData, min_samples: int) -> CalibrationData | None:
+    """The rows of the drivers with at least ``min_samples`` valid samples (all of ``data`` if
+    every driver has), None if no driver has."""
+    counts: dict[str, float] = {}
+    for ids, m in zip(data.follower_ids, data.mask.sum(axis=1), strict=True):
+        counts[ids[0]] = counts.get(ids[0], 0) + float(m)
+    keep = [i for i, ids in enumerate(data.follower_ids) if counts[ids[0]] >= min_samples]
+    if not keep:
+        return None
+    if len(keep) < data.n_units:
+        data = data.select(keep, note=f"drivers with >= {min_samples} samples")
+    return data
+
+
+def _coarse_design(
+    problem: _Problem, search: BatchSearch, start: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Stage 1: the scrambled Sobol design simulated for every driver.
+
+    Returns:
+        ``(design, best)``: the design's unit-box points (n_design, n_free) and, per driver,
+        the indices of its ``n_starts`` best points, best first, (n_drivers, k).
+    """
+    n, n_d = problem.box.n_free, len(problem.drivers)
+    design = qmc.Sobol(d=n, scramble=True, seed=search.seed).random(search.n_design)
+    n_design = len(design)
+    design_driver = np.repeat(np.arange(n_d), n_design)
+    design_cost = _cost(problem, design_driver, np.tile(design, (n_d, 1))).reshape(n_d, -1)
+    log.info("coarse design: %d drivers x %d points in %.1f s", n_d, n_design,
+             time.perf_counter() - start)  # fmt: skip
+    k = min(search.n_starts, n_design)
+    return design, np.argsort(design_cost, axis=1)[:, :k]
+
+
+def _refined_best_start(
+    problem: _Problem, starts: np.ndarray, search: BatchSearch, start: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Stages 2 and 3: Levenberg-Marquardt from every driver's starts (n_drivers, k, n_free),
+    then each driver's best end point.
+
+    Returns:
+        ``(u_best, n_sims)``: the best point of each driver (n_drivers, n_free) and the
+        simulations of each start, (n_drivers, k).
+    """
+    n_d, k, n = starts.shape
+    start_driver = np.repeat(np.arange(n_d), k)
+    u, cost, n_sims = levenberg_marquardt(problem, start_driver, starts.reshape(-1, n), search)
+    log.info("Levenberg-Marquardt from %d starts: %.1f s in all, %d simulations per start "
+             "(median)", len(start_driver), time.perf_counter() - start,
+             np.median(n_sims))  # fmt: skip
+    pick = cost.reshape(n_d, k).argmin(axis=1)
+    return u.reshape(n_d, k, n)[np.arange(n_d), pick], n_sims.reshape(n_d, k)
+
+
+def _driver_results(
+    problem: _Problem,
+    bounds: IDMBounds,
+    fixed: dict[str, float],
+    u_best: np.ndarray,
+    u_design: np.ndarray,
+    n_evaluations: np.ndarray,
+    search_note: str,
+    start: float,
+) -> dict[str, CalibrationResult]:
+    """One :class:`CalibrationResult` per driver from its best point ``u_best`` and its best
+    design point ``u_design`` (each (n_drivers, n_free)); ``n_evaluations`` (n_drivers,)
+    its simulations, ``search_note`` the search in the data description, ``start`` the
+    ``time.perf_counter()`` of the batch's start."""
+    params = problem.box.to_params(u_best)
+    err = problem.errors(params)
+    design_params = problem.box.to_params(u_design)
+    design_err = problem.errors(design_params)
+    key = REPORTED_ERROR[problem.objective]
+    elapsed = time.perf_counter() - start
+    desc = dict(problem.data.description, search=search_note)
+    results = {}
+    for d, driver in enumerate(problem.drivers):
+        results[driver] = CalibrationResult(
+            params=named_parameters(params[d]),
+            units=dict(PARAM_UNITS),
+            objective=problem.objective,
+            objective_value=float(err[key][d]),
+            rmse_speed=float(err["rmse_speed"][d]),
+            rmse_gap=float(err["rmse_gap"][d]),
+            direct_params=named_parameters(design_params[d]),
+            direct_objective_value=float(design_err[key][d]),
+            n_evaluations=int(n_evaluations[d]),
+            elapsed_s=elapsed,
+            delta=float(problem.delta),
+            fixed=fixed,
+            bounds=named_bounds(bounds),
+            data=dict(desc, n_samples=int(problem.n_valid[d]), selection=f"driver {driver}"),
+            driver=driver,
+        )
+    return results
+
+
 def calibrate_drivers_batched(
     data: CalibrationData,
     objective: Objective = "speed",
@@ -313,7 +406,7 @@ def calibrate_drivers_batched(
     """One IDM parameter set per follower id, every driver's search batched (module doc).
 
     Args:
-        data: ``pairs``-mode :class:`~cpidlm.physics.calibration.CalibrationData`; a
+        data: ``pairs``-mode :class:`~cpidlm.physics.calibration_data.CalibrationData`; a
             driver's rows (e.g. windows) are pooled into its objective.
         objective, bounds, delta, safety, fixed: as in
             :func:`cpidlm.physics.calibration.calibrate_idm`.
@@ -325,70 +418,28 @@ def calibrate_drivers_batched(
         hold the best point of the coarse design, ``n_evaluations`` the simulations the
         driver's search ran, ``elapsed_s`` the wall time of the whole batch.
     """
-    if objective not in OBJECTIVES:
-        raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
-    bounds, search, fixed = bounds or IDMBounds(), search or BatchSearch(), dict(fixed or {})
-    unknown = set(fixed) - set(PARAM_NAMES)
-    if unknown:
-        raise ValueError(f"fixed names {sorted(unknown)} are not IDM parameters {PARAM_NAMES}")
+    fixed = check_calibration_settings(objective, fixed)
+    bounds, search = bounds or IDMBounds(), search or BatchSearch()
     start = time.perf_counter()
-    counts: dict[str, float] = {}
-    for ids, m in zip(data.follower_ids, data.mask.sum(axis=1), strict=True):
-        counts[ids[0]] = counts.get(ids[0], 0) + float(m)
-    keep = [i for i, ids in enumerate(data.follower_ids) if counts[ids[0]] >= min_samples]
-    if not keep:
+    data = _drivers_with_samples(data, min_samples)
+    if data is None:
         return {}
-    if len(keep) < data.n_units:
-        data = data.select(keep, note=f"drivers with >= {min_samples} samples")
     problem = _Problem(data, objective, bounds, delta, safety, fixed, search.chunk_elements)
-    n, n_d = problem.n_free, len(problem.drivers)
-    if n == 0:
+    if problem.box.n_free == 0:
         raise ValueError("every parameter is fixed: nothing to calibrate")
-    design = qmc.Sobol(d=n, scramble=True, seed=search.seed).random(search.n_design)
-    n_design = len(design)
-    design_driver = np.repeat(np.arange(n_d), n_design)
-    design_cost = _cost(problem, design_driver, np.tile(design, (n_d, 1))).reshape(n_d, -1)
-    log.info("coarse design: %d drivers x %d points in %.1f s", n_d, n_design,
-             time.perf_counter() - start)  # fmt: skip
-    k = min(search.n_starts, n_design)
-    best = np.argsort(design_cost, axis=1)[:, :k]  # (D, k)
-    start_driver = np.repeat(np.arange(n_d), k)
-    u, cost, n_sims = levenberg_marquardt(
-        problem, start_driver, design[best].reshape(-1, n), search
+    design, best = _coarse_design(problem, search, start)
+    u_best, n_sims = _refined_best_start(problem, design[best], search, start)
+    k = best.shape[1]
+    return _driver_results(
+        problem,
+        bounds,
+        fixed,
+        u_best,
+        design[best[:, 0]],
+        len(design) + n_sims.sum(axis=1),
+        f"batched: Sobol {search.n_design}, LM from {k} starts",
+        start,
     )
-    log.info("Levenberg-Marquardt from %d starts: %.1f s in all, %d simulations per start "
-             "(median)", len(start_driver), time.perf_counter() - start,
-             np.median(n_sims))  # fmt: skip
-    pick = cost.reshape(n_d, k).argmin(axis=1)
-    u_best = u.reshape(n_d, k, n)[np.arange(n_d), pick]
-    params = problem.to_params(u_best)
-    err = problem.errors(params)
-    design_params = problem.to_params(design[best[:, 0]])
-    design_err = problem.errors(design_params)
-    key = {"speed": "rmse_speed", "gap": "rmse_gap", "mixed": "mixed"}[objective]
-    elapsed = time.perf_counter() - start
-    n_evals = n_design + n_sims.reshape(n_d, k).sum(axis=1)
-    desc = dict(data.description, search=f"batched: Sobol {search.n_design}, LM from {k} starts")
-    results = {}
-    for d, driver in enumerate(problem.drivers):
-        results[driver] = CalibrationResult(
-            params={name: float(params[d, i]) for i, name in enumerate(PARAM_NAMES)},
-            units=dict(PARAM_UNITS),
-            objective=objective,
-            objective_value=float(err[key][d]),
-            rmse_speed=float(err["rmse_speed"][d]),
-            rmse_gap=float(err["rmse_gap"][d]),
-            direct_params={name: float(design_params[d, i]) for i, name in enumerate(PARAM_NAMES)},
-            direct_objective_value=float(design_err[key][d]),
-            n_evaluations=int(n_evals[d]),
-            elapsed_s=elapsed,
-            delta=float(delta),
-            fixed=fixed,
-            bounds={name: tuple(getattr(bounds, name)) for name in PARAM_NAMES},
-            data=dict(desc, n_samples=int(problem.n_valid[d]), selection=f"driver {driver}"),
-            driver=driver,
-        )
-    return results
 
 
 def batch_rows(data: CalibrationData, drivers: Sequence[str]) -> list[int]:

@@ -8,15 +8,10 @@ parameter set is fitted to the whole set (:func:`calibrate_idm`) or one per driv
 (:func:`calibrate_per_driver`). Each objective evaluation simulates every trajectory of
 the set as one NumPy batch (float64, no autograd: the optimisers need values only).
 
-Objectives (errors pooled over all followers and all valid samples):
-
-- ``speed``: RMSE of speed, m/s (the paper's choice);
-- ``gap``: RMSE of net gap, m;
-- ``mixed``: ``RMSE_v / RMS(v_true) + RMSE_gap / RMS(gap_true)``, dimensionless, so
-  neither term dominates by its units.
-
-Both optimisers work in the unit box (parameters scaled to ``[0, 1]`` by the bounds), and
-SLSQP minimises the mean squared error (smooth, unlike its square root at a perfect fit).
+The batch is made by :mod:`cpidlm.physics.calibration_data`; the objectives (``speed``,
+``gap``, ``mixed``), the simulation errors, the unit box both optimisers work in and the
+result record are :mod:`cpidlm.physics.calibration_problem`'s. SLSQP minimises the mean
+squared error (smooth, unlike its square root at a perfect fit).
 
 Command line (writes a parameter file)::
 
@@ -34,295 +29,29 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from scipy import optimize
 
 from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
-from cpidlm.physics.idm import (
-    DEFAULT_SAFETY,
-    PARAM_NAMES,
-    PARAM_UNITS,
-    IDMBounds,
-    IDMSafety,
+from cpidlm.physics.calibration_data import CalibrationData, prepare_calibration_data
+from cpidlm.physics.calibration_problem import (
+    OBJECTIVES,
+    REPORTED_ERROR,
+    CalibrationResult,
+    Objective,
+    UnitBox,
+    check_calibration_settings,
+    named_bounds,
+    named_parameters,
+    simulation_errors,
+    smooth_objective,
 )
-from cpidlm.physics.rollout import simulate_followers
-
-Objective = Literal["speed", "gap", "mixed"]
-Mode = Literal["pairs", "platoon"]
-OBJECTIVES: tuple[str, ...] = ("speed", "gap", "mixed")
-
-
-@dataclass
-class CalibrationData:
-    """Recorded trajectories prepared for batched closed-loop simulation.
-
-    Row ``j`` is one simulated unit: a leader (boundary) and ``n_followers`` followers
-    behind it (1 for pairs). Trajectories of different lengths are padded at the end by
-    repeating the last sample and masked out of the objective.
-
-    Attributes:
-        leader_x, leader_v: boundary position (m) and speed (m/s), (B, T).
-        follower_x, follower_v: recorded followers, (B, n_followers, T).
-        length: vehicle lengths, m, (B, n_followers + 1), boundary vehicle first.
-        mask: True where a sample is real (not padding), (B, T).
-        dt: step, s.
-        follower_ids: vehicle id of each follower, (B, n_followers) nested tuples.
-        description: what the data is (source, counts, subsampling), saved with results.
-    """
-
-    leader_x: np.ndarray
-    leader_v: np.ndarray
-    follower_x: np.ndarray
-    follower_v: np.ndarray
-    length: np.ndarray
-    mask: np.ndarray
-    dt: float
-    follower_ids: tuple[tuple[str, ...], ...]
-    description: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def n_units(self) -> int:
-        return int(self.leader_x.shape[0])
-
-    @property
-    def n_samples(self) -> int:
-        """Number of valid (follower, time) samples the objective pools."""
-        return int(self.mask.sum()) * int(self.follower_x.shape[1])
-
-    def true_gap(self) -> np.ndarray:
-        """Recorded net gaps of the followers, m, (B, n_followers, T)."""
-        x_ahead = np.concatenate([self.leader_x[:, None], self.follower_x[:, :-1]], axis=1)
-        return x_ahead - self.follower_x - self.length[:, :-1, None]
-
-    def select(self, rows: np.ndarray | Sequence[int], note: str | None = None) -> CalibrationData:
-        """The sub-batch of the given rows (e.g. one driver's pairs)."""
-        rows = np.asarray(rows, dtype=int)
-        desc = dict(self.description)
-        desc["n_units"] = int(rows.size)
-        if note:
-            desc["selection"] = note
-        return CalibrationData(
-            leader_x=self.leader_x[rows],
-            leader_v=self.leader_v[rows],
-            follower_x=self.follower_x[rows],
-            follower_v=self.follower_v[rows],
-            length=self.length[rows],
-            mask=self.mask[rows],
-            dt=self.dt,
-            follower_ids=tuple(self.follower_ids[i] for i in rows),
-            description=desc,
-        )
-
-
-def _pad_last(arrays: list[np.ndarray], n_steps: int) -> np.ndarray:
-    """Stack arrays (..., T_i) into (N, ..., n_steps), padding by the last sample."""
-    out = []
-    for arr in arrays:
-        pad = n_steps - arr.shape[-1]
-        if pad:
-            arr = np.concatenate([arr, np.repeat(arr[..., -1:], pad, axis=-1)], axis=-1)
-        out.append(arr)
-    return np.stack(out)
-
-
-def prepare_calibration_data(
-    platoons: Sequence[Platoon],
-    mode: Mode = "pairs",
-    window: int | None = None,
-    stride: int | None = None,
-    max_units: int | None = None,
-    seed: int = 0,
-    source: str = "",
-) -> CalibrationData:
-    """Turn platoons into the batch the calibration simulates.
-
-    Args:
-        platoons: recorded platoons (SI units, a common ``dt``).
-        mode: ``pairs``: every follower of every platoon becomes a unit of its own behind
-            the recorded vehicle ahead; ``platoon``: one unit per platoon, leader = vehicle
-            0, all followers simulated together (follower i reads simulated i - 1).
-        window: if given, cut each unit into windows of this many steps (each simulated
-            from its recorded initial state); ``None`` simulates whole trajectories.
-        stride: steps between window starts (default ``window``: no overlap).
-        max_units: if given and exceeded, a seeded random subset of this many units is
-            kept (recorded in the description).
-        seed: seed of that subset.
-        source: name of the data set, saved in the description.
-
-    Returns:
-        :class:`CalibrationData`.
-    """
-    if not platoons:
-        raise DataError(source or "calibration data", "no platoons given: nothing to fit")
-    dts = {round(p.dt, 9) for p in platoons}
-    if len(dts) != 1:
-        raise DataError(source or "calibration data", f"platoons have different dt {dts}; resample")
-    dt = platoons[0].dt
-    units: list[tuple[np.ndarray, np.ndarray, np.ndarray, tuple[str, ...]]] = []
-    for p in platoons:
-        if p.n_vehicles < 2:
-            continue
-        if mode == "pairs":
-            for i in range(1, p.n_vehicles):
-                sel = [i - 1, i]
-                units.append((p.x[sel], p.v[sel], p.length[sel], (p.vehicle_ids[i],)))
-        elif mode == "platoon":
-            units.append((p.x, p.v, p.length, tuple(p.vehicle_ids[1:])))
-        else:
-            raise ValueError(f"mode must be 'pairs' or 'platoon', got {mode!r}")
-    if not units:
-        raise DataError(source or "calibration data", "no platoon has a follower (>= 2 vehicles)")
-    n_raw_units = len(units)
-    if window is not None:
-        if window < 2:
-            raise ValueError(f"window must be at least 2 steps, got {window}")
-        step = stride or window
-        cut = []
-        for x, v, length, ids in units:
-            for start in range(0, x.shape[1] - window + 1, step):
-                cut.append(
-                    (x[:, start : start + window], v[:, start : start + window], length, ids)
-                )
-        units = cut
-        if not units:
-            raise DataError(source, f"no trajectory is {window} steps long; use a shorter window")
-    desc: dict[str, Any] = {
-        "source": source,
-        "mode": mode,
-        "n_platoons": len(platoons),
-        "n_trajectories": n_raw_units,
-        "window_steps": window,
-        "window_stride_steps": (stride or window) if window else None,
-        "dt_s": dt,
-    }
-    if max_units is not None and len(units) > max_units:
-        rng = np.random.default_rng(seed)
-        keep = np.sort(rng.choice(len(units), size=max_units, replace=False))
-        desc["subsampled"] = f"{max_units} of {len(units)} units chosen at random (seed {seed})"
-        units = [units[i] for i in keep]
-    n_steps = max(u[0].shape[1] for u in units)
-    x = _pad_last([u[0] for u in units], n_steps)
-    v = _pad_last([u[1] for u in units], n_steps)
-    mask = _pad_last([np.ones(u[0].shape[1], dtype=bool) for u in units], n_steps)
-    mask[:, 1:] &= np.stack([np.arange(1, n_steps) < u[0].shape[1] for u in units])
-    mask[:, 0] = False  # the initial state is given, not predicted
-    desc["n_units"] = len(units)
-    desc["n_followers_per_unit"] = int(x.shape[1] - 1)
-    desc["n_steps_max"] = int(n_steps)
-    return CalibrationData(
-        leader_x=x[:, 0],
-        leader_v=v[:, 0],
-        follower_x=x[:, 1:],
-        follower_v=v[:, 1:],
-        length=np.stack([u[2] for u in units]),
-        mask=mask,
-        dt=dt,
-        follower_ids=tuple(u[3] for u in units),
-        description=desc,
-    )
-
-
-def simulation_errors(
-    params: np.ndarray,
-    data: CalibrationData,
-    delta: float = 4.0,
-    safety: IDMSafety = DEFAULT_SAFETY,
-) -> dict[str, float]:
-    """Closed-loop simulation errors of one parameter set (5,) over the whole batch.
-
-    Returns:
-        ``{"rmse_speed": m/s, "rmse_gap": m, "mixed": -, "mse_speed", "mse_gap"}`` pooled
-        over all followers and valid samples.
-    """
-    x_sim, v_sim = simulate_followers(
-        np.asarray(params, dtype=np.float64),
-        data.leader_x,
-        data.leader_v,
-        data.follower_x[..., 0],
-        data.follower_v[..., 0],
-        data.length,
-        data.dt,
-        delta,
-        safety,
-    )
-    mask = np.broadcast_to(data.mask[:, None], v_sim.shape)
-    n = mask.sum()
-    mse_v = float((((v_sim - data.follower_v) ** 2) * mask).sum() / n)
-    # gap error of follower i: (x_ahead_sim - x_ahead_true) - (x_i_sim - x_i_true)
-    err_x = x_sim - data.follower_x
-    err_ahead = np.concatenate([np.zeros_like(err_x[:, :1]), err_x[:, :-1]], axis=1)
-    mse_gap = float((((err_ahead - err_x) ** 2) * mask).sum() / n)
-    rms_v = np.sqrt((data.follower_v**2 * mask).sum() / n)
-    rms_gap = np.sqrt((data.true_gap() ** 2 * mask).sum() / n)
-    return {
-        "rmse_speed": float(np.sqrt(mse_v)),
-        "rmse_gap": float(np.sqrt(mse_gap)),
-        "mixed": float(np.sqrt(mse_v) / rms_v + np.sqrt(mse_gap) / rms_gap),
-        "mse_speed": mse_v,
-        "mse_gap": mse_gap,
-        "_rms_v": float(rms_v),
-        "_rms_gap": float(rms_gap),
-    }
-
-
-def _smooth_objective(errors: dict[str, float], objective: str) -> float:
-    """Monotone, smooth version of the objective for the optimisers."""
-    if objective == "speed":
-        return errors["mse_speed"]
-    if objective == "gap":
-        return errors["mse_gap"]
-    # a sum of normalised MSEs: smooth at a perfect fit, same minimiser family as "mixed"
-    return errors["mse_speed"] / errors["_rms_v"] ** 2 + errors["mse_gap"] / errors["_rms_gap"] ** 2
-
-
-@dataclass
-class CalibrationResult:
-    """A calibrated IDM parameter set and how it was obtained.
-
-    Attributes:
-        params: calibrated values by name (SI units, see ``units``).
-        units: unit of each parameter.
-        objective: ``speed``, ``gap`` or ``mixed``.
-        objective_value: final objective (RMSE in m/s or m, or the mixed score).
-        rmse_speed, rmse_gap: closed-loop errors of the final parameters, m/s and m.
-        direct_params, direct_objective_value: the DIRECT stage's best point and value.
-        n_evaluations: simulations run (DIRECT + SLSQP).
-        elapsed_s: wall time, s.
-        delta: IDM exponent used (fixed).
-        fixed: parameters held fixed (not calibrated), by name.
-        bounds: search box by name.
-        data: description of the data (source, counts, windows, subsampling).
-        driver: the follower id for per-driver results, else None.
-    """
-
-    params: dict[str, float]
-    units: dict[str, str]
-    objective: str
-    objective_value: float
-    rmse_speed: float
-    rmse_gap: float
-    direct_params: dict[str, float]
-    direct_objective_value: float
-    n_evaluations: int
-    elapsed_s: float
-    delta: float
-    fixed: dict[str, float]
-    bounds: dict[str, tuple[float, float]]
-    data: dict[str, Any]
-    driver: str | None = None
-
-    def vector(self) -> np.ndarray:
-        """Parameters as an array (5,) in :data:`PARAM_NAMES` order."""
-        return np.array([self.params[n] for n in PARAM_NAMES])
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+from cpidlm.physics.idm import DEFAULT_SAFETY, PARAM_NAMES, PARAM_UNITS, IDMBounds, IDMSafety
 
 
 def _evaluation_bar(direct_maxfun: int, enabled: bool):
@@ -340,6 +69,65 @@ def _evaluation_bar(direct_maxfun: int, enabled: bool):
         leave=False,
         mininterval=1.0,
     )
+
+
+class _SimulationLoss:
+    """The optimisers' objective at a unit-box point (n_free,): the smooth objective of one
+    closed-loop simulation of the whole batch, 1e12 where it is not finite. Counts its
+    evaluations (``n_evaluations``) and advances the progress bar ``bar`` (or None)."""
+
+    def __init__(
+        self,
+        data: CalibrationData,
+        objective: str,
+        box: UnitBox,
+        delta: float,
+        safety: IDMSafety,
+        bar: Any,
+    ) -> None:
+        self.data, self.objective, self.box = data, objective, box
+        self.delta, self.safety, self.bar = delta, safety, bar
+        self.n_evaluations = 0
+
+    def __call__(self, u: np.ndarray) -> float:
+        self.n_evaluations += 1
+        errors = simulation_errors(self.box.to_params(u), self.data, self.delta, self.safety)
+        value = smooth_objective(errors, self.objective)
+        if self.bar is not None:
+            self.bar.update(1)
+        return value if np.isfinite(value) else 1e12
+
+
+def _direct_then_slsqp(
+    loss: Callable[[np.ndarray], float],
+    n_free: int,
+    direct_maxfun: int,
+    slsqp_maxiter: int,
+    bar: Any,
+) -> tuple[np.ndarray, np.ndarray]:
+    """DIRECT over the unit box, then SLSQP from DIRECT's best point.
+
+    Returns:
+        ``(u_direct, u_best)``: DIRECT's best point and the better of it and SLSQP's end
+        point, unit box, each (n_free,).
+    """
+    direct = optimize.direct(
+        loss, [(0.0, 1.0)] * n_free, maxfun=direct_maxfun, locally_biased=True, eps=1e-4
+    )
+    u_direct = np.asarray(direct.x)
+    if bar is not None:
+        bar.set_description("IDM calibration (SLSQP)")
+    refined = optimize.minimize(
+        loss,
+        u_direct,
+        method="SLSQP",
+        bounds=[(0.0, 1.0)] * n_free,
+        options={"maxiter": slsqp_maxiter, "ftol": 1e-14},
+    )
+    if bar is not None:
+        bar.close()
+    u_best = refined.x if refined.fun <= direct.fun else u_direct
+    return u_direct, u_best
 
 
 def calibrate_idm(
@@ -372,70 +160,33 @@ def calibrate_idm(
     Returns:
         :class:`CalibrationResult`.
     """
-    if objective not in OBJECTIVES:
-        raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+    fixed = check_calibration_settings(objective, fixed)
     bounds = bounds or IDMBounds()
-    fixed = dict(fixed or {})
-    unknown = set(fixed) - set(PARAM_NAMES)
-    if unknown:
-        raise ValueError(f"fixed names {sorted(unknown)} are not IDM parameters {PARAM_NAMES}")
-    lo, hi = bounds.low_numpy(), bounds.high_numpy()
-    free = np.array([n not in fixed for n in PARAM_NAMES])
-    if not free.any():
+    box = UnitBox(bounds, fixed)
+    if not box.free.any():
         raise ValueError("every parameter is fixed: nothing to calibrate")
-    base = np.array([fixed.get(n, np.nan) for n in PARAM_NAMES], dtype=np.float64)
-    n_evals = 0
     start = time.perf_counter()
     bar = _evaluation_bar(direct_maxfun, progress)
-
-    def to_params(u: np.ndarray) -> np.ndarray:
-        p = base.copy()
-        p[free] = lo[free] + (hi[free] - lo[free]) * np.clip(u, 0.0, 1.0)
-        return p
-
-    def loss(u: np.ndarray) -> float:
-        nonlocal n_evals
-        n_evals += 1
-        value = _smooth_objective(simulation_errors(to_params(u), data, delta, safety), objective)
-        if bar is not None:
-            bar.update(1)
-        return value if np.isfinite(value) else 1e12
-
-    n_free = int(free.sum())
-    direct = optimize.direct(
-        loss, [(0.0, 1.0)] * n_free, maxfun=direct_maxfun, locally_biased=True, eps=1e-4
-    )
-    u_direct = np.asarray(direct.x)
-    if bar is not None:
-        bar.set_description("IDM calibration (SLSQP)")
-    refined = optimize.minimize(
-        loss,
-        u_direct,
-        method="SLSQP",
-        bounds=[(0.0, 1.0)] * n_free,
-        options={"maxiter": slsqp_maxiter, "ftol": 1e-14},
-    )
-    if bar is not None:
-        bar.close()
-    u_best = refined.x if refined.fun <= direct.fun else u_direct
-    best = to_params(u_best)
+    loss = _SimulationLoss(data, objective, box, delta, safety, bar)
+    u_direct, u_best = _direct_then_slsqp(loss, box.n_free, direct_maxfun, slsqp_maxiter, bar)
+    best, at_direct = box.to_params(u_best), box.to_params(u_direct)
     errors = simulation_errors(best, data, delta, safety)
-    direct_errors = simulation_errors(to_params(u_direct), data, delta, safety)
-    key = {"speed": "rmse_speed", "gap": "rmse_gap", "mixed": "mixed"}[objective]
+    direct_errors = simulation_errors(at_direct, data, delta, safety)
+    key = REPORTED_ERROR[objective]
     return CalibrationResult(
-        params={n: float(best[i]) for i, n in enumerate(PARAM_NAMES)},
+        params=named_parameters(best),
         units=dict(PARAM_UNITS),
         objective=objective,
         objective_value=errors[key],
         rmse_speed=errors["rmse_speed"],
         rmse_gap=errors["rmse_gap"],
-        direct_params={n: float(to_params(u_direct)[i]) for i, n in enumerate(PARAM_NAMES)},
+        direct_params=named_parameters(at_direct),
         direct_objective_value=direct_errors[key],
-        n_evaluations=n_evals,
+        n_evaluations=loss.n_evaluations,
         elapsed_s=time.perf_counter() - start,
         delta=float(delta),
         fixed=fixed,
-        bounds={n: tuple(getattr(bounds, n)) for n in PARAM_NAMES},
+        bounds=named_bounds(bounds),
         data=dict(data.description, n_samples=data.n_samples),
         driver=driver,
     )

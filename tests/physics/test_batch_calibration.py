@@ -7,8 +7,9 @@ from cpidlm.physics.batch_calibration import (
     batch_rows,
     calibrate_drivers_batched,
 )
-from cpidlm.physics.calibration import prepare_calibration_data, simulation_errors
-from tests.physics.test_calibration import _stop_and_go_leaders, _synthetic_pairs
+from cpidlm.physics.calibration_data import prepare_calibration_data
+from cpidlm.physics.calibration_problem import simulation_errors
+from tests.physics._calibration_fixtures import stop_and_go_leaders, synthetic_pairs
 
 TRUE_A = np.array([18.0, 1.3, 1.2, 2.0, 2.5])
 TRUE_B = np.array([25.0, 1.0, 1.8, 1.5, 2.0])
@@ -17,8 +18,8 @@ FAST = BatchSearch(n_design=16, n_starts=2, max_iter=25)
 
 @pytest.fixture(scope="module")
 def two_drivers():
-    a = _synthetic_pairs(_stop_and_go_leaders(2, steps=150, seed=1), TRUE_A, ids=["a", "a"])
-    b = _synthetic_pairs(_stop_and_go_leaders(1, steps=120, seed=2), TRUE_B, ids=["b"])
+    a = synthetic_pairs(stop_and_go_leaders(2, steps=150, seed=1), TRUE_A, ids=["a", "a"])
+    b = synthetic_pairs(stop_and_go_leaders(1, steps=120, seed=2), TRUE_B, ids=["b"])
     return prepare_calibration_data(a + b)
 
 

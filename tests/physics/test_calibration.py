@@ -3,52 +3,15 @@ import json
 import numpy as np
 import pytest
 
-from cpidlm.data.platoon import Platoon
 from cpidlm.physics.calibration import (
     calibrate_idm,
     calibrate_per_driver,
     load_parameter_file,
-    prepare_calibration_data,
     save_parameter_file,
-    simulation_errors,
 )
+from cpidlm.physics.calibration_data import prepare_calibration_data
 from cpidlm.physics.idm import PARAM_NAMES
-from cpidlm.physics.synthetic import idm_follower
-
-DT = 0.1
-
-
-def _synthetic_pairs(leaders, true, ids=None):
-    """Platoons of two: a given leader (x, v, a) and an IDM follower with params ``true``."""
-    out = []
-    for j, (lx, lv, la, gap0, v0) in enumerate(leaders):
-        x, v, a, _ = idm_follower(true, lx[None], lv[None], np.array([gap0]), np.array([v0]))
-        fid = ids[j] if ids else f"f{j}"
-        out.append(
-            Platoon(
-                f"p{j}",
-                (f"l{j}", fid),
-                np.stack([lx, x[0]]),
-                np.stack([lv, v[0]]),
-                np.stack([la, a[0]]),
-                np.array([4.5, 4.5]),
-                dt=DT,
-            )
-        )
-    return out
-
-
-def _stop_and_go_leaders(n=4, steps=400, seed=0):
-    rng = np.random.default_rng(seed)
-    t = np.arange(steps) * DT
-    leaders = []
-    for _ in range(n):
-        period, phase = rng.uniform(15, 30), rng.uniform(0, 6)
-        v = np.maximum(7.0 + 6.0 * np.sin(2 * np.pi * t / period + phase), 0.0)
-        x = 200.0 + np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * DT)])
-        leaders.append((x, v, np.gradient(v, DT), 15.0, v[0]))
-    return leaders
-
+from tests.physics._calibration_fixtures import stop_and_go_leaders, synthetic_pairs
 
 TRUE = np.array([18.0, 1.3, 1.2, 2.0, 2.5])
 
@@ -62,7 +25,7 @@ TRUE = np.array([18.0, 1.3, 1.2, 2.0, 2.5])
     ],
 )
 def test_recovers_parameters_behind_synthetic_stop_and_go_leaders(objective):
-    data = prepare_calibration_data(_synthetic_pairs(_stop_and_go_leaders(n=3, steps=300), TRUE))
+    data = prepare_calibration_data(synthetic_pairs(stop_and_go_leaders(n=3, steps=300), TRUE))
     result = calibrate_idm(data, objective=objective, direct_maxfun=400)
     rel = np.abs(result.vector() - TRUE) / TRUE
     assert rel[[1, 2, 4]].max() < 0.05, rel
@@ -75,7 +38,7 @@ def test_recovers_parameters_behind_synthetic_stop_and_go_leaders(objective):
 @pytest.mark.realdata
 def test_recovers_parameters_behind_real_ngsim_leaders(ngsim_platoons):
     leaders = [(p.x[0], p.v[0], p.a[0], p.gap[0, 0], p.v[1, 0]) for p in ngsim_platoons[:20]]
-    data = prepare_calibration_data(_synthetic_pairs(leaders, TRUE))
+    data = prepare_calibration_data(synthetic_pairs(leaders, TRUE))
     result = calibrate_idm(data, direct_maxfun=1500)
     rel = np.abs(result.vector() - TRUE) / TRUE
     # NGSIM I-80 speeds are 3-11 m/s: every parameter is excited at v0 = 18 m/s
@@ -85,7 +48,7 @@ def test_recovers_parameters_behind_real_ngsim_leaders(ngsim_platoons):
 
 @pytest.mark.slow
 def test_fixed_parameters_stay_fixed_and_others_are_fitted():
-    data = prepare_calibration_data(_synthetic_pairs(_stop_and_go_leaders(n=2, steps=250), TRUE))
+    data = prepare_calibration_data(synthetic_pairs(stop_and_go_leaders(n=2, steps=250), TRUE))
     result = calibrate_idm(data, fixed={"v0": 18.0, "b": 2.0}, direct_maxfun=150, slsqp_maxiter=30)
     assert result.params["v0"] == 18.0 and result.params["b"] == 2.0
     assert abs(result.params["T"] - 1.3) / 1.3 < 0.05
@@ -93,9 +56,9 @@ def test_fixed_parameters_stay_fixed_and_others_are_fitted():
 
 @pytest.mark.slow
 def test_per_driver_calibration_separates_drivers():
-    leaders = _stop_and_go_leaders(n=2, steps=250)
+    leaders = stop_and_go_leaders(n=2, steps=250)
     slow = np.array([15.0, 2.0, 0.8, 1.5, 3.0])
-    pairs = _synthetic_pairs(leaders, TRUE, ids=["A", "A"]) + _synthetic_pairs(
+    pairs = synthetic_pairs(leaders, TRUE, ids=["A", "A"]) + synthetic_pairs(
         leaders, slow, ids=["B", "B"]
     )
     results = calibrate_per_driver(prepare_calibration_data(pairs), direct_maxfun=300)
@@ -105,19 +68,9 @@ def test_per_driver_calibration_separates_drivers():
     assert results["B"].data["n_units"] == 2 and results["B"].driver == "B"
 
 
-def test_windows_subsampling_and_mask_are_described():
-    pairs = _synthetic_pairs(_stop_and_go_leaders(n=3, steps=300), TRUE)
-    data = prepare_calibration_data(pairs, window=100, max_units=5, seed=1)
-    assert data.n_units == 5 and data.leader_x.shape == (5, 100)
-    assert "5 of 9" in data.description["subsampled"]
-    assert data.n_samples == 5 * 99  # the initial state of each window is given, not scored
-    errors = simulation_errors(TRUE, data)
-    assert errors["rmse_speed"] < 1e-9  # true parameters reproduce the windows exactly
-
-
 def test_parameter_file_has_names_units_objective_and_data(tmp_path):
     data = prepare_calibration_data(
-        _synthetic_pairs(_stop_and_go_leaders(n=1, steps=200), TRUE), source="unit test"
+        synthetic_pairs(stop_and_go_leaders(n=1, steps=200), TRUE), source="unit test"
     )
     # the file's layout is under test, not the fit: the smallest budgets
     result = calibrate_idm(data, direct_maxfun=20, slsqp_maxiter=1)
