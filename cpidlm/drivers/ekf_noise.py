@@ -37,7 +37,8 @@ import torch
 from cpidlm.data.units import DEFAULT_VEHICLE_LENGTH
 from cpidlm.drivers.gipps import GIPPS_PARAM_NAMES, gipps_equilibrium_gap, gipps_follower
 from cpidlm.estimation.convergence import TRUE_BOX, converged_index, make_leaders
-from cpidlm.estimation.ekf import EKFConfig, observation_indices, run_ekf
+from cpidlm.estimation.ekf import EKFConfig
+from cpidlm.estimation.ekf_offline import observation_indices, run_ekf
 from cpidlm.physics.idm import PARAM_NAMES, equilibrium_gap
 from cpidlm.physics.synthetic import idm_follower
 from cpidlm.simulation.parameter_tracks import PairRecording, rollout_tracks
@@ -131,7 +132,7 @@ def simulate_followers(
 def best_idm_fit(rec: PairRecording, search: Mapping | None = None) -> np.ndarray:
     """Per-follower IDM calibrated on the whole noise-free trajectory (speed RMSE), (N, 5)."""
     from cpidlm.physics.batch_calibration import BatchSearch, calibrate_drivers_batched
-    from cpidlm.physics.calibration import CalibrationData
+    from cpidlm.physics.calibration_data import CalibrationData
 
     n = rec.leader_x.shape[0]
     data = CalibrationData(
