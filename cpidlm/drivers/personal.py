@@ -43,6 +43,7 @@ import logging
 import sys
 import textwrap
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -50,7 +51,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from cpidlm.data.datamodule import prepare_data
+from cpidlm.data.datamodule import PreparedData, prepare_data
 from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
 from cpidlm.data.smoothing import smooth_positions
@@ -314,28 +315,120 @@ def _figure(out_dir: Path, errors: pd.DataFrame, per_pair: pd.DataFrame, title: 
     return write_png(fig, out_dir / "energy_errors.png")
 
 
-def personal_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
-    """Run the comparison of the module docstring; returns the headline figures."""
-    set_threads(cfg)
-    data = prepare_data(cfg.data, cache_root=cfg.paths.cache)
-    split = str(cfg.split)
+@dataclass
+class PreparedPairs:
+    """The leader-follower pairs of the chosen split, cut in two.
+
+    Attributes:
+        raw: the recorded pairs; pairs: the same smoothed (``method``), what the models
+            identify on and drive, in the same order.
+        cuts: platoon id -> first simulated sample.
+        method, options: the smoothing (``smoothing.method``, its other keys).
+    """
+
+    raw: list[Platoon]
+    pairs: list[Platoon]
+    cuts: dict[str, int]
+    method: str
+    options: dict[str, Any]
+
+    def smooth(self, platoons: Sequence[Platoon]) -> list[Platoon]:
+        """Every follower of ``platoons`` as a pair, smoothed the same way."""
+        return [smooth_pair(p, self.method, **self.options) for p in split_pairs(platoons)]
+
+
+@dataclass
+class ModelProfiles:
+    """What every model drove on the pairs' rests.
+
+    Attributes:
+        profiles: model (``recorded`` first) -> platoon id -> follower speed (T,), m/s.
+        identification: the personal PrARX identification per pair.
+        idm_parameters: the personal IDM's parameters per pair.
+        tracked_tables: the EKF tracking's tables by file name.
+        notes: model -> how it was made (for the provenance).
+    """
+
+    profiles: dict[str, dict[str, np.ndarray]]
+    identification: pd.DataFrame
+    idm_parameters: pd.DataFrame
+    tracked_tables: dict[str, pd.DataFrame]
+    notes: dict[str, str]
+
+
+def chosen_platoons(data: PreparedData, split: str) -> list[Platoon]:
+    """The platoons of ``split`` (``all``: of every split).
+
+    Raises:
+        DataError: when there are none.
+    """
     chosen = (
         [p for s in data.splits.values() for p in s] if split == "all" else data.splits.get(split)
     )
     if not chosen:
         raise DataError(data.name, f"split {split!r} is empty (use train, val, test or all)")
+    return chosen
+
+
+def prepare_pairs(cfg: DictConfig, chosen: Sequence[Platoon]) -> PreparedPairs:
+    """Every follower of ``chosen`` as a pair, smoothed (``cfg.smoothing``), and where each
+    pair's recording is cut (``cfg.fit_fraction``, at least ``cfg.history`` samples)."""
     sm = OmegaConf.to_container(cfg.smoothing, resolve=True)
     method = sm.pop("method")
     raw = split_pairs(chosen)
     pairs = [smooth_pair(p, method, **sm) for p in raw]
-    history, horizon = int(cfg.history), int(cfg.horizon)
+    history = int(cfg.history)
     cuts = {p.platoon_id: cut_index(p.n_steps, float(cfg.fit_fraction), history) for p in pairs}
-    vehicle = VehicleParams(**OmegaConf.to_container(cfg.vehicle, resolve=True))
-    model_cfg = prarx_model_config(OmegaConf.to_container(cfg.prarx, resolve=True))
-    dt = pairs[0].dt
+    return PreparedPairs(raw, pairs, cuts, method, sm)
 
+
+def pooled_prarx(
+    cfg: DictConfig,
+    data: PreparedData,
+    prepared: PreparedPairs,
+    model_cfg: Mapping[str, Any],
+) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, str]]:
+    """``prarx_pooled`` (one PrARX of the whole training split) and, with
+    ``pooled_prarx.prior_samples > 0``, ``prarx_shrunk`` (each driver's own PrARX shrunk
+    towards it): ``(profiles by model, notes by model)``."""
+    history, horizon = int(cfg.history), int(cfg.horizon)
+    pairs, cuts = prepared.pairs, prepared.cuts
+    train = prepared.smooth(data.splits["train"])
+    model = build_prarx(model_cfg, pairs[0].dt)
+    pooled = model.identify(train)
+    profiles, notes = {}, {}
+    profiles["prarx_pooled"] = {
+        p.platoon_id: drive(model, p, cuts[p.platoon_id], history, horizon, "prarx_pooled")
+        for p in pairs
+    }
+    notes["prarx_pooled"] = (
+        f"identified on {len(train)} training pairs ({pooled.info['n_samples']} samples)"
+    )
+    strength = float(cfg.pooled_prarx.prior_samples)
+    if strength > 0:
+        profiles["prarx_shrunk"], _ = personal_prarx(
+            pairs, cuts, model_cfg, history, horizon, pooled, strength, "prarx_shrunk"
+        )
+        notes["prarx_shrunk"] = (
+            f"each driver's first part, shrunk towards prarx_pooled ({strength:g} samples)"
+        )
+    return profiles, notes
+
+
+def model_profiles(
+    cfg: DictConfig,
+    data: PreparedData,
+    chosen: Sequence[Platoon],
+    prepared: PreparedPairs,
+    model_cfg: Mapping[str, Any],
+) -> ModelProfiles:
+    """Every model of the module docstring identified on each pair's first part (or the
+    training split) and driving its rest."""
     from cpidlm.drivers.personal_tracked import tracked_rows
 
+    split = str(cfg.split)
+    history, horizon = int(cfg.history), int(cfg.horizon)
+    raw, pairs, cuts = prepared.raw, prepared.pairs, prepared.cuts
     names = list(data.splits) if split == "all" else [split]  # first: a wrong run fails at once
     tracked, tracked_tables, notes = tracked_rows(cfg, data, chosen, names, raw, pairs, cuts)
     profiles: dict[str, dict[str, np.ndarray]] = {"recorded": {p.platoon_id: p.v[1] for p in pairs}}
@@ -347,37 +440,69 @@ def personal_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     )
     profiles |= tracked
     if cfg.pooled_prarx.enabled:
-        train = [smooth_pair(p, method, **sm) for p in split_pairs(data.splits["train"])]
-        model = build_prarx(model_cfg, dt)
-        pooled = model.identify(train)
-        profiles["prarx_pooled"] = {
-            p.platoon_id: drive(model, p, cuts[p.platoon_id], history, horizon, "prarx_pooled")
-            for p in pairs
-        }
-        notes["prarx_pooled"] = (
-            f"identified on {len(train)} training pairs ({pooled.info['n_samples']} samples)"
-        )
-        strength = float(cfg.pooled_prarx.prior_samples)
-        if strength > 0:
-            profiles["prarx_shrunk"], _ = personal_prarx(
-                pairs, cuts, model_cfg, history, horizon, pooled, strength, "prarx_shrunk"
-            )
-            notes["prarx_shrunk"] = (
-                f"each driver's first part, shrunk towards prarx_pooled ({strength:g} samples)"
-            )
+        pooled, pooled_notes = pooled_prarx(cfg, data, prepared, model_cfg)
+        profiles |= pooled
+        notes |= pooled_notes
+    return ModelProfiles(profiles, ident, idm_table, tracked_tables, notes)
 
-    energy = energy_table(profiles, cuts, dt, vehicle)
-    errors = error_rows(energy, profiles, cuts)
+
+def energy_per_pair(
+    energy: pd.DataFrame, errors: pd.DataFrame, prepared: PreparedPairs, dt: float
+) -> pd.DataFrame:
+    """Per pair: the driver, the fit and rest durations (s), every model's rest energy (kJ)
+    and its relative error (%, columns ``error_%[<model>]``)."""
+    pairs, cuts = prepared.pairs, prepared.cuts
     per_pair = energy.copy()
     for name in errors.index:
         per_pair[f"error_%[{name}]"] = relative_error(per_pair[name], per_pair["recorded"])
     per_pair.insert(0, "driver", [p.vehicle_ids[1] for p in pairs])
     per_pair.insert(1, "fit_s", [cuts[p.platoon_id] * dt for p in pairs])
     per_pair.insert(2, "rest_s", [(p.n_steps - cuts[p.platoon_id]) * dt for p in pairs])
-    smooth_pp, smooth_summary = smoothing_effect(raw, pairs, cuts, vehicle)
+    return per_pair
+
+
+def write_run_folder(
+    out_dir: Path,
+    per_pair: pd.DataFrame,
+    smooth_pp: pd.DataFrame,
+    models: ModelProfiles,
+    tables: dict[str, pd.DataFrame],
+    prov: str,
+) -> Path:
+    """The per-pair CSVs and the tables (CSV + ``tables.md`` with ``prov``); returns the
+    path of ``tables.md``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    per_pair.to_csv(out_dir / "energy_per_pair.csv")
+    smooth_pp.to_csv(out_dir / "smoothing_per_pair.csv")
+    models.identification.to_csv(out_dir / "prarx_identification.csv")
+    models.idm_parameters.to_csv(out_dir / "idm_parameters.csv")
+    for name, table in models.tracked_tables.items():
+        table.to_csv(out_dir / f"{name}.csv")
+    return write_tables(out_dir, "Energy of personalised driver models", tables, prov)
+
+
+def personal_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
+    """Run the comparison of the module docstring; returns the headline figures."""
+    set_threads(cfg)
+    data = prepare_data(cfg.data, cache_root=cfg.paths.cache)
+    split = str(cfg.split)
+    chosen = chosen_platoons(data, split)
+    prepared = prepare_pairs(cfg, chosen)
+    pairs, cuts = prepared.pairs, prepared.cuts
+    vehicle = VehicleParams(**OmegaConf.to_container(cfg.vehicle, resolve=True))
+    model_cfg = prarx_model_config(OmegaConf.to_container(cfg.prarx, resolve=True))
+    dt = pairs[0].dt
+    models = model_profiles(cfg, data, chosen, prepared, model_cfg)
+
+    energy = energy_table(models.profiles, cuts, dt, vehicle)
+    errors = error_rows(energy, models.profiles, cuts)
+    per_pair = energy_per_pair(energy, errors, prepared, dt)
+    smooth_pp, smooth_summary = smoothing_effect(prepared.raw, pairs, cuts, vehicle)
     tables = {"energy_relative_error": errors, "smoothing_effect": smooth_summary}
+    method = prepared.method
     head = (f"{data.name}, {split} split, {len(pairs)} pairs: first {cfg.fit_fraction:.0%} of "
             f"each recording identifies, the rest is simulated; smoothing {method}")  # fmt: skip
+    ident = models.identification
     prov = provenance(
         OmegaConf.to_yaml(cfg),
         data.fingerprint,
@@ -386,18 +511,11 @@ def personal_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
             "energy": "road load over samples cut-1..T-1; 100 (E_sim - E_rec) / E_rec, std ddof 1",
             "vehicle": json.dumps(vehicle.to_dict()),
             "prarx identified": f"{int(ident['identified'].sum())} of {len(ident)} pairs",
-            **{f"model {k}": v for k, v in notes.items()},
+            **{f"model {k}": v for k, v in models.notes.items()},
         },
     )
     # the provenance (git revision) first: the files written below may be tracked ones
-    out_dir.mkdir(parents=True, exist_ok=True)
-    per_pair.to_csv(out_dir / "energy_per_pair.csv")
-    smooth_pp.to_csv(out_dir / "smoothing_per_pair.csv")
-    ident.to_csv(out_dir / "prarx_identification.csv")
-    idm_table.to_csv(out_dir / "idm_parameters.csv")
-    for name, table in tracked_tables.items():
-        table.to_csv(out_dir / f"{name}.csv")
-    md = write_tables(out_dir, "Energy of personalised driver models", tables, prov)
+    md = write_run_folder(out_dir, per_pair, smooth_pp, models, tables, prov)
     fig = _figure(out_dir, errors, per_pair, head)
     print(f"\n{head}\n")
     for name, t in tables.items():
