@@ -31,6 +31,7 @@ import json
 import logging
 import sys
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -251,46 +252,86 @@ def _figures(
     return paths
 
 
-def compare_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
-    """Run the comparison of the module docstring; returns the headline figures."""
-    set_threads(cfg)
-    data = prepare_data(cfg.data, cache_root=cfg.paths.cache)
-    if not data.splits.get(cfg.split):
-        raise DataError(data.name, f"split {cfg.split!r} is empty")
-    pairs = _pairs(data.splits[cfg.split])
-    dt = pairs[0].dt
-    warmup, history, horizon = int(cfg.warmup), int(cfg.history), int(cfg.horizon)
-    start = warmup - 1  # the last recorded sample: both profiles share it
-    vehicle = VehicleParams(**_plain(cfg.vehicle))
-    sumo_classes = list(cfg.sumo.emission_classes) if cfg.sumo.enabled else []
-    if sumo_classes:
-        emissions_binary()  # a clear error now rather than after the simulations
-    lhv = float(cfg.sumo.fuel_lhv_j_per_kg)
-    out_dir.mkdir(parents=True, exist_ok=True)
+@dataclass(frozen=True)
+class CompareSettings:
+    """How the profiles are simulated and their energy computed.
 
+    Attributes:
+        dt: step, s.
+        warmup: recorded steps before a model drives; history, horizon: the models'
+            input and prediction lengths, steps.
+        vehicle: the road-load model's vehicle.
+        sumo_classes: SUMO emission classes to cross-check with (none when SUMO is off).
+        lhv: fuel lower heating value, J/kg (SUMO's fuel classes).
+    """
+
+    dt: float
+    warmup: int
+    history: int
+    horizon: int
+    vehicle: VehicleParams
+    sumo_classes: list[str]
+    lhv: float
+
+    @property
+    def start(self) -> int:
+        """First sample of the energy: the last recorded one, which both profiles share."""
+        return self.warmup - 1
+
+    @classmethod
+    def from_config(cls, cfg: DictConfig, dt: float) -> CompareSettings:
+        """From the ``energy`` config."""
+        return cls(
+            dt=dt,
+            warmup=int(cfg.warmup),
+            history=int(cfg.history),
+            horizon=int(cfg.horizon),
+            vehicle=VehicleParams(**_plain(cfg.vehicle)),
+            sumo_classes=list(cfg.sumo.emission_classes) if cfg.sumo.enabled else [],
+            lhv=float(cfg.sumo.fuel_lhv_j_per_kg),
+        )
+
+
+def simulated_profiles(
+    cfg: DictConfig,
+    data: PreparedData,
+    pairs: Sequence[Platoon],
+    s: CompareSettings,
+    out_dir: Path,
+) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, str]]:
+    """The recorded follower speeds and those of every model of ``cfg.models`` (and
+    ``personal_prarx``) behind the recorded leaders: ``(model -> platoon id -> speed (T,),
+    m/s, model -> where it came from)``; a model without a run is skipped (its note says
+    why)."""
     profiles: dict[str, dict[str, np.ndarray]] = {"recorded": {p.platoon_id: p.v[1] for p in pairs}}
     notes: dict[str, str] = {}
     for name, spec in _plain(cfg.models).items():
-        model, note = load_predictor(name, spec, data, dt, cfg.paths.runs, out_dir / "models")
+        model, note = load_predictor(name, spec, data, s.dt, cfg.paths.runs, out_dir / "models")
         notes[name] = note
         if model is None:
             log.warning("model %s skipped: %s", name, note)
             continue
-        profiles[name] = simulate(model, pairs, warmup, history, horizon, name)
+        profiles[name] = simulate(model, pairs, s.warmup, s.history, s.horizon, name)
     if cfg.personal_prarx.enabled:
         prof, skipped = personal_prarx(
-            pairs, cfg.personal_prarx.model, dt, warmup, history, horizon
+            pairs, cfg.personal_prarx.model, s.dt, s.warmup, s.history, s.horizon
         )
         profiles["prarx_personal"] = prof
         notes["prarx_personal"] = (
             f"identified on each {cfg.split} driver's own recording (in-sample)"
             + (f"; {len(skipped)} not identified: {'; '.join(skipped)}" if skipped else "")
         )
+    return profiles, notes
 
-    table_e = {
-        name: energies(prof, dt, start, vehicle, sumo_classes, lhv, name)
-        for name, prof in profiles.items()
-    }
+
+def relative_error_rows(
+    table_e: Mapping[str, pd.DataFrame],
+    profiles: Mapping[str, Mapping[str, np.ndarray]],
+    notes: Mapping[str, str],
+    s: CompareSettings,
+) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str, float]]]:
+    """Per simulated model, the relative energy error (%) against the recorded profiles:
+    ``(road-load rows by model, SUMO rows by "<model> [<class>]")``."""
     rec = table_e["recorded"]
     rows, rows_sumo = {}, {}
     for name, tab in table_e.items():
@@ -300,13 +341,97 @@ def compare_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
             **error_summary(rec, tab, "energy_kj"),
             "per_km_mean_%": error_summary(rec, tab, "kwh_per_100km")["mean_%"],
             "per_km_std_%": error_summary(rec, tab, "kwh_per_100km")["std_%"],
-            "speed_rmse_m/s": _speed_rmse(profiles["recorded"], profiles[name], warmup),
+            "speed_rmse_m/s": _speed_rmse(profiles["recorded"], profiles[name], s.warmup),
             "source": notes[name],
         }
-        for cls in sumo_classes:
-            s = error_summary(rec, tab, f"sumo_kj[{cls}]")
+        for cls in s.sumo_classes:
+            summary = error_summary(rec, tab, f"sumo_kj[{cls}]")
             keys = ("n", "mean_%", "std_%", "median_%", "mean_abs_%")
-            rows_sumo[f"{name} [{cls}]"] = {k: s[k] for k in keys}
+            rows_sumo[f"{name} [{cls}]"] = {k: summary[k] for k in keys}
+    return rows, rows_sumo
+
+
+def road_load_vs_sumo(all_profiles: pd.DataFrame, sumo_classes: Sequence[str]) -> pd.DataFrame:
+    """SUMO's energy over the road-load model's, recorded and simulated profiles apart:
+    the ratio's mean, std (ddof 1), min and max, and the Spearman rank correlation."""
+    cross = {}
+    for cls in sumo_classes:
+        for subset, sel in (
+            ("recorded", all_profiles["model"] == "recorded"),
+            ("simulated", all_profiles["model"] != "recorded"),
+        ):
+            part = all_profiles[sel]
+            ratio = part[f"sumo_kj[{cls}]"] / part["energy_kj"]
+            cross[f"{cls}, {subset} profiles"] = {
+                "profiles": int(len(ratio)),
+                "mean_ratio_sumo/road_load": float(ratio.mean()),
+                "std_ratio": float(ratio.std(ddof=1)),
+                "min_ratio": float(ratio.min()),
+                "max_ratio": float(ratio.max()),
+                # ranks: one runaway simulated profile would dominate a Pearson r
+                "spearman_r": float(
+                    part[f"sumo_kj[{cls}]"].corr(part["energy_kj"], method="spearman")
+                ),
+            }
+    return pd.DataFrame.from_dict(cross, orient="index")
+
+
+def driver_comparison_tables(
+    cfg: DictConfig, data: PreparedData, pairs: Sequence[Platoon], s: CompareSettings
+) -> tuple[dict[str, dict[str, np.ndarray]] | None, dict[str, pd.DataFrame], str]:
+    """The soft and aggressive drivers' PrARX behind the same leaders
+    (:func:`driver_comparison`) and how far apart their energies are: ``(profiles by
+    category or None, tables by name, note)``; no tables when the comparison is skipped."""
+    dc = cfg.driver_comparison
+    comparison, comp_table, comp_note = driver_comparison(
+        cfg, data, pairs, s.warmup, s.history, s.horizon
+    )
+    if comparison is None:
+        return None, {}, comp_note
+    comp_e = {k: energies(v, s.dt, s.start, s.vehicle, [], s.lhv, k) for k, v in comparison.items()}
+    soft, aggr = dc.soft, dc.aggressive
+    e_s, e_a = comp_e[soft]["energy_kj"], comp_e[aggr]["energy_kj"]
+    d_as, d_sa = relative_error(e_a, e_s), relative_error(e_s, e_a)
+    comp_rows = pd.DataFrame(
+        {
+            f"reference {aggr}": [np.nan, f"{d_sa.mean():.1f} +- {d_sa.std(ddof=1):.1f}"],
+            f"reference {soft}": [f"{d_as.mean():.1f} +- {d_as.std(ddof=1):.1f}", np.nan],
+        },
+        index=[f"evaluated {aggr}", f"evaluated {soft}"],
+    )
+    tables = {"driver_comparison_%": comp_rows, "driver_comparison_models": comp_table}
+    return comparison, tables, comp_note
+
+
+def _print_summary(
+    head: str, tables: Mapping[str, pd.DataFrame], md: Path, figs: list[Path]
+) -> None:
+    print(f"\n{head}\n")
+    for name, t in tables.items():
+        if name != "driver_comparison_models":
+            shown = t.drop(columns=["source"], errors="ignore")
+            print(f"{name}\n{to_markdown(shown)}\n")
+    print(f"tables written to {md}; figures: {', '.join(p.name for p in figs)}")
+
+
+def compare_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
+    """Run the comparison of the module docstring; returns the headline figures."""
+    set_threads(cfg)
+    data = prepare_data(cfg.data, cache_root=cfg.paths.cache)
+    if not data.splits.get(cfg.split):
+        raise DataError(data.name, f"split {cfg.split!r} is empty")
+    pairs = _pairs(data.splits[cfg.split])
+    s = CompareSettings.from_config(cfg, pairs[0].dt)
+    if s.sumo_classes:
+        emissions_binary()  # a clear error now rather than after the simulations
+    out_dir.mkdir(parents=True, exist_ok=True)
+    profiles, notes = simulated_profiles(cfg, data, pairs, s, out_dir)
+
+    table_e = {
+        name: energies(prof, s.dt, s.start, s.vehicle, s.sumo_classes, s.lhv, name)
+        for name, prof in profiles.items()
+    }
+    rows, rows_sumo = relative_error_rows(table_e, profiles, notes, s)
     err_table = pd.DataFrame.from_dict(rows, orient="index")
     err_table.index.name = "model"
     all_profiles = pd.concat(
@@ -314,59 +439,25 @@ def compare_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     ).reset_index()
     all_profiles.to_csv(out_dir / "profile_energies.csv", index=False)
     tables: dict[str, pd.DataFrame] = {"energy_relative_error_road_load": err_table}
-    if sumo_classes:
+    if s.sumo_classes:
         tables["energy_relative_error_sumo"] = pd.DataFrame.from_dict(rows_sumo, orient="index")
-        cross = {}
-        for cls in sumo_classes:
-            for subset, sel in (
-                ("recorded", all_profiles["model"] == "recorded"),
-                ("simulated", all_profiles["model"] != "recorded"),
-            ):
-                part = all_profiles[sel]
-                ratio = part[f"sumo_kj[{cls}]"] / part["energy_kj"]
-                cross[f"{cls}, {subset} profiles"] = {
-                    "profiles": int(len(ratio)),
-                    "mean_ratio_sumo/road_load": float(ratio.mean()),
-                    "std_ratio": float(ratio.std(ddof=1)),
-                    "min_ratio": float(ratio.min()),
-                    "max_ratio": float(ratio.max()),
-                    # ranks: one runaway simulated profile would dominate a Pearson r
-                    "spearman_r": float(
-                        part[f"sumo_kj[{cls}]"].corr(part["energy_kj"], method="spearman")
-                    ),
-                }
-        tables["road_load_vs_sumo"] = pd.DataFrame.from_dict(cross, orient="index")
+        tables["road_load_vs_sumo"] = road_load_vs_sumo(all_profiles, s.sumo_classes)
 
-    comparison, comp_rows = None, None
-    dc = cfg.driver_comparison
-    if dc.enabled:
-        comparison, comp_table, comp_note = driver_comparison(
-            cfg, data, pairs, warmup, history, horizon
+    comparison = None
+    if cfg.driver_comparison.enabled:
+        comparison, comp_tables, notes["driver_comparison"] = driver_comparison_tables(
+            cfg, data, pairs, s
         )
-        if comparison is not None:
-            comp_e = {k: energies(v, dt, start, vehicle, [], lhv, k) for k, v in comparison.items()}
-            soft, aggr = dc.soft, dc.aggressive
-            e_s, e_a = comp_e[soft]["energy_kj"], comp_e[aggr]["energy_kj"]
-            d_as, d_sa = relative_error(e_a, e_s), relative_error(e_s, e_a)
-            comp_rows = pd.DataFrame(
-                {
-                    f"reference {aggr}": [np.nan, f"{d_sa.mean():.1f} +- {d_sa.std(ddof=1):.1f}"],
-                    f"reference {soft}": [f"{d_as.mean():.1f} +- {d_as.std(ddof=1):.1f}", np.nan],
-                },
-                index=[f"evaluated {aggr}", f"evaluated {soft}"],
-            )
-            tables["driver_comparison_%"] = comp_rows
-            tables["driver_comparison_models"] = comp_table
-        notes["driver_comparison"] = comp_note
+        tables |= comp_tables
 
     prov = provenance(
         OmegaConf.to_yaml(cfg),
         data.fingerprint,
         {
             "data": f"{data.name}, {cfg.split} split, {len(pairs)} pairs",
-            "simulation": f"simulate_closed_loop, warmup {warmup} steps, history {history}, "
-            f"horizon {horizon}; energy over samples {start}..T-1",
-            "vehicle": json.dumps(vehicle.to_dict()),
+            "simulation": f"simulate_closed_loop, warmup {s.warmup} steps, history {s.history}, "
+            f"horizon {s.horizon}; energy over samples {s.start}..T-1",
+            "vehicle": json.dumps(s.vehicle.to_dict()),
             "relative error": "100 (E_sim - E_rec) / E_rec; std with ddof = 1",
             **{f"model {k}": v for k, v in notes.items()},
         },
@@ -374,18 +465,12 @@ def compare_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     md = write_tables(
         out_dir, f"Energy of recorded and simulated profiles, {data.name}", tables, prov
     )
-    first = pairs[0]
     comp_pair = pairs[0] if comparison else None
-    figs = _figures(out_dir, first, profiles, comparison, comp_pair)
+    figs = _figures(out_dir, pairs[0], profiles, comparison, comp_pair)
     head = (
         f"Energy of recorded and simulated profiles ({data.name}, {cfg.split}, {len(pairs)} pairs)"
     )
-    print(f"\n{head}\n")
-    for name, t in tables.items():
-        if name != "driver_comparison_models":
-            shown = t.drop(columns=["source"], errors="ignore")
-            print(f"{name}\n{to_markdown(shown)}\n")
-    print(f"tables written to {md}; figures: {', '.join(p.name for p in figs)}")
+    _print_summary(head, tables, md, figs)
     summary = {
         "relative_error_road_load": {
             k: {m: r[m] for m in ("n", "mean_%", "std_%")} for k, r in rows.items()
