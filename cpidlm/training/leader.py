@@ -25,6 +25,7 @@ import logging
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -183,19 +184,42 @@ def validation_table(
     return df
 
 
-def train_leader(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
-    """Train, select on validation, and write the run folder; returns the summary."""
-    started = time.perf_counter()
-    set_threads(cfg)
-    lc = cfg.leader
-    torch.manual_seed(int(cfg.seed))
-    data = prepare_data(cfg.data, cache_root=cfg.paths.cache)
+@dataclass
+class LeaderFit:
+    """What the epochs of :func:`fit_leader` gave.
+
+    Attributes:
+        epochs: one record per epoch run (``epoch``, ``train_loss``, ``val_score``,
+            ``tau_s``, ``seconds``).
+        best_epoch: the epoch with the lowest validation score, whose weights are kept;
+            best_score: that score (constant acceleration = 1).
+        stopped_by_time_budget: whether ``leader.time_budget_s`` ended the training.
+    """
+
+    epochs: list[dict[str, float]]
+    best_epoch: int
+    best_score: float
+    stopped_by_time_budget: bool
+
+
+def loss_horizons(lc: DictConfig, data: PreparedData) -> list[int]:
+    """The horizons h of the loss (``leader.horizons`` within 1..F).
+
+    Raises:
+        DataError: when none is, or when the data's history is shorter than 2 steps.
+    """
     future = int(lc.future)
     horizons = sorted({int(h) for h in lc.horizons if 1 <= int(h) <= future})
     if not horizons:
         raise DataError("leader.horizons", f"need steps in 1..{future}, got {list(lc.horizons)}")
     if data.history < 2:
         raise DataError("data.history", f"the learned leader needs >= 2 steps, got {data.history}")
+    return horizons
+
+
+def leader_windows(data: PreparedData, lc: DictConfig) -> tuple[WindowSet, WindowSet]:
+    """The training and validation windows of every vehicle (:func:`vehicle_windows`)."""
+    future = int(lc.future)
     train = _split_windows(data, "train", future, int(lc.stride))
     val = _split_windows(data, "val", future, int(lc.val_stride), lc.max_val_windows)
     log.info(
@@ -205,47 +229,82 @@ def train_leader(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
         int(lc.stride),
         len(val),
     )
-    dt = float(train.dt)
-    settings = LeaderSettings(**OmegaConf.to_container(lc.model, resolve=True))
-    model = LearnedLeader(
-        dt=dt,
-        settings=settings,
+    return train, val
+
+
+def new_leader(data: PreparedData, train: WindowSet, lc: DictConfig) -> LearnedLeader:
+    """An untrained :class:`LearnedLeader` of ``leader.model``, normalised on ``train``."""
+    return LearnedLeader(
+        dt=float(train.dt),
+        settings=LeaderSettings(**OmegaConf.to_container(lc.model, resolve=True)),
         normalization=normalization_of(train),
         provenance={
             "data_name": data.name,
             "data_fingerprint": data.fingerprint,
             "history": data.history,
-            "future": future,
+            "future": int(lc.future),
         },
     )
-    reference = ConstantAccelerationLeader(dt=dt)
-    train_objective = LeaderObjective(leader_errors(reference, train), horizons, lc.position_weight)
-    val_objective = LeaderObjective(leader_errors(reference, val), horizons, lc.position_weight)
-    optimizer = torch.optim.Adam(model.parameters(), lr=float(lc.lr))
 
+
+def _train_epoch(
+    model: LearnedLeader,
+    train: WindowSet,
+    objective: LeaderObjective,
+    optimizer: torch.optim.Optimizer,
+    order: np.ndarray,
+    lc: DictConfig,
+    epoch: int,
+    started: float,
+) -> tuple[float, bool]:
+    """One pass over the training windows ``order`` in batches of ``leader.batch_size``:
+    ``(sum of batch loss times batch size, whether the time budget ran out)``; ``started``:
+    the :func:`time.perf_counter` time the budget counts from."""
+    batches = np.array_split(order, max(1, -(-len(order) // int(lc.batch_size))))
+    model.train()
+    total = 0.0
+    for index in tqdm(batches, desc=f"leader epoch {epoch}", leave=False, disable=None):
+        x_err, v_err = _batch_errors(model, train, np.sort(index))
+        loss = objective.loss(x_err, v_err)
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        if lc.grad_clip:
+            torch.nn.utils.clip_grad_norm_(model.parameters(), float(lc.grad_clip))
+        optimizer.step()
+        total += loss.item() * len(index)
+        if time.perf_counter() - started > float(lc.time_budget_s):
+            return total, True
+    return total, False
+
+
+def fit_leader(
+    model: LearnedLeader,
+    train: WindowSet,
+    val: WindowSet,
+    objectives: tuple[LeaderObjective, LeaderObjective],
+    lc: DictConfig,
+    seed: int,
+    started: float,
+) -> LeaderFit:
+    """Train ``model`` epoch by epoch (Adam, ``leader.lr``), score it on ``val`` after each,
+    stop on ``leader.patience`` epochs without a better score or on the time budget
+    (``leader.time_budget_s`` from ``started``, a :func:`time.perf_counter` time), and
+    leave it with the best epoch's weights, in eval mode. ``objectives``: the training
+    and the validation one."""
+    train_objective, val_objective = objectives
+    optimizer = torch.optim.Adam(model.parameters(), lr=float(lc.lr))
     history: list[dict[str, float]] = []
     best_score, best_epoch, best_state = float("inf"), -1, None
     stale, budget_hit = 0, False
     for epoch in range(int(lc.epochs)):
-        rng = np.random.default_rng([int(cfg.seed), epoch])
+        rng = np.random.default_rng([seed, epoch])
         order = rng.permutation(len(train))
         if lc.max_train_windows is not None:
             order = order[: int(lc.max_train_windows)]
-        batches = np.array_split(order, max(1, -(-len(order) // int(lc.batch_size))))
-        model.train()
-        total, epoch_started = 0.0, time.perf_counter()
-        for index in tqdm(batches, desc=f"leader epoch {epoch}", leave=False, disable=None):
-            x_err, v_err = _batch_errors(model, train, np.sort(index))
-            loss = train_objective.loss(x_err, v_err)
-            optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            if lc.grad_clip:
-                torch.nn.utils.clip_grad_norm_(model.parameters(), float(lc.grad_clip))
-            optimizer.step()
-            total += loss.item() * len(index)
-            if time.perf_counter() - started > float(lc.time_budget_s):
-                budget_hit = True
-                break
+        epoch_started = time.perf_counter()
+        total, budget_hit = _train_epoch(
+            model, train, train_objective, optimizer, order, lc, epoch, started
+        )
         model.eval()
         score = val_objective.score(leader_errors(model, val))
         record = {
@@ -279,12 +338,46 @@ def train_leader(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
     assert best_state is not None
     model.load_state_dict(best_state)
     model.eval()
+    return LeaderFit(history, best_epoch, best_score, budget_hit)
 
+
+def leader_summary_markdown(summary: dict[str, Any], table: pd.DataFrame, lc: DictConfig) -> str:
+    """``leader_summary.md``: the validation table and how it was made."""
+    return (
+        f"# Learned leader model, validation split of {summary['data']}\n\n"
+        f"Command: `{summary['command']}` (git {summary['git_revision']}, data fingerprint "
+        f"{summary['data_fingerprint']}, {torch.get_num_threads()} torch thread(s))\n\n"
+        f"Leader speed RMSE (m/s) pooled over steps 1..h, {summary['val_windows']} validation "
+        f"windows (every vehicle, stride {lc.val_stride}, P = {summary['history']}); best "
+        f"epoch {summary['best_epoch']} of {len(summary['epochs'])}, validation score "
+        f"{summary['best_val_score']:.3f} (constant acceleration = 1), tau "
+        f"{summary['tau_s']:.2f} s; {summary['train_windows']} training windows; wall time "
+        f"{summary['wall_time_s']:.0f} s.\n\n"
+        f"{to_markdown(table)}\n"
+    )
+
+
+def write_leader_run(
+    run_dir: Path,
+    model: LearnedLeader,
+    data: PreparedData,
+    windows: tuple[WindowSet, WindowSet],
+    horizons: list[int],
+    fitted: LeaderFit,
+    lc: DictConfig,
+    started: float,
+) -> dict[str, Any]:
+    """The run folder of the module docstring; returns the summary (``leader_summary.json``).
+    ``windows``: the training and validation windows; ``started``: the
+    :func:`time.perf_counter` time the command started (for the wall time)."""
+    train, val = windows
+    dt, future = float(train.dt), int(lc.future)
     run_dir.mkdir(parents=True, exist_ok=True)
     model.save(run_dir / CHECKPOINT_NAME)
     save_split(data.splits, run_dir / "split.json")
     table_horizons = [h for h in TABLE_HORIZONS if h <= future]
-    table = validation_table([model, ConstantSpeedLeader(dt=dt), reference], val, table_horizons)
+    references = [ConstantSpeedLeader(dt=dt), ConstantAccelerationLeader(dt=dt)]
+    table = validation_table([model, *references], val, table_horizons)
     wall = time.perf_counter() - started
     command = " ".join(["python -m cpidlm.training.leader", *sys.argv[1:]])
     summary = {
@@ -300,10 +393,10 @@ def train_leader(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
         "val_windows": len(val),
         "settings": OmegaConf.to_container(lc, resolve=True),
         "torch_threads": torch.get_num_threads(),
-        "epochs": history,
-        "best_epoch": best_epoch,
-        "best_val_score": best_score,
-        "stopped_by_time_budget": budget_hit,
+        "epochs": fitted.epochs,
+        "best_epoch": fitted.best_epoch,
+        "best_val_score": fitted.best_score,
+        "stopped_by_time_budget": fitted.stopped_by_time_budget,
         "tau_s": float(model.tau().detach()),
         "val_speed_rmse": {
             name: {k: float(v) for k, v in row.items()} for name, row in table.iterrows()
@@ -311,19 +404,29 @@ def train_leader(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
         "wall_time_s": wall,
     }
     (run_dir / "leader_summary.json").write_text(json.dumps(summary, indent=1))
-    md = (
-        f"# Learned leader model, validation split of {data.name}\n\n"
-        f"Command: `{command}` (git {summary['git_revision']}, data fingerprint "
-        f"{data.fingerprint}, {torch.get_num_threads()} torch thread(s))\n\n"
-        f"Leader speed RMSE (m/s) pooled over steps 1..h, {len(val)} validation windows (every "
-        f"vehicle, stride {lc.val_stride}, P = {data.history}); best epoch {best_epoch} of "
-        f"{len(history)}, validation score {best_score:.3f} (constant acceleration = 1), tau "
-        f"{summary['tau_s']:.2f} s; {len(train)} training windows; wall time {wall:.0f} s.\n\n"
-        f"{to_markdown(table)}\n"
-    )
+    md = leader_summary_markdown(summary, table, lc)
     (run_dir / "leader_summary.md").write_text(md)
     print(f"\n{md}\nwritten to {run_dir}")
     return summary
+
+
+def train_leader(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
+    """Train, select on validation, and write the run folder; returns the summary."""
+    started = time.perf_counter()
+    set_threads(cfg)
+    lc = cfg.leader
+    torch.manual_seed(int(cfg.seed))
+    data = prepare_data(cfg.data, cache_root=cfg.paths.cache)
+    horizons = loss_horizons(lc, data)
+    train, val = leader_windows(data, lc)
+    model = new_leader(data, train, lc)
+    reference = ConstantAccelerationLeader(dt=float(train.dt))
+    objectives = (
+        LeaderObjective(leader_errors(reference, train), horizons, lc.position_weight),
+        LeaderObjective(leader_errors(reference, val), horizons, lc.position_weight),
+    )
+    fitted = fit_leader(model, train, val, objectives, lc, int(cfg.seed), started)
+    return write_leader_run(run_dir, model, data, (train, val), horizons, fitted, lc, started)
 
 
 def main(argv: list[str] | None = None) -> int:
