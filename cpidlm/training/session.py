@@ -21,6 +21,7 @@ import json
 import logging
 import shutil
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -147,9 +148,34 @@ def setup_record(model: Predictor, work_dir: Path, wall_s: float) -> dict[str, A
     return record
 
 
-def _train(
+@dataclass
+class SessionStart:
+    """The data and the model a session trains.
+
+    Attributes:
+        data: the prepared data; counts: platoons, vehicles and windows per split.
+        dt: the step, s.
+        model: the model to train (set up, or initialised from another run).
+        normalizer: the normalisation statistics it uses.
+        init_from: what it was initialised from, or None.
+        setup: what its setup cost (:func:`setup_record`).
+    """
+
+    data: PreparedData
+    counts: dict[str, Any]
+    dt: float
+    model: Predictor
+    normalizer: Normalizer | None
+    init_from: dict[str, Any] | None
+    setup: dict[str, Any]
+
+
+def session_folders(
     cfg: DictConfig, hydra_dir: Path, overrides: list[str], ctx: DistContext
-) -> float | None:
+) -> tuple[DictConfig, Path, Path]:
+    """``(config, run folder, work folder)``: with ``resume`` the resumed run's own config
+    and folder; the run folder is rank 0's on every process; a process other than rank 0
+    works in its throwaway Hydra folder and logs warnings only."""
     resume = cfg.get("resume")
     if resume:
         cfg = resumed_config(resume, overrides)
@@ -158,14 +184,23 @@ def _train(
     work_dir = run_dir if ctx.is_main else hydra_dir
     if not ctx.is_main:
         logging.getLogger().setLevel(logging.WARNING)
-    set_threads(cfg)
-    train_cfg = TrainConfig(**_container(cfg.train))
-    if train_cfg.deterministic:
-        torch.use_deterministic_algorithms(True, warn_only=True)
-    seed = int(cfg.seed)
-    torch.manual_seed(seed)
-    model_cfg = _container(cfg.model)
-    with ctx.main_first():  # rank 0 fills the data, window and setup caches
+    return cfg, run_dir, work_dir
+
+
+def start_session(
+    cfg: DictConfig,
+    train_cfg: TrainConfig,
+    model_cfg: dict[str, Any],
+    work_dir: Path,
+    ctx: DistContext,
+) -> SessionStart:
+    """The data and the set-up (or initialised) model; rank 0 first, so that it fills the
+    data, window and setup caches the other processes then read.
+
+    Raises:
+        DataError: when the training split is empty.
+    """
+    with ctx.main_first():
         data = prepare_data(cfg.data, cache_root=cfg.paths.cache)
         if not data.splits["train"]:
             raise DataError("data.split", "the training split is empty: nothing to train on")
@@ -176,34 +211,94 @@ def _train(
             model_cfg, dt, data, train_cfg.init_from, work_dir, cfg.paths.runs
         )
         setup = setup_record(model, work_dir, time.perf_counter() - setup_start)
-    log.info("data %s (fingerprint %s): %s", data.name, data.fingerprint, json.dumps(counts))
-    train_fraction = float(cfg.data.get("train_fraction", 1.0))
-    if ctx.is_main and not resume:
-        save_split(data.splits, run_dir / "split.json")
-        (run_dir / "data_report.txt").write_text("\n".join(data.report) + "\n")
-    extra = {
+    return SessionStart(data, counts, dt, model, normalizer, init_info, setup)
+
+
+def checkpoint_extra(
+    cfg: DictConfig, model_cfg: dict[str, Any], start: SessionStart, train_fraction: float
+) -> dict[str, Any]:
+    """What every checkpoint of the run carries beside the weights."""
+    data, normalizer = start.data, start.normalizer
+    return {
         "model_cfg": model_cfg,
-        "dt": dt,
+        "dt": start.dt,
         "history": data.history,
         "normalizer": normalizer.to_dict() if normalizer else None,
         "data_cfg": _container(cfg.data),
         "data_fingerprint": data.fingerprint,
-        "counts": counts,
+        "counts": start.counts,
         "train_fraction": train_fraction,
-        "init_from": init_info,
+        "init_from": start.init_from,
         "git_revision": git_revision(),  # the code that trained the run
     }
+
+
+def _save_untrained(
+    start: SessionStart, run_dir: Path, extra: dict[str, Any], name: str, ctx: DistContext
+) -> None:
+    """A model without gradient training: tuned on validation and saved as the best
+    checkpoint (by rank 0)."""
+    if ctx.is_main:
+        tuned = start.model.tune(start.data)
+        save_checkpoint(
+            run_dir / BEST, {"model_state": start.model.state_dict(), "tuned": tuned, **extra}
+        )
+        log.info("%s needs no gradient training; checkpoint written to %s", name, run_dir)
+
+
+def _tune_best(model: Predictor, data: PreparedData, run_dir: Path) -> None:
+    """Tune on validation from the best weights, and keep what it chose with them."""
+    ckpt = load_checkpoint(run_dir / BEST)
+    model.load_state_dict(ckpt["model_state"])
+    tuned = model.tune(data)
+    if tuned:
+        ckpt.update(model_state=model.state_dict(), tuned=tuned)
+        save_checkpoint(run_dir / BEST, ckpt)
+        log.info("tuned on validation: %s", tuned)
+
+
+def _log_trained(
+    name: str, result: dict[str, Any], train_cfg: TrainConfig, ctx: DistContext, run_dir: Path
+) -> None:
+    best = result["history"][result["best_epoch"]]
+    log.info(
+        "trained %s in %.1f s (%d epochs, stopped by %s, %.0f windows/s, %d process(es)); "
+        "best val speed RMSE %.3f m/s, gap RMSE %.3f m at h=%d; run folder %s",
+        name,
+        result["wall_time_s"],
+        result["epochs_run"],
+        result["stopped_by"],
+        result["train_windows_per_s"],
+        ctx.world_size,
+        best["val_speed_rmse"],
+        best["val_gap_rmse"],
+        train_cfg.future,
+        run_dir,
+    )
+
+
+def _train(
+    cfg: DictConfig, hydra_dir: Path, overrides: list[str], ctx: DistContext
+) -> float | None:
+    cfg, run_dir, work_dir = session_folders(cfg, hydra_dir, overrides, ctx)
+    resume = cfg.get("resume")
+    set_threads(cfg)
+    train_cfg = TrainConfig(**_container(cfg.train))
+    if train_cfg.deterministic:
+        torch.use_deterministic_algorithms(True, warn_only=True)
+    seed = int(cfg.seed)
+    torch.manual_seed(seed)
+    model_cfg = _container(cfg.model)
+    start = start_session(cfg, train_cfg, model_cfg, work_dir, ctx)
+    data, model = start.data, start.model
+    log.info("data %s (fingerprint %s): %s", data.name, data.fingerprint, json.dumps(start.counts))
+    train_fraction = float(cfg.data.get("train_fraction", 1.0))
+    if ctx.is_main and not resume:
+        save_split(data.splits, run_dir / "split.json")
+        (run_dir / "data_report.txt").write_text("\n".join(data.report) + "\n")
+    extra = checkpoint_extra(cfg, model_cfg, start, train_fraction)
     if not model.needs_training:
-        if ctx.is_main:
-            tuned = model.tune(data)
-            save_checkpoint(
-                run_dir / BEST, {"model_state": model.state_dict(), "tuned": tuned, **extra}
-            )
-            log.info(
-                "%s needs no gradient training; checkpoint written to %s",
-                model_cfg["name"],
-                run_dir,
-            )
+        _save_untrained(start, run_dir, extra, model_cfg["name"], ctx)
         return None
     result = fit(
         model,
@@ -215,34 +310,13 @@ def _train(
         resume=bool(resume),
         ctx=ctx,
         summary_extra={
-            "setup": setup,
+            "setup": start.setup,
             "train_fraction": train_fraction,
-            "init_from": init_info,
+            "init_from": start.init_from,
             "git_revision": extra["git_revision"],
         },
     )
-    best = result["history"][result["best_epoch"]]
     if ctx.is_main:
-        # tune on validation from the best weights, and keep what it chose with them
-        ckpt = load_checkpoint(run_dir / BEST)
-        model.load_state_dict(ckpt["model_state"])
-        tuned = model.tune(data)
-        if tuned:
-            ckpt.update(model_state=model.state_dict(), tuned=tuned)
-            save_checkpoint(run_dir / BEST, ckpt)
-            log.info("tuned on validation: %s", tuned)
-        log.info(
-            "trained %s in %.1f s (%d epochs, stopped by %s, %.0f windows/s, %d process(es)); "
-            "best val speed RMSE %.3f m/s, gap RMSE %.3f m at h=%d; run folder %s",
-            model_cfg["name"],
-            result["wall_time_s"],
-            result["epochs_run"],
-            result["stopped_by"],
-            result["train_windows_per_s"],
-            ctx.world_size,
-            best["val_speed_rmse"],
-            best["val_gap_rmse"],
-            train_cfg.future,
-            run_dir,
-        )
-    return float(best["val_score"])
+        _tune_best(model, data, run_dir)
+        _log_trained(model_cfg["name"], result, train_cfg, ctx, run_dir)
+    return float(result["history"][result["best_epoch"]]["val_score"])
