@@ -1,10 +1,11 @@
 """Energy of a speed profile from SUMO's emission models (``emissionsDrivingCycle``).
 
-The binary ships with the ``eclipse-sumo`` package (``pip install -e ".[sumo]"``):
-``$SUMO_HOME/bin/emissionsDrivingCycle``, with ``SUMO_HOME`` from the environment or from
-``sumo.SUMO_HOME``. It reads a timeline file ``time;speed;acceleration`` (m/s, m/s^2) and
-writes one line per sample: ``time;speed;accel;slope;CO;CO2;HC;PMx;NOx;fuel;electricity``
-where the pollutants and fuel are rates in mg/s and electricity in Wh/s (SUMO >= 1.14).
+The binary ships with the ``eclipse-sumo`` package (``pip install -e ".[sumo]"``) and is
+found like every SUMO executable (:func:`cpidlm.sumo_binaries.find_sumo`:
+``$SUMO_HOME/bin``, then the package's ``sumo.SUMO_HOME``, then ``PATH``). It reads a
+timeline file ``time;speed;acceleration`` (m/s, m/s^2) and writes one line per sample:
+``time;speed;accel;slope;CO;CO2;HC;PMx;NOx;fuel;electricity`` where the pollutants and fuel
+are rates in mg/s and electricity in Wh/s (SUMO >= 1.14).
 
 Two details matter at 0.1 s resolution:
 
@@ -24,7 +25,6 @@ fuel's lower heating value.
 
 from __future__ import annotations
 
-import os
 import subprocess
 import tempfile
 from dataclasses import dataclass
@@ -34,6 +34,7 @@ import numpy as np
 
 from cpidlm.data.errors import DataError
 from cpidlm.energy.road_load import VehicleParams, validate_profile
+from cpidlm.sumo_binaries import find_sumo
 
 OUTPUT_COLUMNS: tuple[str, ...] = (
     "time", "speed", "accel", "slope", "CO", "CO2", "HC", "PMx", "NOx", "fuel", "electricity",
@@ -45,34 +46,13 @@ GASOLINE_LHV_J_PER_KG = 43.4e6
 
 
 def emissions_binary(sumo_home: str | Path | None = None) -> Path:
-    """Path of ``emissionsDrivingCycle``.
+    """Path of ``emissionsDrivingCycle``, found like every SUMO executable
+    (:func:`cpidlm.sumo_binaries.find_sumo`); with ``sumo_home``, only in its ``bin``.
 
     Raises:
         DataError: when SUMO is not installed or the binary is missing.
     """
-    home = sumo_home or os.environ.get("SUMO_HOME")
-    if not home:
-        try:
-            import sumo  # the eclipse-sumo wheel
-
-            home = sumo.SUMO_HOME
-        except ImportError:
-            home = None
-    if not home:
-        raise DataError(
-            "SUMO",
-            "SUMO_HOME is not set and the eclipse-sumo package is not installed: "
-            'pip install -e ".[sumo]" (or set SUMO_HOME to a SUMO installation)',
-        )
-    for name in ("emissionsDrivingCycle", "emissionsDrivingCycle.exe"):
-        path = Path(home) / "bin" / name
-        if path.exists():
-            return path
-    raise DataError(
-        Path(home) / "bin",
-        "no emissionsDrivingCycle binary here: reinstall eclipse-sumo or point SUMO_HOME "
-        "to a complete SUMO installation",
-    )
+    return Path(find_sumo("emissionsDrivingCycle", sumo_home))
 
 
 def energy_vtype_xml(vehicle: VehicleParams, vtype_id: str = "cpidlm_car") -> str:

@@ -1,5 +1,7 @@
 """SUMO's emissionsDrivingCycle on our profiles, against the road-load model."""
 
+import sys
+
 import numpy as np
 import pytest
 
@@ -53,3 +55,13 @@ def test_vtype_carries_the_vehicle():
     xml = energy_vtype_xml(VehicleParams(mass_kg=1234.0, drag_coefficient=0.27))
     assert 'mass="1234.0"' in xml and 'key="airDragCoefficient" value="0.27"' in xml
     assert 'key="recuperationEfficiency" value="0.0"' in xml  # no regen by default
+
+
+def test_missing_sumo_says_how_to_install(monkeypatch, tmp_path):
+    """The binary is found like every SUMO executable (cpidlm.sumo_binaries.find_sumo)."""
+    monkeypatch.setenv("SUMO_HOME", str(tmp_path / "nowhere"))
+    monkeypatch.setenv("PATH", str(tmp_path))
+    monkeypatch.setitem(sys.modules, "sumo", None)  # the eclipse-sumo wheel is absent
+    with pytest.raises(DataError, match="pip install eclipse-sumo") as err:
+        emissions_binary()
+    assert "emissionsDrivingCycle" in str(err.value) and "SUMO_HOME" in str(err.value)

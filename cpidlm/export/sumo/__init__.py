@@ -21,7 +21,8 @@ The implementation is split by concept; the public face is this module:
   and samples of it.
 - :mod:`~cpidlm.export.sumo.route_file`: writing and reading the route file.
 - :mod:`~cpidlm.export.sumo.xml_files`: XML values and files as SUMO reads them.
-- :mod:`~cpidlm.export.sumo.binaries`: SUMO's executables and the TraCI client.
+- :mod:`cpidlm.sumo_binaries` (shared with the energy cross-check): SUMO's executables and
+  the TraCI client.
 - :mod:`~cpidlm.export.sumo.network`: the check's straight single-lane road.
 - :mod:`~cpidlm.export.sumo.scenario`: the check's vehicles at their recorded state.
 - :mod:`~cpidlm.export.sumo.run`: running SUMO (a load check, a platoon through TraCI) and
@@ -29,7 +30,6 @@ The implementation is split by concept; the public face is this module:
 - :mod:`~cpidlm.export.sumo.check`: SUMO against the project's rollout.
 """
 
-from cpidlm.export.sumo.binaries import INSTALL_HINT, find_sumo
 from cpidlm.export.sumo.check import reference_followers, sumo_check
 from cpidlm.export.sumo.distribution import fit_distribution, sample_distribution
 from cpidlm.export.sumo.network import write_straight_network
@@ -43,6 +43,7 @@ from cpidlm.export.sumo.route_file import (
 from cpidlm.export.sumo.run import SumoRun, load_check, simulate_in_sumo
 from cpidlm.export.sumo.settings import RESPONSE_MAPPINGS, SumoSettings
 from cpidlm.export.sumo.vtypes import TAU_PARAM, VTYPE_OF_PARAM, sumo_ids, vtype_attributes
+from cpidlm.sumo_binaries import INSTALL_HINT, find_sumo
 
 __all__ = [
     "DRIVER_DISTRIBUTION",

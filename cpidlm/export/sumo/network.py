@@ -6,8 +6,8 @@ import subprocess
 from pathlib import Path
 
 from cpidlm.data.errors import DataError
-from cpidlm.export.sumo.binaries import find_sumo
 from cpidlm.export.sumo.xml_files import float_attribute
+from cpidlm.sumo_binaries import find_sumo
 
 ROAD_EDGE = "road"
 """Id of the road's one edge."""

@@ -18,11 +18,11 @@ import numpy as np
 
 from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
-from cpidlm.export.sumo.binaries import find_sumo, import_traci
 from cpidlm.export.sumo.network import write_straight_network
 from cpidlm.export.sumo.scenario import vehicle_ids, write_scenario
 from cpidlm.export.sumo.settings import SumoSettings
 from cpidlm.export.sumo.xml_files import float_attribute
+from cpidlm.sumo_binaries import find_sumo, import_traci
 
 
 @dataclass
