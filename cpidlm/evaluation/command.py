@@ -25,7 +25,8 @@ command, config, data fingerprint and git revision.
 The steps live in modules of their own, and :func:`run_evaluation` calls them in order:
 
 - :mod:`~cpidlm.evaluation.run_selection`: which runs (step 1), loaded and checked.
-- :mod:`~cpidlm.evaluation.data_choice`: the run's own data and split, or another dataset.
+- :mod:`~cpidlm.data.run_data` (shared with export.py and simulate.py): the run's own data
+  and split, or another dataset.
 - :mod:`~cpidlm.evaluation.protocol`: the checked ``eval.*`` settings, the windows, regimes,
   leader model and groupings (step 2).
 - :mod:`~cpidlm.evaluation.model_rows`: the table rows and their evaluation (step 3).
@@ -40,7 +41,7 @@ from collections.abc import Sequence
 
 from omegaconf import DictConfig
 
-from cpidlm.evaluation.data_choice import chosen_dataset, data_for_eval, saved_data_cfg
+from cpidlm.data.run_data import chosen_dataset, data_for_eval, saved_data_cfg
 from cpidlm.evaluation.model_rows import evaluate_rows, model_rows
 from cpidlm.evaluation.protocol import check_settings, evaluation_protocol
 from cpidlm.evaluation.report import (

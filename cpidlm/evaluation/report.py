@@ -13,7 +13,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from cpidlm.data.datamodule import PreparedData
-from cpidlm.evaluation.data_choice import changed_data_note, chosen_dataset
+from cpidlm.data.run_data import changed_data_note, chosen_dataset
 from cpidlm.evaluation.metrics import mape_floor_record
 from cpidlm.evaluation.model_rows import Results
 from cpidlm.evaluation.protocol import EvaluationProtocol

@@ -19,7 +19,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from cpidlm.data.errors import DataError
-from cpidlm.evaluation.data_choice import chosen_dataset
+from cpidlm.data.run_data import chosen_dataset
 from cpidlm.models.base import Predictor
 from cpidlm.training.checkpoints import LAST
 from cpidlm.training.runs import find_run, load_run

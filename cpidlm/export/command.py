@@ -34,7 +34,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from cpidlm.data.datamodule import PreparedData
 from cpidlm.data.errors import DataError
-from cpidlm.evaluation.data_choice import data_for_eval
+from cpidlm.data.run_data import data_for_eval
 from cpidlm.export import formats, sumo
 from cpidlm.export.parameters import (
     constant_parameter_sequences,

@@ -1,7 +1,7 @@
 """A run's saved data config: runs saved before data.quality read their data under the
 quality rules their data config has now."""
 
-from cpidlm.evaluation.data_choice import saved_data_cfg
+from cpidlm.data.run_data import saved_data_cfg
 
 
 def test_a_run_saved_without_quality_rules_gets_those_of_its_data_config():

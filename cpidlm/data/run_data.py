@@ -3,7 +3,7 @@ dataset chosen on the command line (``data=<data config> data.<key>=<value>``, o
 ``dataset=<name>``).
 
 Used by ``evaluate.py`` and, through :func:`cpidlm.export.command.load_dataset`, by
-``export.py`` and ``simulate.py``.
+``export.py`` and ``simulate.py``: it lives here, below the packages of those commands.
 """
 
 from __future__ import annotations
