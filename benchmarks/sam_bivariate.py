@@ -46,15 +46,27 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--nruns", type=int, default=2)
     parser.add_argument("--seeds", type=int, nargs="+", default=[1000, 1001])
-    parser.add_argument("--benefits", type=float, default=None, metavar="P",
-                        help="print the gate benefits with all gates held at P instead")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a SAM setting of configs/causal/sam.yaml")
+    parser.add_argument(
+        "--benefits",
+        type=float,
+        default=None,
+        metavar="P",
+        help="print the gate benefits with all gates held at P instead",
+    )
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a SAM setting of configs/causal/sam.yaml",
+    )
     args = parser.parse_args(argv)
     overrides = {k: yaml.safe_load(v) for k, _, v in (s.partition("=") for s in args.set)}
     cfg = default_sam_config({"n_samples": None, **overrides, "nruns": args.nruns})
-    what = "nruns = " + str(cfg.nruns) if args.benefits is None else (
-        f"gate benefits (nats) with every gate held at P = {args.benefits}"
+    what = (
+        "nruns = " + str(cfg.nruns)
+        if args.benefits is None
+        else (f"gate benefits (nats) with every gate held at P = {args.benefits}")
     )
     print(f"SAM overrides: {overrides or 'none'}, {what}\n")
     print("| mechanism | seed | forward | reverse | oriented right |")
@@ -70,8 +82,7 @@ def main(argv: list[str] | None = None) -> int:
             forward, reverse = (m[0, 1], m[1, 0]) if cause_first else (m[1, 0], m[0, 1])
             right.append(forward > reverse)
             print(f"| {kind} | {seed} | {forward:.3f} | {reverse:.3f} | {right[-1]} |", flush=True)
-    print(f"\nOriented right: {sum(right)} of {len(right)} "
-          f"({time.perf_counter() - started:.0f} s)")
+    print(f"\nOriented right: {sum(right)} of {len(right)} ({time.perf_counter() - started:.0f} s)")
     return 0
 
 

@@ -38,10 +38,20 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--seeds", choices=list(CAR_FOLLOWING_SEEDS), default="dev")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a SAM setting of configs/causal/sam.yaml")
-    parser.add_argument("--samples", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a setting of the samples node of configs/causal/sam.yaml")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a SAM setting of configs/causal/sam.yaml",
+    )
+    parser.add_argument(
+        "--samples",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a setting of the samples node of configs/causal/sam.yaml",
+    )
     parser.add_argument("--out", type=Path, default=None, help="folder for the table and JSON")
     parser.add_argument("-v", "--verbose", action="store_true", help="log every SAM run")
     args = parser.parse_args(argv)
@@ -75,8 +85,9 @@ def main(argv: list[str] | None = None) -> int:
             "config": cfg.to_dict(),
             "samples": spec.to_dict(),
             "seeds": args.seeds,
-            "rows": [{k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in r.items()}
-                     for r in rows],
+            "rows": [
+                {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in r.items()} for r in rows
+            ],
         }
         (args.out / "sam_car_following.json").write_text(json.dumps(payload, indent=1))
     return 0

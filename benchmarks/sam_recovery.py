@@ -36,11 +36,20 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--graphs", choices=[*GRAPH_SETS, *DENSE_GRAPH_SETS, "all"],
-                        default="all", help="all: the four sets of GRAPH_SETS")
+    parser.add_argument(
+        "--graphs",
+        choices=[*GRAPH_SETS, *DENSE_GRAPH_SETS, "all"],
+        default="all",
+        help="all: the four sets of GRAPH_SETS",
+    )
     parser.add_argument("--nruns", type=int, default=None, help="default: the config's")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a SAM setting of configs/causal/sam.yaml")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a SAM setting of configs/causal/sam.yaml",
+    )
     parser.add_argument("--out", type=Path, default=None, help="folder for tables and JSON")
     parser.add_argument("-v", "--verbose", action="store_true", help="log every SAM run")
     args = parser.parse_args(argv)
@@ -74,8 +83,7 @@ def main(argv: list[str] | None = None) -> int:
             done = "" if len(rows) == len(graphs) else f" [{len(rows)} of {len(graphs)} graphs]"
             table = _tables(rows, f"{label}, nruns = {cfg.nruns}, threshold = {cfg.threshold}")
             results[name] = [
-                {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in r.items()}
-                for r in rows
+                {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in r.items()} for r in rows
             ]
             if args.out is not None:
                 _write(args.out, blocks + tables + [table + done, ""], cfg, revision, results)

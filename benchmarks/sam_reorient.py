@@ -35,13 +35,24 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("matrices", type=Path, nargs="?",
-                        help="sam_recovery.json of a reorient: none run")
-    parser.add_argument("--true-skeleton", action="append", default=[], metavar="SET",
-                        choices=[*GRAPH_SETS, *DENSE_GRAPH_SETS],
-                        help="orient the true skeletons of this graph set")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a SAM setting of configs/causal/sam.yaml")
+    parser.add_argument(
+        "matrices", type=Path, nargs="?", help="sam_recovery.json of a reorient: none run"
+    )
+    parser.add_argument(
+        "--true-skeleton",
+        action="append",
+        default=[],
+        metavar="SET",
+        choices=[*GRAPH_SETS, *DENSE_GRAPH_SETS],
+        help="orient the true skeletons of this graph set",
+    )
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a SAM setting of configs/causal/sam.yaml",
+    )
     parser.add_argument("--out", type=Path, default=None, help="folder for tables and JSON")
     args = parser.parse_args(argv)
     if (args.matrices is None) == (not args.true_skeleton):
@@ -71,8 +82,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.matrices is not None
         else "the true skeletons (no SAM run)"
     )
-    blocks = [f"Command: `{command.strip()}` (git {revision}); {source}, reorient = "
-              f"{cfg.reorient}", ""]
+    blocks = [
+        f"Command: `{command.strip()}` (git {revision}); {source}, reorient = {cfg.reorient}",
+        "",
+    ]
     results = {}
     for name, rows in saved["results"].items():
         out = reorient_saved_rows(rows, cfg, dense=name in DENSE_GRAPH_SETS)
@@ -80,8 +93,7 @@ def main(argv: list[str] | None = None) -> int:
         sam_rows = [{"graph": r["graph"], "d": r["d"], **r["sam_scores"]} for r in out]
         if args.matrices is None:
             title = f"{name}, true skeletons"
-        blocks += [format_table(out, f"{title}, reorient: {cfg.reorient} (s: the step's time)"),
-                   ""]
+        blocks += [format_table(out, f"{title}, reorient: {cfg.reorient} (s: the step's time)"), ""]
         if args.matrices is not None:
             own = format_table(sam_rows, f"{title}, SAM's own orientation (reorient: none)")
             blocks += [own, ""]
@@ -92,9 +104,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "sam_reorient.md").write_text("\n".join(blocks))
-        doc = {"config": cfg.to_dict(), "git_revision": revision,
-               "sam_matrices": args.matrices.as_posix() if args.matrices else None,
-               "results": results}
+        doc = {
+            "config": cfg.to_dict(),
+            "git_revision": revision,
+            "sam_matrices": args.matrices.as_posix() if args.matrices else None,
+            "results": results,
+        }
         (args.out / "sam_reorient.json").write_text(json.dumps(doc, indent=1))
     return 0
 

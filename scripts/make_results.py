@@ -552,9 +552,7 @@ def collect(cfg: Mapping[str, Any], source_root: Path = ROOT, runs: Path | None 
             if listed.is_file():
                 for run in pd.read_csv(listed)["run"]:
                     name = Path(run) / "train_summary.json"
-                    copied += _copy_summary(
-                        source_root / name, runs / name, source_root, Path(run)
-                    )
+                    copied += _copy_summary(source_root / name, runs / name, source_root, Path(run))
         for run in sec.get("validation_runs", {}).values():
             name = Path(run) / "train_summary.json"
             copied += _copy_summary(source_root / name, runs / name, source_root, Path(run))

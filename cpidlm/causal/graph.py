@@ -84,9 +84,7 @@ class CausalGraph:
     def reorder(self, names: Sequence[str]) -> CausalGraph:
         """The same graph with variables in the order ``names`` (a permutation)."""
         if sorted(names) != sorted(self.names):
-            raise DataError(
-                "causal graph", f"cannot reorder {list(self.names)} as {list(names)}"
-            )
+            raise DataError("causal graph", f"cannot reorder {list(self.names)} as {list(names)}")
         idx = [self.names.index(n) for n in names]
         runs = None if self.runs is None else self.runs[:, idx][:, :, idx]
         return CausalGraph(
@@ -170,9 +168,7 @@ class CausalGraph:
         """Read the matrix of a ``causal_graph.csv`` (causes as rows, effects as columns)."""
         frame = pd.read_csv(path, index_col=0)
         if list(frame.index.astype(str)) != list(frame.columns.astype(str)):
-            raise DataError(
-                path, "rows and columns must name the same variables in the same order"
-            )
+            raise DataError(path, "rows and columns must name the same variables in the same order")
         return cls(names=tuple(frame.columns), matrix=frame.to_numpy(), threshold=threshold)
 
 

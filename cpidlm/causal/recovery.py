@@ -192,8 +192,9 @@ def car_following_scores(matrix: np.ndarray, threshold: float) -> dict[str, Any]
     from cpidlm.data.platoon import FEATURES
 
     a = FEATURES.index("a")
-    out: dict[str, Any] = {f"{c} -> a": float(matrix[FEATURES.index(c), a]) for c in FEATURES
-                           if c != "a"}
+    out: dict[str, Any] = {
+        f"{c} -> a": float(matrix[FEATURES.index(c), a]) for c in FEATURES if c != "a"
+    }
     out["max a -> x"] = float(np.delete(matrix[a], a).max())
     found = [matrix[FEATURES.index(c), a] >= threshold for c in PARENTS_OF_A]
     out["recall_into_a"] = float(np.mean(found))
@@ -242,15 +243,32 @@ def run_car_following_recovery(
 
 def format_car_following_table(rows: list[dict[str, Any]], title: str) -> str:
     """Markdown table of :func:`run_car_following_recovery` rows with a mean line."""
-    keys = ["v -> a", "gap -> a", "dv -> a", "v_lead -> a", "max a -> x", "recall_into_a",
-            "false_edges_of_a"]
-    lines = [f"### {title}", "", "| seed | " + " | ".join(keys) + " | s |",
-             "|---" * (len(keys) + 2) + "|"]
+    keys = [
+        "v -> a",
+        "gap -> a",
+        "dv -> a",
+        "v_lead -> a",
+        "max a -> x",
+        "recall_into_a",
+        "false_edges_of_a",
+    ]
+    lines = [
+        f"### {title}",
+        "",
+        "| seed | " + " | ".join(keys) + " | s |",
+        "|---" * (len(keys) + 2) + "|",
+    ]
     for r in rows:
-        lines.append(f"| {r['seed']} | " + " | ".join(f"{r[k]:.2f}" for k in keys)
-                     + f" | {r['seconds']:.0f} |")
-    lines.append("| **mean** | " + " | ".join(f"{np.mean([r[k] for r in rows]):.2f}" for k in keys)
-                 + f" | {sum(r['seconds'] for r in rows):.0f} |")
+        lines.append(
+            f"| {r['seed']} | "
+            + " | ".join(f"{r[k]:.2f}" for k in keys)
+            + f" | {r['seconds']:.0f} |"
+        )
+    lines.append(
+        "| **mean** | "
+        + " | ".join(f"{np.mean([r[k] for r in rows]):.2f}" for k in keys)
+        + f" | {sum(r['seconds'] for r in rows):.0f} |"
+    )
     return "\n".join(lines)
 
 

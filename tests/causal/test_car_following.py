@@ -14,8 +14,9 @@ def _ramp_platoon(steps: int = 40) -> Platoon:
     # every follower's acceleration is its step index, so a lag shows as an offset
     p = make_platoon(3, steps=steps, pid="r")
     a = np.tile(np.arange(steps, dtype=float), (3, 1))
-    return Platoon(platoon_id="r", vehicle_ids=p.vehicle_ids, x=p.x, v=p.v, a=a,
-                   length=p.length, dt=p.dt)
+    return Platoon(
+        platoon_id="r", vehicle_ids=p.vehicle_ids, x=p.x, v=p.v, a=a, length=p.length, dt=p.dt
+    )
 
 
 def test_implied_discovers_without_v_lead_and_lag_takes_a_later():

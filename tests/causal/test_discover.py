@@ -99,9 +99,7 @@ def test_matrix_comes_from_the_training_split_and_is_cached(tmp_path, monkeypatc
         causal_matrix_for(data, TINY_SAM, cache_root=tmp_path, force=True)
 
 
-def test_without_the_orientation_step_the_threshold_reuses_the_cached_matrix(
-    tmp_path, monkeypatch
-):
+def test_without_the_orientation_step_the_threshold_reuses_the_cached_matrix(tmp_path, monkeypatch):
     data = _small_data()
     plain = {**TINY_SAM, "reorient": "none"}
     graph = causal_matrix_for(data, plain, cache_root=tmp_path)
@@ -208,6 +206,8 @@ def test_ngsim_training_split_gives_a_graph_over_the_five_variables(data_root, t
     i = {n: FEATURES.index(n) for n in FEATURES}
     assert implied.matrix[i["v_lead"], i["dv"]] == implied.matrix[i["v"], i["dv"]] == 1.0
     assert implied.config["samples"] == {
-        "exact_relation": "implied", "response_lag": 0.0, "a_sink": True
+        "exact_relation": "implied",
+        "response_lag": 0.0,
+        "a_sink": True,
     }
     assert not implied.matrix[i["a"]].any()  # a drives nothing within one step

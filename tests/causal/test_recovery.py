@@ -39,9 +39,19 @@ def test_graph_sets_are_fixed_and_disjoint():
 
 def test_table_reports_the_target_verdict():
     row = {
-        "graph": "g", "d": 3, "true_edges": 2, "predicted_edges": 2, "shd": 0,
-        "precision": 1.0, "recall": 1.0, "fdr": 0.0, "f1": 1.0, "reversed_edges": 0,
-        "skeleton_f1": 1.0, "seconds": 1.0, "matrix": np.zeros((3, 3)),
+        "graph": "g",
+        "d": 3,
+        "true_edges": 2,
+        "predicted_edges": 2,
+        "shd": 0,
+        "precision": 1.0,
+        "recall": 1.0,
+        "fdr": 0.0,
+        "f1": 1.0,
+        "reversed_edges": 0,
+        "skeleton_f1": 1.0,
+        "seconds": 1.0,
+        "matrix": np.zeros((3, 3)),
     }
     assert "): met (recall 100.0%, FDR 0.0%)" in format_table([row], "t")
     bad = {**row, "recall": 0.5, "fdr": 0.5, "precision": 0.5}

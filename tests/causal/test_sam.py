@@ -463,7 +463,11 @@ def test_residual_objective_with_pairwise_orientation_orients_a_sin_edge(cause_f
     # (benchmarks/sam_bivariate.py); the residual objective's likelihood and
     # independence terms favour the causal direction.
     cfg = SAMConfig(
-        nruns=1, n_samples=None, objective="residual", orientation="pairwise", gate_init=2.0,
+        nruns=1,
+        n_samples=None,
+        objective="residual",
+        orientation="pairwise",
+        gate_init=2.0,
         reorient="none",
     )
     m = fit_sam(_sin_pair(cause_first=cause_first), ("a", "b"), cfg).matrix
@@ -477,8 +481,11 @@ def test_residual_objective_is_reproducible_and_validates_its_settings():
     first = fit_sam(_data(), ("x0", "x1", "x2"), cfg).matrix
     assert np.array_equal(first, fit_sam(_data(), ("x0", "x1", "x2"), cfg).matrix)
     for reconstruction in ("log_mse", "mse"):
-        m = fit_sam(_data(), ("x0", "x1", "x2"), SAMConfig(**TINY, objective="residual",
-                    reconstruction=reconstruction)).matrix
+        m = fit_sam(
+            _data(),
+            ("x0", "x1", "x2"),
+            SAMConfig(**TINY, objective="residual", reconstruction=reconstruction),
+        ).matrix
         assert np.all(np.isfinite(m)) and np.all(np.diag(m) == 0)
     with pytest.raises(DataError, match="causal.objective must be one of"):
         SAMConfig(objective="likelihood")

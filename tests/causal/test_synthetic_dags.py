@@ -52,8 +52,13 @@ def test_children_depend_on_parents_and_roots_on_nothing():
             # a child is explained by a flexible fit of its parents far better than by zero
             feats = [np.ones(len(x))]
             for i in parents:
-                feats += [x[:, i], x[:, i] ** 2, x[:, i] ** 3, np.tanh(2 * x[:, i]),
-                          np.sin(2 * x[:, i])]
+                feats += [
+                    x[:, i],
+                    x[:, i] ** 2,
+                    x[:, i] ** 3,
+                    np.tanh(2 * x[:, i]),
+                    np.sin(2 * x[:, i]),
+                ]
             design = np.column_stack(feats)
             coef, *_ = np.linalg.lstsq(design, x[:, j], rcond=None)
             residual = np.mean((x[:, j] - design @ coef) ** 2)

@@ -80,7 +80,6 @@ def test_lstm_stepper_equals_the_lstm_cells():
     torch.testing.assert_close(new[1][1], c1)
 
 
-
 def test_head_column_is_the_transposed_weight_of_a_one_output_head():
     head = torch.nn.Linear(3, 1)
     column = head_column(head)

@@ -15,8 +15,22 @@ from scripts.collect_tuning import main as collect_main
 ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = ROOT / "configs"
 TRAINABLE = [
-    "cpidlm", "lstm", "lnn", "transformer", "pl_idm", "pt_idm", "pn_idm", "pil_idm", "pit_idm",
-    "cpl_idm", "cpt_idm", "cpl_idm_r", "cpl_idm_p", "cpidlm_t", "cpidlm_l", "cpidlm_a",
+    "cpidlm",
+    "lstm",
+    "lnn",
+    "transformer",
+    "pl_idm",
+    "pt_idm",
+    "pn_idm",
+    "pil_idm",
+    "pit_idm",
+    "cpl_idm",
+    "cpt_idm",
+    "cpl_idm_r",
+    "cpl_idm_p",
+    "cpidlm_t",
+    "cpidlm_l",
+    "cpidlm_a",
 ]  # fmt: skip  (the paper's 17 models but the calibrated IDM, which has nothing to tune)
 
 

@@ -225,4 +225,3 @@ class SAMConfig:
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
-

@@ -40,4 +40,3 @@ class ResidualDensity(nn.Module):
     def forward(self, residual: torch.Tensor) -> torch.Tensor:
         """Same as :meth:`log_prob`."""
         return self.log_prob(residual)
-

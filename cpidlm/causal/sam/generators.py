@@ -171,4 +171,3 @@ class GatedGenerators(nn.Module):
             return self.net(torch.cat([gated, noise], dim=-1)).squeeze(-1).T
         # additive noise: the noise MLP never sees the parents
         return (self.net(gated) + self.noise_net(noise)).squeeze(-1).T
-

@@ -87,11 +87,9 @@ def exact_dependencies(
     ]
 
 
-
 def subsample(samples: np.ndarray, n_samples: int | None, seed: int) -> np.ndarray:
     """A seeded random subset of at most ``n_samples`` rows, in their original order."""
     if n_samples is None or len(samples) <= n_samples:
         return samples
     rng = np.random.default_rng(seed)
     return samples[np.sort(rng.choice(len(samples), size=n_samples, replace=False))]
-

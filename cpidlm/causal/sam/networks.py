@@ -63,4 +63,3 @@ class BatchedMLP(nn.Module):
             if k < len(self.layers) - 1:
                 h = self.activation(h)
         return h
-

@@ -91,7 +91,6 @@ class Discriminator(nn.Module):
         return self.net(samples.reshape(1, d * batch, d)).reshape(d, batch)
 
 
-
 def with_instance_noise(x: torch.Tensor, std: float) -> torch.Tensor:
     """``x`` plus Gaussian noise of standard deviation ``std`` (``x`` itself when 0)."""
     return x + std * torch.randn_like(x) if std > 0 else x
@@ -133,7 +132,6 @@ def dependence_samples(
     """
     eye = torch.eye(x.shape[1], dtype=x.dtype).unsqueeze(1)  # (d, 1, d)
     return x.unsqueeze(0) * gates + residual.T.unsqueeze(-1) * eye
-
 
 
 def adversarial_step(
@@ -192,9 +190,7 @@ def residual_step(
     # discriminator: joint -> 1, product of the marginals -> 0
     opt_d.zero_grad(set_to_none=True)
     logit_joint = discriminator.score(with_instance_noise(joint.detach(), cfg.instance_noise))
-    logit_product = discriminator.score(
-        with_instance_noise(shuffled.detach(), cfg.instance_noise)
-    )
+    logit_product = discriminator.score(with_instance_noise(shuffled.detach(), cfg.instance_noise))
     loss_d = (F.softplus(-logit_joint).mean(1) + F.softplus(logit_product).mean(1)).sum()
     loss_d.backward()
     opt_d.step()
@@ -215,7 +211,6 @@ def residual_step(
     adv = dependence.mean(dim=1).sum()
     fit = reconstruction + cfg.lambda_dependence * adv
     return fit, per_sample_fit + cfg.lambda_dependence * dependence, adv, loss_d
-
 
 
 def fit_step(

@@ -75,7 +75,6 @@ class TensorAdam(torch.optim.Optimizer):
         return None
 
 
-
 def acyclicity(p: torch.Tensor, kind: str = "expm") -> torch.Tensor:
     """Acyclicity penalty of a non-negative (d, d) matrix: 0 iff its support is a DAG.
 

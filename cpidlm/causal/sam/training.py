@@ -76,7 +76,8 @@ def build_sam(
         "none" if cfg.objective == "residual" else cfg.generator_noise,
         cfg.noise_hidden,
         cfg.orientation,
-        cfg.residual_components if cfg.objective == "residual" and cfg.reconstruction == "nll"
+        cfg.residual_components
+        if cfg.objective == "residual" and cfg.reconstruction == "nll"
         else 0,
         cfg.instance_noise,  # the residual density's smallest scale, like the instance noise
         allowed,
@@ -92,7 +93,6 @@ def build_sam(
     opt_gates = gate_adam(generators.gate_parameters(), lr=cfg.lr_gates, betas=betas)
     opt_d = torch.optim.Adam(discriminator.parameters(), lr=cfg.lr_discriminator, betas=betas)
     return generators, discriminator, opt_g, opt_gates, opt_d
-
 
 
 def train_sam_run(
@@ -205,7 +205,6 @@ def torch_settings(cfg: SAMConfig) -> Iterator[None]:
     finally:
         torch.use_deterministic_algorithms(previous)
         torch.set_num_threads(previous_threads)
-
 
 
 def _run_with_settings(
