@@ -136,7 +136,9 @@ sections:
     about: >-
       `python train.py experiment=peer model=<model> seed=<seed>
       hydra.run.dir=multirun/peer_all/<model>_seed<seed>`: CPIDLM-H (the choices made on
-      this split's validation platoons), CPIDLM and every model of the tables with its own
+      this split's validation platoons, since then CPIDLM's defaults: `cpidlm_h` is
+      `cpidlm` under the name of the runs that chose them, and its runs repeat CPIDLM's
+      value for value, training being deterministic per seed), CPIDLM and every model of the tables with its own
       config in `configs/model/`, not the tuned settings (their searches read the group
       split's validation platoons, two of which are test platoons here), on the current
       defaults (the causal models with the SAM graph of their configs). Mean ± sample std over seeds
@@ -152,6 +154,19 @@ sections:
     tables: [speed_rmse]
     columns: [h=1, h=5, h=10, h=20]
     digits: 4
+    compare: {model: cpidlm, metric: speed_rmse, columns: [h=5, h=10, h=20],
+              deterministic: [idm], same_as: [cpidlm_h]}
+    ablations:
+      metric: speed_rmse
+      columns: [h=5, h=10, h=20]
+      pairs:
+        - [cpidlm, cpidlm_t, "the liquid network (against a Transformer)"]
+        - [cpidlm, cpidlm_l, "the liquid network (against an LSTM)"]
+        - [cpidlm, cpidlm_a, "the adaptive gate (against one fixed k)"]
+        - [cpidlm, cpl_idm, "the data branch (against CPL-IDM, physics alone)"]
+        - [cpl_idm, pl_idm, "the causal graph (against none)"]
+        - [cpl_idm, cpl_idm_r, "SAM's graph (against a random one)"]
+        - [cpl_idm, cpl_idm_p, "SAM's graph (against a permuted one)"]
     training_times: true
   - id: peer_graphs
     title: "The causal graph ablation on the peer split's test platoons: CPIDLM-H with five CGAT priors, three seeds each (`pair` with the true and the learned leader, stride 1; speed RMSE pooled over steps 1..K)"

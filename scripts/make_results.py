@@ -170,7 +170,7 @@ def _computed_setup(setup: Mapping[str, Any]) -> str:
     return ", ".join(parts)
 
 
-def comparison(eval_dir: Path, spec: Mapping[str, Any]) -> str:
+def comparison(eval_dir: Path, spec: Mapping[str, Any], digits: int = 3) -> str:
     """Which models have a lower mean than ``spec['model']`` in each column, and whether
     the model is below every other one beyond the seed spread: sentences generated from
     the table, so the claim cannot drift from the numbers.
@@ -179,12 +179,14 @@ def comparison(eval_dir: Path, spec: Mapping[str, Any]) -> str:
     other models) is judged against their pooled seed standard deviation, as the
     ablations are (:func:`margin_verdict`). Rows without training seeds (the reference
     rows, and ``spec['deterministic']``, e.g. the calibrated IDM) have no spread; any
-    other single-seed row leaves the margin unjudged."""
+    other single-seed row leaves the margin unjudged. ``spec['same_as']`` names rows that
+    are the model's own configuration under another name (not other models either)."""
     mean, std = read_table(eval_dir, spec["metric"])
     counts = run_counts(eval_dir)
     model = spec["model"]
     fixed = set(spec.get("deterministic", []))
-    others = [m for m in mean.index if m != model and not str(m).startswith(f"{model} (")]
+    itself = {model, *spec.get("same_as", [])}
+    others = [m for m in mean.index if m not in itself and not str(m).startswith(f"{model} (")]
 
     def seed_std(name: str, column: str) -> float:
         if name in fixed or name not in counts:  # no training seeds: nothing varies
@@ -196,10 +198,10 @@ def comparison(eval_dir: Path, spec: Mapping[str, Any]) -> str:
         ours = mean.loc[model, c]
         better = mean[c][mean[c] < ours].sort_values()
         if better.empty:
-            lines.append(f"- {c}: {model} {ours:.3f} is the lowest of all rows.")
+            lines.append(f"- {c}: {model} {ours:.{digits}f} is the lowest of all rows.")
         else:
-            listed = ", ".join(f"{m} {v:.3f}" for m, v in better.items())
-            lines.append(f"- {c}: {model} {ours:.3f}; lower: {listed}.")
+            listed = ", ".join(f"{m} {v:.{digits}f}" for m, v in better.items())
+            lines.append(f"- {c}: {model} {ours:.{digits}f}; lower: {listed}.")
         nearest = mean.loc[others, c].sort_values()
         if nearest.empty:
             continue
@@ -212,8 +214,8 @@ def comparison(eval_dir: Path, spec: Mapping[str, Any]) -> str:
             "hurts": f"{model} higher beyond the seed spread",
         }.get(verdict, verdict)
         lines.append(
-            f"  Next-best other model: {rival} {theirs:.3f} ({diff:+.3f}, pooled seed "
-            f"spread {spread:.3f}): {said}."
+            f"  Next-best other model: {rival} {theirs:.{digits}f} ({diff:+.{digits}f}, pooled "
+            f"seed spread {spread:.{digits}f}): {said}."
         )
         (beyond if verdict == "helps" else not_beyond).append(c)
     what = spec["metric"].replace("_", " ")
@@ -239,7 +241,7 @@ def margin_verdict(diff: float, spread: float) -> str:
     return "within seed spread"
 
 
-def ablation_statement(eval_dir: Path, spec: Mapping[str, Any]) -> str:
+def ablation_statement(eval_dir: Path, spec: Mapping[str, Any], digits: int = 3) -> str:
     """What each ablated part is worth, generated from the table: per column, the
     ablation's mean minus the full model's (positive: the part helps) against the pooled
     standard deviation over seeds, sqrt((s_full^2 + s_ablation^2) / 2); the part helps
@@ -260,7 +262,7 @@ def ablation_statement(eval_dir: Path, spec: Mapping[str, Any]) -> str:
             s_abl = float(std.loc[ablation, c]) if std is not None else math.nan
             spread = math.sqrt((s_ref**2 + s_abl**2) / 2)
             verdicts[c] = margin_verdict(diff, spread)
-            cells.append(f"{diff:+.3f} ({spread:.3f}): {verdicts[c]}")
+            cells.append(f"{diff:+.{digits}f} ({spread:.{digits}f}): {verdicts[c]}")
         n = f"{counts.get(reference, '?')} / {counts.get(ablation, '?')}"
         rows.append([part, f"{ablation} vs {reference} ({n} seeds)", *cells])
         by_verdict: dict[str, list[str]] = {}
@@ -432,9 +434,9 @@ def section(sec: Mapping[str, Any]) -> str:
     for fig in sec.get("figures", []):
         parts += shown_figure(sec["id"], eval_dir / fig)
     if sec.get("compare"):
-        parts += [comparison(eval_dir, sec["compare"]), ""]
+        parts += [comparison(eval_dir, sec["compare"], sec.get("digits", 3)), ""]
     if sec.get("ablations"):
-        parts += [ablation_statement(eval_dir, sec["ablations"]), ""]
+        parts += [ablation_statement(eval_dir, sec["ablations"], sec.get("digits", 3)), ""]
     if sec.get("training_times"):
         parts += [
             "**Training time per model** (this machine, 1 torch thread)",
@@ -477,6 +479,13 @@ def combined_section(sec: Mapping[str, Any], parts: list[str]) -> str:
                     cells.append(cell(mean.loc[model, c], s, sec.get("digits", 3)))
             rows.append([model, *cells])
         parts += [f"**{metric.split('_')[0]} RMSE, {unit}**", "", markdown_table(header, rows), ""]
+    for label, eval_dir in present.items():
+        if sec.get("compare"):
+            said = comparison(eval_dir, sec["compare"], sec.get("digits", 3))
+            parts += [f"*{label}.* {said}", ""]
+        if sec.get("ablations"):
+            said = ablation_statement(eval_dir, sec["ablations"], sec.get("digits", 3))
+            parts += [f"*{label}.* {said}", ""]
     if sec.get("training_times"):  # the same runs under every label: read the first
         parts += [
             "**Training time per model** (this machine, 1 torch thread)",

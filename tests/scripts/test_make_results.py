@@ -85,13 +85,13 @@ def test_results_carry_the_table_values_and_provenance(tmp_path):
     assert "git revision: `abc123`" in text and "data fingerprint: `f00`" in text
     # setup and training time from train_summary.json
     assert "| cpidlm | 1 | 12 | SAM 201, calibration 95 | 301 | 8 | 512 |" in text
-    # the generated comparison sentences
-    assert "- h=1: cpidlm 0.123 is the lowest of all rows." in text
-    assert "- h=50: cpidlm 1.250; lower: lstm 1.000." in text
+    # the generated comparison sentences, with the section's digits
+    assert "- h=1: cpidlm 0.1234 is the lowest of all rows." in text
+    assert "- h=50: cpidlm 1.2500; lower: lstm 1.0000." in text
     # the margin to the next-best other model against the seed spread (constant_speed has
     # no seeds; lstm has no runs listed here, so it counts as a fixed row too)
     assert (
-        "Next-best other model: lstm 0.300 (+0.177, pooled seed spread 0.007): "
+        "Next-best other model: lstm 0.3000 (+0.1766, pooled seed spread 0.0071): "
         "cpidlm lower beyond the seed spread." in text
     )
     assert "cpidlm is below every other model beyond the seed spread at: h=1; not at: h=50." in text
@@ -386,3 +386,57 @@ def test_the_comparison_leaves_single_seed_rivals_unjudged(tmp_path):
     text = comparison(tmp_path, {**spec, "deterministic": ["idm"]})
     assert "idm 1.300 (+0.300, pooled seed spread 0.014): full lower beyond" in text
     assert "beyond the seed spread at: h=20." in text
+
+
+def test_the_comparison_skips_rows_of_the_same_configuration_and_keeps_the_digits(tmp_path):
+    from scripts.make_results import comparison
+
+    table = pd.DataFrame(
+        {"h=10": [0.0681, 0.0681, 0.0686], "h=10 std": [0.0003, 0.0003, 0.0001]},
+        index=pd.Index(["full", "full_renamed", "rival"], name="model"),
+    )
+    table.to_csv(tmp_path / "speed_rmse.csv")
+    runs = [("full", "a"), ("full_renamed", "b"), ("rival", "c")]
+    pd.DataFrame(runs, columns=["model", "run"]).to_csv(tmp_path / "runs.csv", index=False)
+    spec = {"model": "full", "metric": "speed_rmse", "columns": ["h=10"]}
+    # the renamed copy is the nearest row: no margin at all
+    assert "full_renamed 0.068 (+0.000, pooled seed spread 0.000): within" in comparison(
+        tmp_path, spec
+    )
+    text = comparison(tmp_path, {**spec, "same_as": ["full_renamed"]}, digits=4)
+    assert "Next-best other model: rival 0.0686 (+0.0005, pooled seed spread 0.0002)" in text
+    assert "beyond the seed spread at: h=10." in text
+
+
+def test_a_combined_section_judges_each_label_on_its_own_table(tmp_path):
+    for label, lstm in (("true", 0.05), ("learned", 0.5)):
+        d = _eval_dir(tmp_path, label, 0.1)
+        table = pd.read_csv(d / "speed_rmse.csv", index_col="model")
+        table.loc["lstm", ["h=1", "h=1 std"]] = [lstm, 0.01]
+        table.to_csv(d / "speed_rmse.csv")
+        pd.DataFrame({"model": ["cpidlm", "cpidlm", "lstm", "lstm"], "run": list("abcd")}).to_csv(
+            d / "runs.csv", index=False
+        )
+    section = {
+        "id": "peer",
+        "title": "Peer",
+        "combine": {
+            label: {"evaluate": f"python evaluate.py {label}", "eval_dir": str(tmp_path / label)}
+            for label in ("true", "learned")
+        },
+        "tables": ["speed_rmse"],
+        "columns": ["h=1"],
+        "compare": {"model": "cpidlm", "metric": "speed_rmse", "columns": ["h=1"]},
+        "ablations": {
+            "metric": "speed_rmse",
+            "columns": ["h=1"],
+            "pairs": [["cpidlm", "lstm", "the physics"]],
+        },
+    }
+    cfg = {"title": "T", "intro": "I", "sections": [section]}
+    (tmp_path / "results.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    text = main(["--config", str(tmp_path / "results.yaml"), "--out", str(tmp_path / "R.md")])
+    text = text.read_text()
+    assert "*true.* Where cpidlm stands" in text and "*learned.* Where cpidlm stands" in text
+    assert "- the physics (cpidlm against lstm): hurts at h=1." in text  # true: lstm 0.05
+    assert "- the physics (cpidlm against lstm): helps at h=1." in text  # learned: lstm 0.5
