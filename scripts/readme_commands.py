@@ -190,6 +190,9 @@ PLAN: dict[str, Run | Skip] = {
     "python train.py -m experiment=peer model=cpidlm_h seed=0 hydra.sweep.dir=multirun/peer": Run(
         extra=f"{TRAIN} {SAM}"
     ),
+    # every model of the peer table is one such run per model and seed
+    "python train.py experiment=peer model=lstm seed=1 "
+    "hydra.run.dir=multirun/peer_all/lstm_seed1": Run(extra=TRAIN),
     "python -m cpidlm.training.leader experiment=peer hydra.run.dir=outputs/leaders/peer": Run(
         extra=LEADER
     ),
