@@ -6,6 +6,7 @@ from pathlib import Path
 import pytest
 from hydra import compose, initialize_config_dir
 
+from cpidlm.data.errors import DataError
 from cpidlm.drivers.analyze import analyze_main
 
 CONFIG_DIR = str(Path(__file__).resolve().parents[2] / "configs")
@@ -91,3 +92,12 @@ def test_clusters_of_prarx_coefficients(tmp_path):
     assert c["features"] == "prarx" and c["drivers"] + len(c["left_out"]) == 6 * 2
     assert c["drivers"] >= 2 and set(c["mapping"]) <= {0, 1}
     assert "mode3:inv_headway[k-3]" in (out / "tables.md").read_text()
+
+
+def test_a_bad_features_value_is_refused_before_reading_data(tmp_path):
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        cfg = compose(config_name="drivers", overrides=[
+            "clustering.features=pca", f"paths.cache={tmp_path}"])  # fmt: skip
+    with pytest.raises(DataError, match="clustering.features: must be one of") as err:
+        analyze_main(cfg, tmp_path / "run")
+    assert "\n" not in str(err.value) and "'pca'" in str(err.value)

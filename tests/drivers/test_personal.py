@@ -7,7 +7,13 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from cpidlm.data.errors import DataError
-from cpidlm.drivers.personal import cut_index, personal_main, rest_energy, smooth_pair
+from cpidlm.drivers.personal import (
+    cut_index,
+    personal_main,
+    prarx_model_config,
+    rest_energy,
+    smooth_pair,
+)
 from cpidlm.energy.road_load import VehicleParams
 from cpidlm.entrypoints import CONFIG_DIR
 from tests.conftest import make_platoon
@@ -19,6 +25,13 @@ def test_cut_index_leaves_history_and_a_rest():
     assert cut_index(52, 0.99, 50) == 50
     with pytest.raises(DataError, match="fit_fraction"):
         cut_index(100, 1.0, 10)
+
+
+def test_an_unknown_prarx_model_names_its_key():
+    with pytest.raises(DataError, match=r"clustering.prarx.model: no model config"):
+        prarx_model_config({"model": "prarx_typo"}, key="clustering.prarx")
+    cfg = prarx_model_config({"model": "prarx", "net": {"decimation": {"cell_width": 0.2}}})
+    assert cfg["net"]["decimation"] == {"cell_width": 0.2} and cfg["net"]["n_modes"] == 3
 
 
 def test_kalman_smoothing_removes_position_noise_and_keeps_the_layout():

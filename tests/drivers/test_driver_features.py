@@ -1,5 +1,5 @@
-"""The parameter vectors of the second categorization: PrARX mode coefficients per driver,
-and the errors of a bad ``clustering.features``."""
+"""The per-driver features of the driver analytics: PrARX mode coefficients per driver,
+the errors of a bad ``clustering.features``, and the agreement of labels with a grouping."""
 
 from pathlib import Path
 
@@ -10,10 +10,9 @@ from omegaconf import OmegaConf
 
 from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
-from cpidlm.drivers.analyze import analyze_main, cluster_features, prarx_coefficients
 from cpidlm.drivers.benchmarks import driver_records
 from cpidlm.drivers.clustering import adjusted_rand_index, kmeans, standardise
-from cpidlm.drivers.personal import prarx_model_config
+from cpidlm.drivers.driver_features import cluster_features, grouping_agreement, prarx_coefficients
 
 CONFIG_DIR = str(Path(__file__).resolve().parents[2] / "configs")
 DT = 0.1  # s
@@ -89,30 +88,14 @@ def test_cluster_features_prarx_leaves_out_a_driver_with_an_empty_mode():
     assert list(left_out) == ["calm:follower"] and "mode 1" in left_out["calm:follower"]
 
 
-def test_a_bad_features_value_is_one_line_naming_the_key(tmp_path):
+def test_a_bad_features_value_is_one_line_naming_the_key():
     with pytest.raises(DataError, match="clustering.features") as err:
         cluster_features("coefficients", ["d"], {}, [], [], OmegaConf.create({}))
     assert "\n" not in str(err.value) and "prarx" in str(err.value)
-    # the command refuses before it reads any data
-    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        cfg = compose(config_name="drivers", overrides=[
-            "clustering.features=pca", f"paths.cache={tmp_path}"])  # fmt: skip
-    with pytest.raises(DataError, match="clustering.features: must be one of") as err:
-        analyze_main(cfg, tmp_path / "run")
-    assert "\n" not in str(err.value) and "'pca'" in str(err.value)
-
-
-def test_an_unknown_prarx_model_names_its_key():
-    with pytest.raises(DataError, match=r"clustering.prarx.model: no model config"):
-        prarx_model_config({"model": "prarx_typo"}, key="clustering.prarx")
-    cfg = prarx_model_config({"model": "prarx", "net": {"decimation": {"cell_width": 0.2}}})
-    assert cfg["net"]["decimation"] == {"cell_width": 0.2} and cfg["net"]["n_modes"] == 3
 
 
 def test_grouping_agreement_tells_a_group_effect_from_none():
     import pandas as pd
-
-    from cpidlm.drivers.analyze import grouping_agreement
 
     period = pd.Series(["run3"] * 12 + ["run10"] * 12)
     vehicle = pd.Series(np.repeat([f"car{i}" for i in range(8)], 3))  # 3 parts of each run
