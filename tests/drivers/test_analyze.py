@@ -12,7 +12,6 @@ from cpidlm.drivers.analyze import analyze_main
 CONFIG_DIR = str(Path(__file__).resolve().parents[2] / "configs")
 
 
-@pytest.mark.slow
 def _analyze(overrides: list[str], out):
     """The driver-analytics command on the composed ``drivers`` config, into ``out``."""
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
