@@ -179,19 +179,25 @@ def test_validation_rows_of_the_horizon_balanced_objective(tmp_path):
     assert f"| constant lr | `{run}` | 0.076 | 0.180 | 0.400 | 0.700 | 0.713 | 13 (358 s) |" in text
 
 
-def test_a_combined_section_lists_its_runs_training_times_once(tmp_path):
-    _eval_dir(tmp_path, "true", 0.1)
-    _eval_dir(tmp_path, "learned", 0.2)
-    section = {
+def _combined_section(root, **extra):
+    """A section combining the evaluation folders ``root/true`` and ``root/learned``."""
+    return {
         "id": "peer",
         "title": "Peer",
         "combine": {
-            label: {"evaluate": f"python evaluate.py {label}", "eval_dir": str(tmp_path / label)}
+            label: {"evaluate": f"python evaluate.py {label}", "eval_dir": str(root / label)}
             for label in ("true", "learned")
         },
         "tables": ["speed_rmse"],
         "columns": ["h=1"],
+        **extra,
     }
+
+
+def test_a_combined_section_lists_its_runs_training_times_once(tmp_path):
+    _eval_dir(tmp_path, "true", 0.1)
+    _eval_dir(tmp_path, "learned", 0.2)
+    section = _combined_section(tmp_path)
     for flag in (True, False):
         cfg = {"title": "T", "intro": "I", "sections": [{**section, "training_times": flag}]}
         (tmp_path / "results.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
@@ -417,22 +423,15 @@ def test_a_combined_section_judges_each_label_on_its_own_table(tmp_path):
         pd.DataFrame({"model": ["cpidlm", "cpidlm", "lstm", "lstm"], "run": list("abcd")}).to_csv(
             d / "runs.csv", index=False
         )
-    section = {
-        "id": "peer",
-        "title": "Peer",
-        "combine": {
-            label: {"evaluate": f"python evaluate.py {label}", "eval_dir": str(tmp_path / label)}
-            for label in ("true", "learned")
-        },
-        "tables": ["speed_rmse"],
-        "columns": ["h=1"],
-        "compare": {"model": "cpidlm", "metric": "speed_rmse", "columns": ["h=1"]},
-        "ablations": {
+    section = _combined_section(
+        tmp_path,
+        compare={"model": "cpidlm", "metric": "speed_rmse", "columns": ["h=1"]},
+        ablations={
             "metric": "speed_rmse",
             "columns": ["h=1"],
             "pairs": [["cpidlm", "lstm", "the physics"]],
         },
-    }
+    )
     cfg = {"title": "T", "intro": "I", "sections": [section]}
     (tmp_path / "results.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
     text = main(["--config", str(tmp_path / "results.yaml"), "--out", str(tmp_path / "R.md")])
