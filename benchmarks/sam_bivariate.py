@@ -23,9 +23,12 @@ import sys
 import time
 
 import numpy as np
-import yaml
 
-from cpidlm.causal.recovery import default_sam_config
+from cpidlm.causal.recovery import (
+    add_sam_settings_argument,
+    default_sam_config,
+    parse_overrides,
+)
 from cpidlm.causal.sam import fit_sam, gate_benefits
 from cpidlm.causal.synthetic_dags import MECHANISMS
 
@@ -53,15 +56,9 @@ def main(argv: list[str] | None = None) -> int:
         metavar="P",
         help="print the gate benefits with all gates held at P instead",
     )
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a SAM setting of configs/causal/sam.yaml",
-    )
+    add_sam_settings_argument(parser)
     args = parser.parse_args(argv)
-    overrides = {k: yaml.safe_load(v) for k, _, v in (s.partition("=") for s in args.set)}
+    overrides = parse_overrides(args.set)
     cfg = default_sam_config({"n_samples": None, **overrides, "nruns": args.nruns})
     what = (
         "nruns = " + str(cfg.nruns)

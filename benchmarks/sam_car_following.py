@@ -25,6 +25,7 @@ from cpidlm.causal.car_following import CarFollowingSamples
 from cpidlm.causal.recovery import (
     CAR_FOLLOWING_SEEDS,
     SAM_CONFIG_FILE,
+    add_sam_settings_argument,
     default_sam_config,
     format_car_following_table,
     parse_overrides,
@@ -38,13 +39,7 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--seeds", choices=list(CAR_FOLLOWING_SEEDS), default="dev")
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a SAM setting of configs/causal/sam.yaml",
-    )
+    add_sam_settings_argument(parser)
     parser.add_argument(
         "--samples",
         action="append",

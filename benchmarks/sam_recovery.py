@@ -24,6 +24,7 @@ from pathlib import Path
 from cpidlm.causal.recovery import (
     DENSE_GRAPH_SETS,
     GRAPH_SETS,
+    add_sam_settings_argument,
     default_sam_config,
     format_table,
     parse_overrides,
@@ -43,13 +44,7 @@ def main(argv: list[str] | None = None) -> int:
         help="all: the four sets of GRAPH_SETS",
     )
     parser.add_argument("--nruns", type=int, default=None, help="default: the config's")
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a SAM setting of configs/causal/sam.yaml",
-    )
+    add_sam_settings_argument(parser)
     parser.add_argument("--out", type=Path, default=None, help="folder for tables and JSON")
     parser.add_argument("-v", "--verbose", action="store_true", help="log every SAM run")
     args = parser.parse_args(argv)

@@ -22,6 +22,7 @@ from pathlib import Path
 from cpidlm.causal.recovery import (
     DENSE_GRAPH_SETS,
     GRAPH_SETS,
+    add_sam_settings_argument,
     default_sam_config,
     format_table,
     parse_overrides,
@@ -46,13 +47,7 @@ def main(argv: list[str] | None = None) -> int:
         choices=[*GRAPH_SETS, *DENSE_GRAPH_SETS],
         help="orient the true skeletons of this graph set",
     )
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a SAM setting of configs/causal/sam.yaml",
-    )
+    add_sam_settings_argument(parser)
     parser.add_argument("--out", type=Path, default=None, help="folder for tables and JSON")
     args = parser.parse_args(argv)
     if (args.matrices is None) == (not args.true_skeleton):

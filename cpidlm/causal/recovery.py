@@ -15,6 +15,7 @@ the generator seeds into ``dev`` and ``holdout``.
 
 from __future__ import annotations
 
+import argparse
 import math
 import time
 from collections.abc import Iterable, Mapping
@@ -66,6 +67,17 @@ def default_sam_config(overrides: Mapping[str, Any] | None = None) -> SAMConfig:
 
     values = OmegaConf.to_container(OmegaConf.load(SAM_CONFIG_FILE), resolve=True)
     return SAMConfig.from_mapping({**values, **(overrides or {})})
+
+
+def add_sam_settings_argument(parser: argparse.ArgumentParser) -> None:
+    """The benchmarks' repeatable ``--set KEY=VALUE`` (read by :func:`parse_overrides`)."""
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a SAM setting of configs/causal/sam.yaml",
+    )
 
 
 def parse_overrides(items: Iterable[str]) -> dict[str, Any]:

@@ -1,12 +1,16 @@
 """SAM recovers known non-linear DAGs (a smaller version of benchmarks/sam_recovery.py)."""
 
+import argparse
+
 import numpy as np
 import pytest
 
 from cpidlm.causal.recovery import (
     GRAPH_SETS,
+    add_sam_settings_argument,
     default_sam_config,
     format_table,
+    parse_overrides,
     run_recovery,
     summary,
 )
@@ -84,3 +88,13 @@ def test_dense_sets_share_no_graph_with_any_other_set():
     # the fresh dense held-out set has the shapes of the earlier one
     fresh, earlier = DENSE_GRAPH_SETS["dense_fresh"], DENSE_GRAPH_SETS["dense_holdout"]
     assert [d for d, _ in fresh] == [d for d, _ in earlier]
+
+
+def test_the_benchmarks_sam_settings_are_read_as_yaml():
+    parser = argparse.ArgumentParser()
+    add_sam_settings_argument(parser)
+    args = parser.parse_args(["--set", "nruns=2", "--set", "reorient=none", "--set", "lr=0.001"])
+    assert parse_overrides(args.set) == {"nruns": 2, "reorient": "none", "lr": 0.001}
+    assert parse_overrides(parser.parse_args([]).set) == {}
+    with pytest.raises(SystemExit, match="--set needs key=value, got 'nruns'"):
+        parse_overrides(["nruns"])
