@@ -23,10 +23,12 @@ from cpidlm.data.platoon import Platoon
 CACHE_VERSION = 2  # bump when the cached layout or the processing changes meaning
 
 
-def _update_with_file(h: hashlib._Hash, path: Path) -> None:
-    with path.open("rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
+def update_with_file(digest: Any, path: Path, chunk_size: int = 1 << 20) -> None:
+    """Feed the bytes of the file at ``path`` to ``digest`` (a :mod:`hashlib` object),
+    ``chunk_size`` bytes at a time."""
+    with open(path, "rb") as fh:
+        while chunk := fh.read(chunk_size):
+            digest.update(chunk)
 
 
 def fingerprint_files(paths: Iterable[str | Path]) -> str:
@@ -36,7 +38,7 @@ def fingerprint_files(paths: Iterable[str | Path]) -> str:
         files = sorted(f for f in p.rglob("*") if f.is_file()) if p.is_dir() else [p]
         for f in files:
             h.update(str(f.relative_to(p.parent)).encode())
-            _update_with_file(h, f)
+            update_with_file(h, f)
     return h.hexdigest()
 
 

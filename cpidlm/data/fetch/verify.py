@@ -4,17 +4,11 @@ from __future__ import annotations
 
 import hashlib
 from pathlib import Path
-from typing import Any
+
+from cpidlm.data.cache import update_with_file
 
 #: Bytes per read, for downloads and checksums.
 CHUNK_SIZE = 1 << 20
-
-
-def update_with_file(digest: Any, path: Path, chunk_size: int = CHUNK_SIZE) -> None:
-    """Feed the bytes of the file at ``path`` to ``digest`` (a :mod:`hashlib` object)."""
-    with open(path, "rb") as fh:
-        while chunk := fh.read(chunk_size):
-            digest.update(chunk)
 
 
 def sha256_of(path: Path, chunk_size: int = CHUNK_SIZE) -> str:
