@@ -32,7 +32,7 @@ class LocalServer:
                 super().__init__(*args, directory=str(root), **kwargs)
 
             def log_message(self, format: str, *args: object) -> None:  # noqa: A002
-                pass
+                """Nothing on stderr: the tests read ``requests``, not the server's log."""
 
             def do_GET(self) -> None:  # noqa: N802 - http.server API
                 server.requests.append((self.path, self.headers.get("Range")))
