@@ -87,6 +87,9 @@ class TrainConfig:
             :class:`~cpidlm.training.objective.Objective`.
         init_from: a run folder whose best weights start this run (fine-tuning; read by
             ``train.py``).
+        weight_average: decay of the moving average of the weights that validation, the
+            best checkpoint and early stopping use (0: the optimiser's own weights;
+            :mod:`cpidlm.training.averaging`).
     """
 
     epochs: int = 10
@@ -112,6 +115,7 @@ class TrainConfig:
     augment: Augment = field(default_factory=Augment)
     objective: Objective = field(default_factory=Objective)
     init_from: str | None = None
+    weight_average: float = 0.0
 
     def __post_init__(self) -> None:
         if isinstance(self.curriculum, dict):
@@ -130,6 +134,10 @@ class TrainConfig:
                 raise DataError(f"train.{key}", f"must be >= 1, got {getattr(self, key)}")
         if self.lr_decay not in ("none", "cosine"):
             raise DataError("train.lr_decay", f"must be none or cosine, got {self.lr_decay!r}")
+        if not 0.0 <= float(self.weight_average) < 1.0:
+            raise DataError(
+                "train.weight_average", f"must be in [0, 1) (0: off), got {self.weight_average}"
+            )
         if self.checkpoint_every < 0 or self.time_budget_s < 0:
             raise DataError("train", "checkpoint_every and time_budget_s must be >= 0 (0: off)")
 

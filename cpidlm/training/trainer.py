@@ -52,6 +52,7 @@ from cpidlm.evaluation.evaluate import evaluate_predictor
 from cpidlm.evaluation.metrics import ErrorAccumulator
 from cpidlm.models.base import Predictor
 from cpidlm.physics.idm import PARAM_NAMES
+from cpidlm.training.averaging import WeightAverage
 from cpidlm.training.checkpoints import (
     BEST,
     LAST,
@@ -189,6 +190,7 @@ class TrainingRun:
         self.optimiser = torch.optim.Adam(
             model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay
         )
+        self.average = WeightAverage(model, cfg.weight_average)
         self.best_path, self.last_path = self.run_dir / BEST, self.run_dir / LAST
         self.state = TrainState()
         self.horizons = sorted({h for h in LOGGED_HORIZONS if h <= cfg.future} | {cfg.future})
@@ -234,6 +236,8 @@ class TrainingRun:
             )
         self.model.load_state_dict(payload["model_state"])
         self.optimiser.load_state_dict(payload["optimiser_state"])
+        if self.average.enabled:
+            self.average.load_state_dict(payload["weight_average"])
         self.state = TrainState(**payload["state"])
         if not self.main:  # rank 0 carries the epoch's running loss sums
             self.state.sums = {k: 0.0 for k in self.state.sums}
@@ -263,6 +267,7 @@ class TrainingRun:
                     "format": LAST_FORMAT,
                     "model_state": self.model.state_dict(),
                     "optimiser_state": self.optimiser.state_dict(),
+                    "weight_average": self.average.state_dict(),
                     "state": asdict(state),
                     "rng": rng_states(),
                     "seed": self.seed,
@@ -309,6 +314,7 @@ class TrainingRun:
                 weights=self.step_weights,
                 noisy=noise_std > 0,
             )
+            self.average.update(self.model)
             state.step_time_s += time.perf_counter() - t0
             state.steps += 1
             state.seen += len(batches[i])
@@ -333,13 +339,29 @@ class TrainingRun:
         return dict(zip(keys, sums, strict=True))
 
     def end_epoch(self, means: dict[str, float]) -> None:
-        """Validate, keep the best weights, log, decide whether to stop, write ``last.pt``."""
+        """Validate, keep the best weights, log, decide whether to stop, write ``last.pt``.
+        With ``train.weight_average`` the averaged weights are validated, kept and logged."""
         cfg, state = self.cfg, self.state
         epoch = state.epoch
         horizon = cfg.curriculum.horizon(epoch, cfg.future)
-        acc = validate(self.model, self.val_windows, cfg.max_val_windows, self.ctx, self.val_shard)
-        record = self._record(epoch, horizon, means, acc)
-        state.history.append(record)
+        with self.average.applied(self.model):
+            acc = validate(
+                self.model, self.val_windows, cfg.max_val_windows, self.ctx, self.val_shard
+            )
+            record = self._record(epoch, horizon, means, acc)
+            state.history.append(record)
+            self._keep_best(record, horizon)
+            state.elapsed_s = self._elapsed()
+            if self.writer is not None:
+                self._log_epoch(record)
+        state.epoch, state.batch_index, state.sums = epoch + 1, 0, {}
+        state.stopped_by = self._stop_reason(epoch)
+        state.finished = state.stopped_by is not None
+        self.write_last()
+
+    def _keep_best(self, record: dict[str, Any], horizon: int) -> None:
+        """Log the epoch; save the model's weights as ``checkpoint.pt`` if they score best."""
+        cfg, state, epoch = self.cfg, self.state, record["epoch"]
         improved = record["val_score"] < state.best
         best, best_epoch = (
             (record["val_score"], epoch) if improved else (state.best, state.best_epoch)
@@ -374,13 +396,6 @@ class TrainingRun:
                 )
         elif horizon >= cfg.future:  # the curriculum's short horizons do not count
             state.stale += 1
-        state.elapsed_s = self._elapsed()
-        if self.writer is not None:
-            self._log_epoch(record)
-        state.epoch, state.batch_index, state.sums = epoch + 1, 0, {}
-        state.stopped_by = self._stop_reason(epoch)
-        state.finished = state.stopped_by is not None
-        self.write_last()
 
     def _record(
         self, epoch: int, horizon: int, means: dict[str, float], acc: ErrorAccumulator

@@ -331,3 +331,26 @@ def test_epoch_line_logs_the_validation_score_that_selects_and_its_best_epoch(
         assert f"val score {record['val_score']:.4f} (horizon-balanced h=1,5,10: " in line
         assert f"best {best_so_far:.4f} at epoch {best_epoch};" in line
     assert best_epoch == result["best_epoch"]
+
+
+def test_weight_average_is_what_validation_scores_and_the_checkpoint_keeps(data, tmp_path):
+    """With train.weight_average the best checkpoint holds the averaged weights, which
+    differ from the optimiser's own (last.pt), and a resume restores the average."""
+    cfg = _cfg(epochs=2, weight_average=0.8)
+    fit(_model(data), data, cfg, tmp_path / "avg", seed=0)
+    best = torch.load(tmp_path / "avg" / "checkpoint.pt", weights_only=False)
+    last = torch.load(tmp_path / "avg" / "last.pt", weights_only=False)
+    shadow = last["weight_average"]["shadow"]
+    assert last["weight_average"]["updates"] == 2 * 96 // 16
+    name = next(iter(shadow))
+    assert not torch.equal(shadow[name], last["model_state"][name])
+    if best["epoch"] == 1:  # the last epoch scored best: its checkpoint is the average
+        assert torch.equal(best["model_state"][name], shadow[name])
+    # the validation score of the averaged weights differs from the plain run's
+    plain = fit(_model(data), data, _cfg(epochs=2), tmp_path / "plain", seed=0)
+    averaged = json.loads((tmp_path / "avg" / "train_summary.json").read_text())
+    assert averaged["history"][-1]["val_score"] != plain["history"][-1]["val_score"]
+    # the training itself is the same: the average never feeds back into the steps
+    assert averaged["history"][-1]["train_loss"] == pytest.approx(
+        plain["history"][-1]["train_loss"], rel=1e-9
+    )

@@ -52,3 +52,6 @@ augment:
   probability: 0.5
   levels: null
   smoother: null
+# moving average of the weights (decay per optimiser step; 0: off) that validation, the
+# best checkpoint and early stopping use (cpidlm/training/averaging.py)
+weight_average: 0.0
