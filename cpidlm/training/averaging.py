@@ -4,9 +4,10 @@ The optimiser steps the model's own weights; after every step the average moves 
 them, ``average <- average + (1 - d) * (weights - average)``. Validation, the best
 checkpoint and early stopping then use the averaged weights, which sit in the middle of
 the last few hundred steps' noise instead of at the end of the latest step. The decay of
-update n is ``min(decay, (1 + n) / (10 + n))``, so the first updates do not keep the
-random initialisation. Buffers (normalisation statistics, fitted highway weights) are not
-averaged: they are the model's own.
+update n (0-based) is ``min(decay, n / (n + 1))``: the plain mean of the weights after
+every step so far until there are 1 / (1 - decay) of them, then the moving average, so the
+random initialisation is never kept. Buffers (normalisation statistics, fitted highway
+weights) are not averaged: they are the model's own.
 """
 
 from __future__ import annotations
@@ -47,8 +48,8 @@ class WeightAverage:
         return self.decay > 0.0
 
     def step_decay(self) -> float:
-        """The decay of the next update (warmed up over the first updates)."""
-        return min(self.decay, (1.0 + self.updates) / (10.0 + self.updates))
+        """The decay of the next update: the running mean's until it reaches ``decay``."""
+        return min(self.decay, self.updates / (self.updates + 1.0))
 
     @torch.no_grad()
     def update(self, model: torch.nn.Module) -> None:
