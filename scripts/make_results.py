@@ -1,7 +1,14 @@
-"""Write RESULTS.md from the evaluation folders that ``evaluate.py`` wrote.
+"""Write RESULTS.md and docs/experiment_log.md from the evaluation folders that
+``evaluate.py`` wrote.
 
     python scripts/make_results.py            # from the copies committed under results/runs/
     python scripts/make_results.py --collect  # first copy them from multirun/ and outputs/
+
+RESULTS.md is for a reader: the headline table first, then the final sections (their
+tables, figures and generated statements), then a list of the validation choices and
+superseded configurations. docs/experiment_log.md holds every section in full, with its
+command, provenance, training times and evaluation config; each section carries its
+status (``final``, ``validation`` or ``superseded``, required in the config).
 
 Which tables go in, and from which folders, is ``cpidlm/configs/results.yaml``. Every number
 comes from the CSV tables of those folders; their ``provenance.json`` gives the command,
@@ -18,9 +25,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import re
 import shutil
+import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -29,77 +36,30 @@ import pandas as pd
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:  # run as `python scripts/make_results.py` from any folder
+    sys.path.insert(0, str(ROOT))
+
+from scripts.results_tables import (  # noqa: E402
+    ORDER,
+    ablation_statement,
+    cell,
+    comparison,
+    headline,
+    is_branch_row,
+    markdown_table,
+    metric_table,
+    ordered,
+    read_table,
+)
+
 FIGURES = ROOT / "results"  # figure copies that RESULTS.md links to
 RUNS = ROOT / "results" / "runs"  # the committed copies of what RESULTS.md reads
-
-
-def read_table(eval_dir: Path, name: str) -> tuple[pd.DataFrame, pd.DataFrame | None]:
-    """Mean and (where present) std columns of one CSV table written by evaluate.py."""
-    df = pd.read_csv(eval_dir / f"{name}.csv", index_col=0)
-    std_cols = [c for c in df.columns if c.endswith(" std")]
-    mean = df[[c for c in df.columns if c not in std_cols]]
-    if not std_cols:
-        return mean, None
-    std = df[std_cols].copy()
-    std.columns = [c[: -len(" std")] for c in std_cols]
-    return mean, std
-
-
-def cell(mean: float, std: float | None, digits: int = 3) -> str:
-    if mean is None or (isinstance(mean, float) and math.isnan(mean)):
-        return "-"
-    if std is None or (isinstance(std, float) and math.isnan(std)):
-        return f"{mean:.{digits}f}"
-    return f"{mean:.{digits}f} ± {std:.{digits}f}"
-
-
-def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
-
-
-def run_counts(eval_dir: Path) -> dict[str, int]:
-    path = eval_dir / "runs.csv"
-    if not path.exists():
-        return {}
-    runs = pd.read_csv(path)
-    counts = runs.groupby("model").size().to_dict()
-    # a branch-alone row (eval.branches) comes from the runs of its model
-    for model, n in list(counts.items()):
-        for branch in ("physics", "data"):
-            counts[f"{model} ({branch} branch)"] = n
-    return counts
-
-
-ORDER: list[str] = []  # row order of every table (cpidlm/configs/results.yaml: model_order)
-
-
-def ordered(models) -> list[str]:
-    """Models in ``ORDER`` first, in that order, then any others as they came."""
-    models = list(models)
-    return [m for m in ORDER if m in models] + [m for m in models if m not in ORDER]
-
-
-def metric_table(
-    eval_dir: Path, metric: str, columns: Sequence[str], digits: int = 3, counts: bool = True
-) -> str:
-    mean, std = read_table(eval_dir, metric)
-    counts = run_counts(eval_dir) if counts else {}
-    missing = [c for c in columns if c not in mean.columns]
-    if missing:
-        raise SystemExit(f"{eval_dir / (metric + '.csv')}: no columns {missing}")
-    # the seeds column only where there are runs (runs.csv); references have none
-    header = ["model", "seeds", *columns] if counts else ["model", *columns]
-    rows = []
-    for model in ordered(mean.index):
-        s = std.loc[model] if std is not None else None
-        cells = [
-            cell(mean.loc[model, c], None if s is None else s.get(c, float("nan")), digits)
-            for c in columns
-        ]
-        rows.append([model, str(counts.get(model, "ref")), *cells] if counts else [model, *cells])
-    return markdown_table(header, rows)
+LOG = Path("docs") / "experiment_log.md"  # the full record, relative to the repository
+STATUS = {
+    "final": "final",
+    "validation": "validation choice (validation platoons only)",
+    "superseded": "superseded (an earlier configuration)",
+}
 
 
 def training_times(eval_dir: Path) -> str:
@@ -168,120 +128,6 @@ def _computed_setup(setup: Mapping[str, Any]) -> str:
         if key in setup:
             parts.append(f"{label} {setup[key]:.0f}")
     return ", ".join(parts)
-
-
-def comparison(eval_dir: Path, spec: Mapping[str, Any], digits: int = 3) -> str:
-    """Which models have a lower mean than ``spec['model']`` in each column, and whether
-    the model is below every other one beyond the seed spread: sentences generated from
-    the table, so the claim cannot drift from the numbers.
-
-    The margin to the next-best other model (its own branch and ensemble rows are not
-    other models) is judged against their pooled seed standard deviation, as the
-    ablations are (:func:`margin_verdict`). Rows without training seeds (the reference
-    rows, and ``spec['deterministic']``, e.g. the calibrated IDM) have no spread; any
-    other single-seed row leaves the margin unjudged. ``spec['same_as']`` names rows that
-    are the model's own configuration under another name (not other models either)."""
-    mean, std = read_table(eval_dir, spec["metric"])
-    counts = run_counts(eval_dir)
-    model = spec["model"]
-    fixed = set(spec.get("deterministic", []))
-    itself = {model, *spec.get("same_as", [])}
-    others = [m for m in mean.index if m not in itself and not str(m).startswith(f"{model} (")]
-
-    def seed_std(name: str, column: str) -> float:
-        if name in fixed or name not in counts:  # no training seeds: nothing varies
-            return 0.0
-        return float(std.loc[name, column]) if std is not None else math.nan
-
-    lines, beyond, not_beyond = [], [], []
-    for c in spec["columns"]:
-        ours = mean.loc[model, c]
-        better = mean[c][mean[c] < ours].sort_values()
-        if better.empty:
-            lines.append(f"- {c}: {model} {ours:.{digits}f} is the lowest of all rows.")
-        else:
-            listed = ", ".join(f"{m} {v:.{digits}f}" for m, v in better.items())
-            lines.append(f"- {c}: {model} {ours:.{digits}f}; lower: {listed}.")
-        nearest = mean.loc[others, c].sort_values()
-        if nearest.empty:
-            continue
-        rival, theirs = nearest.index[0], float(nearest.iloc[0])
-        diff = theirs - float(ours)
-        spread = math.sqrt((seed_std(model, c) ** 2 + seed_std(rival, c) ** 2) / 2)
-        verdict = margin_verdict(diff, spread)
-        said = {
-            "helps": f"{model} lower beyond the seed spread",
-            "hurts": f"{model} higher beyond the seed spread",
-        }.get(verdict, verdict)
-        lines.append(
-            f"  Next-best other model: {rival} {theirs:.{digits}f} ({diff:+.{digits}f}, pooled "
-            f"seed spread {spread:.{digits}f}): {said}."
-        )
-        (beyond if verdict == "helps" else not_beyond).append(c)
-    what = spec["metric"].replace("_", " ")
-    summary = [
-        f"{model} is below every other model beyond the seed spread at: "
-        f"{', '.join(beyond) or 'none of these columns'}"
-        + (f"; not at: {', '.join(not_beyond)}." if not_beyond else ".")
-    ]
-    return "\n".join(
-        [f"Where {model} stands ({what}, mean over its seeds):", "", *lines, "", *summary]
-    )
-
-
-def margin_verdict(diff: float, spread: float) -> str:
-    """``diff`` = ablation mean - reference mean (positive: the reference is better)
-    against the pooled seed standard deviation ``spread``."""
-    if math.isnan(spread):
-        return "one seed: not judged"
-    if diff > spread:
-        return "helps"
-    if diff < -spread:
-        return "hurts"
-    return "within seed spread"
-
-
-def ablation_statement(eval_dir: Path, spec: Mapping[str, Any], digits: int = 3) -> str:
-    """What each ablated part is worth, generated from the table: per column, the
-    ablation's mean minus the full model's (positive: the part helps) against the pooled
-    standard deviation over seeds, sqrt((s_full^2 + s_ablation^2) / 2); the part helps
-    (or hurts) where the difference exceeds it, else it is within the seed spread."""
-    mean, std = read_table(eval_dir, spec["metric"])
-    counts = run_counts(eval_dir)
-    columns = spec["columns"]
-    rows, lines = [], []
-    for reference, ablation, part in spec["pairs"]:
-        if reference not in mean.index or ablation not in mean.index:
-            rows.append([part, f"{ablation} vs {reference}", *["not run"] * len(columns)])
-            continue
-        verdicts = {}
-        cells = []
-        for c in columns:
-            diff = float(mean.loc[ablation, c] - mean.loc[reference, c])
-            s_ref = float(std.loc[reference, c]) if std is not None else math.nan
-            s_abl = float(std.loc[ablation, c]) if std is not None else math.nan
-            spread = math.sqrt((s_ref**2 + s_abl**2) / 2)
-            verdicts[c] = margin_verdict(diff, spread)
-            cells.append(f"{diff:+.{digits}f} ({spread:.{digits}f}): {verdicts[c]}")
-        n = f"{counts.get(reference, '?')} / {counts.get(ablation, '?')}"
-        rows.append([part, f"{ablation} vs {reference} ({n} seeds)", *cells])
-        by_verdict: dict[str, list[str]] = {}
-        for c, v in verdicts.items():
-            by_verdict.setdefault(v, []).append(c)
-        said = "; ".join(f"{v} at {', '.join(cs)}" for v, cs in by_verdict.items())
-        lines.append(f"- {part} ({reference} against {ablation}): {said}.")
-    what = spec["metric"].replace("_", " ")
-    table = markdown_table(["part", "models", *columns], rows)
-    return "\n".join(
-        [
-            f"What the ablations say ({what}: ablation mean - full mean, and in brackets the "
-            "pooled seed standard deviation; a part helps where the difference exceeds it):",
-            "",
-            table,
-            "",
-            *lines,
-        ]
-    )
 
 
 def provenance_block(eval_dir: Path) -> str:
@@ -374,10 +220,25 @@ def nested_headings(text: str, top: int = 4) -> str:
     return "\n".join(out)
 
 
-def included_section(sec: Mapping[str, Any], parts: list[str]) -> str:
+def tables_only(text: str) -> str:
+    """A command's Markdown without its provenance: no ``<details>`` blocks and no bullet
+    lines except its ``- verdict`` (the log keeps all of it)."""
+    text = re.sub(r"<details>.*?</details>\n?", "", text, flags=re.S)
+    kept = [
+        line
+        for line in text.splitlines()
+        if not re.match(r"\s*- ", line) or line.startswith("- verdict")
+    ]
+    return re.sub(r"\n{3,}", "\n\n", "\n".join(kept))
+
+
+def included_section(sec: Mapping[str, Any], parts: list[str], full: bool = True) -> str:
     """Markdown written by benchmark commands (their tables, command, revision), as is,
-    one file or a list; ``figures`` are copied next to RESULTS.md and shown."""
+    one file or a list; ``figures`` are copied next to RESULTS.md and shown. ``full=False``
+    (RESULTS.md): their tables and verdicts only (:func:`tables_only`)."""
     files = sec["include"] if isinstance(sec["include"], list) else [sec["include"]]
+    if not full and isinstance(sec.get("reader_include"), list):  # RESULTS.md shows these
+        files = [files[i] for i in sec["reader_include"]]
     paths = [ROOT / f for f in files]
     if not all(p.exists() for p in paths):
         parts += ["Not run yet. Command:", "", f"    {sec['command']}", ""]
@@ -385,7 +246,7 @@ def included_section(sec: Mapping[str, Any], parts: list[str]) -> str:
     if sec.get("about"):
         parts += [sec["about"], ""]
     for path in paths:
-        text = nested_headings(path.read_text())
+        text = nested_headings(path.read_text() if full else tables_only(path.read_text()))
         parts += [text.strip(), ""]
     figures = [ROOT / fig for fig in sec.get("figures", [])]
     names = [fig.name for fig in figures]
@@ -409,22 +270,30 @@ def shown_figure(section_id: str, path: Path, label: str | None = None) -> list[
     return [f"![{section_id} {label or path.name}]({FIGURES.name}/{copy.name})", ""]
 
 
-def section(sec: Mapping[str, Any]) -> str:
+def section(sec: Mapping[str, Any], full: bool = True) -> str:
+    """One section in full (the experiment log) or, ``full=False``, as RESULTS.md shows it:
+    its tables, figures and statements, without training times and provenance, with a link
+    to its full record."""
     parts = [f"## {sec['title']}", ""]
     if sec.get("about") and not {"validation_runs", "include"} & set(sec):  # these place it
         parts += [sec["about"], ""]
     if "include" in sec:
-        return included_section(sec, parts)
+        files = sec["include"] if isinstance(sec["include"], list) else [sec["include"]]
+        present = all((ROOT / f).exists() for f in files)
+        if present and not full and not sec.get("reader_include", False):
+            return "\n".join([*parts, log_link(sec), ""])
+        return included_section(sec, parts, full) + ("" if full else f"\n{log_link(sec)}\n")
     if "validation_runs" in sec:
         return validation_section(sec, parts)
     if "combine" in sec:
-        return combined_section(sec, parts)
+        return combined_section(sec, parts, full)
     eval_dir = RUNS / sec["eval_dir"]
     if not (eval_dir / "provenance.json").exists():
         parts += ["Not run yet. Command:", "", f"    {sec['evaluate']}", ""]
         return "\n".join(parts)
-    parts += [f"Command: `{sec['evaluate']}`", ""]
-    for metric in sec["tables"]:
+    if full:
+        parts += [f"Command: `{sec['evaluate']}`", ""]
+    for metric in sec["tables"] if full else sec.get("reader_tables", sec["tables"]):
         unit = "m/s" if metric.startswith("speed") else "m"
         kind = "MAPE, %" if metric.endswith("mape") else f"RMSE, {unit}"
         heading = sec.get("table_titles", {}).get(metric, f"{metric.split('_')[0]} {kind}")
@@ -432,16 +301,23 @@ def section(sec: Mapping[str, Any]) -> str:
             f"**{heading}**",
             "",
             metric_table(
-                eval_dir, metric, sec["columns"], sec.get("digits", 3), sec.get("counts", True)
+                eval_dir,
+                metric,
+                sec["columns"],
+                sec.get("digits", 3),
+                sec.get("counts", True),
+                branches=full,
             ),
             "",
         ]
     for fig in sec.get("figures", []):
         parts += shown_figure(sec["id"], eval_dir / fig)
     if sec.get("compare"):
-        parts += [comparison(eval_dir, sec["compare"], sec.get("digits", 3)), ""]
+        parts += [comparison(eval_dir, sec["compare"], sec.get("digits", 3), brief=not full), ""]
     if sec.get("ablations"):
         parts += [ablation_statement(eval_dir, sec["ablations"], sec.get("digits", 3)), ""]
+    if not full:
+        return "\n".join([*parts, log_link(sec), ""])
     if sec.get("training_times"):
         parts += [
             "**Training time per model** (this machine, 1 torch thread)",
@@ -453,24 +329,30 @@ def section(sec: Mapping[str, Any]) -> str:
     return "\n".join(parts)
 
 
-def combined_section(sec: Mapping[str, Any], parts: list[str]) -> str:
-    if sec.get("train"):
+def combined_section(sec: Mapping[str, Any], parts: list[str], full: bool = True) -> str:
+    """The evaluation folders of ``sec['combine']`` side by side, one column group per
+    label; ``full=False`` (RESULTS.md) without the commands, training times and
+    provenance, and with the brief statements."""
+    if sec.get("train") and full:
         parts += [f"Fine-tuning: `{sec['train']}`", ""]
     present = {}
     for label, src in sec["combine"].items():
         eval_dir = RUNS / src["eval_dir"]
         if (eval_dir / "provenance.json").exists():
             present[label] = eval_dir
-            parts.append(f"- {label}: `{src['evaluate']}`")
+            if full:
+                parts.append(f"- {label}: `{src['evaluate']}`")
         else:
             parts.append(f"- {label}: not run yet (`{src['evaluate']}`)")
-    parts.append("")
+    if parts[-1] != "":
+        parts.append("")
     if not present:
         return "\n".join(parts)
-    for metric in sec["tables"]:
+    for metric in sec["tables"] if full else sec.get("reader_tables", sec["tables"]):
         unit = "m/s" if metric.startswith("speed") else "m"
         frames = {label: read_table(d, metric) for label, d in present.items()}
         models = ordered(dict.fromkeys(m for mean, _ in frames.values() for m in mean.index))
+        models = [m for m in models if full or not is_branch_row(m)]
         header = ["model"] + [f"{label} {c}" for label in frames for c in sec["columns"]]
         rows = []
         for model in models:
@@ -486,11 +368,13 @@ def combined_section(sec: Mapping[str, Any], parts: list[str]) -> str:
         parts += [f"**{metric.split('_')[0]} RMSE, {unit}**", "", markdown_table(header, rows), ""]
     for label, eval_dir in present.items():
         if sec.get("compare"):
-            said = comparison(eval_dir, sec["compare"], sec.get("digits", 3))
+            said = comparison(eval_dir, sec["compare"], sec.get("digits", 3), brief=not full)
             parts += [f"*{label}.* {said}", ""]
         if sec.get("ablations"):
             said = ablation_statement(eval_dir, sec["ablations"], sec.get("digits", 3))
             parts += [f"*{label}.* {said}", ""]
+    if not full:
+        return "\n".join([*parts, log_link(sec), ""])
     if sec.get("training_times"):  # the same runs under every label: read the first
         parts += [
             "**Training time per model** (this machine, 1 torch thread)",
@@ -585,26 +469,91 @@ def collect(cfg: Mapping[str, Any], source_root: Path = ROOT, runs: Path | None 
     return copied
 
 
-def main(argv: Sequence[str] | None = None) -> Path:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--config", default=str(ROOT / "cpidlm" / "configs" / "results.yaml"))
-    parser.add_argument("--out", default=str(ROOT / "RESULTS.md"))
-    parser.add_argument(
-        "--collect",
-        action="store_true",
-        help="first copy the files RESULTS.md reads from the run folders to results/runs/",
+def log_link(sec: Mapping[str, Any]) -> str:
+    """The line of a RESULTS.md section that points to its full record in the log."""
+    return (
+        "Commands, provenance, training times and the evaluation config: "
+        f"[experiment log]({LOG.as_posix()}#{sec['id']})."
     )
-    args = parser.parse_args(argv)
-    cfg = yaml.safe_load(Path(args.config).read_text())
-    if args.collect:
-        print(f"copied {collect(cfg)} files to {RUNS.relative_to(ROOT)}")
-    ORDER[:] = cfg.get("model_order", [])
+
+
+def log_section(sec: Mapping[str, Any]) -> str:
+    """A section of the experiment log: an anchor, the heading, its status, the rest."""
+    heading, rest = section(sec).split("\n", 1)
+    return f'<a id="{sec["id"]}"></a>\n\n{heading}\n\n*Status: {STATUS[sec["status"]]}.*\n{rest}'
+
+
+def check_statuses(cfg: Mapping[str, Any]) -> None:
+    """Every section says whether it is final, a validation choice or superseded."""
+    wrong = [s.get("id", "?") for s in cfg["sections"] if s.get("status") not in STATUS]
+    if wrong:
+        raise SystemExit(
+            f"results config: sections {wrong} need status: one of {', '.join(STATUS)}"
+        )
+
+
+def revisions(cfg: Mapping[str, Any]) -> str:
+    """The git revisions and data fingerprints of the headline's evaluations."""
+    seen: dict[tuple[str, str], list[str]] = {}
+    for entry in cfg["headline"]["sets"]:
+        path = RUNS / entry["eval_dir"] / "provenance.json"
+        if path.exists():
+            prov = json.loads(path.read_text())
+            key = (prov.get("git_revision", "?"), prov.get("data_fingerprint", "?"))
+            seen.setdefault(key, []).append(entry["label"])
+    return "; ".join(
+        f"`{rev}` (data `{fp}`): {', '.join(labels)}" for (rev, fp), labels in seen.items()
+    )
+
+
+def reader(cfg: Mapping[str, Any]) -> str:
+    """RESULTS.md: the headline, the final sections, the index of the others."""
     parts = [
         f"# {cfg['title']}",
         "",
         "Generated by `python scripts/make_results.py` from the evaluation folders named in "
-        "`cpidlm/configs/results.yaml` (their tables, committed under `results/runs/`); do not "
-        "edit by hand.",
+        "`cpidlm/configs/results.yaml` (their tables committed under `results/runs/`); do "
+        f"not edit by hand. Every section in full, with its commands, provenance and "
+        f"config: [`{LOG.as_posix()}`]({LOG.as_posix()}).",
+        "",
+        *[f"- {line}" for line in cfg.get("summary_lines", [])],
+    ]
+    if cfg.get("headline"):
+        parts += [
+            f"- Revisions of the headline's evaluations: {revisions(cfg)}.",
+            "",
+            "## Headline",
+            "",
+            cfg["headline"]["about"],
+            "",
+            headline(RUNS, cfg["headline"]),
+            "",
+            *cfg["headline"].get("notes", []),
+        ]
+    parts.append("")
+    finals = [s for s in cfg["sections"] if s["status"] == "final"]
+    parts += [section(sec, full=False) for sec in finals]
+    others = [
+        s for st in ("validation", "superseded") for s in cfg["sections"] if s["status"] == st
+    ]
+    if others:
+        parts += ["## Validation choices and superseded configurations", ""]
+    for sec in others:
+        link = f"{LOG.as_posix()}#{sec['id']}"
+        parts.append(f"- {STATUS[sec['status']]}: [{sec['title']}]({link})")
+    return "\n".join(parts).rstrip() + "\n"
+
+
+def experiment_log(cfg: Mapping[str, Any]) -> str:
+    """docs/experiment_log.md: every section in full (figure links made relative to docs/)."""
+    parts = [
+        f"# {cfg['title']}: the experiment log",
+        "",
+        "Generated by `python scripts/make_results.py` with RESULTS.md, from the same "
+        "evaluation folders; do not edit by hand. Every section in full, in the order of "
+        "`cpidlm/configs/results.yaml`, each with its status: final (what RESULTS.md "
+        "shows), validation choice (read the validation platoons only) or superseded (an "
+        "earlier configuration, kept as the record of how the current one was reached).",
         "",
         cfg["intro"],
         "",
@@ -613,10 +562,35 @@ def main(argv: Sequence[str] | None = None) -> Path:
         *[f"    {c}" for c in cfg.get("train_commands", [])],
         "",
     ]
-    parts += [section(sec) for sec in cfg["sections"]]
+    parts += [log_section(sec) for sec in cfg["sections"]]
+    text = "\n".join(parts).rstrip() + "\n"
+    return text.replace(f"]({FIGURES.name}/", f"](../{FIGURES.name}/")
+
+
+def main(argv: Sequence[str] | None = None) -> Path:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", default=str(ROOT / "cpidlm" / "configs" / "results.yaml"))
+    parser.add_argument("--out", default=str(ROOT / "RESULTS.md"))
+    parser.add_argument(
+        "--log", default=None, help="the experiment log (default: docs/experiment_log.md)"
+    )
+    parser.add_argument(
+        "--collect",
+        action="store_true",
+        help="first copy the files RESULTS.md reads from the run folders to results/runs/",
+    )
+    args = parser.parse_args(argv)
+    cfg = yaml.safe_load(Path(args.config).read_text())
+    check_statuses(cfg)
+    if args.collect:
+        print(f"copied {collect(cfg)} files to {RUNS.relative_to(ROOT)}")
+    ORDER[:] = cfg.get("model_order", [])
     out = Path(args.out)
-    out.write_text("\n".join(parts).rstrip() + "\n")
-    print(f"wrote {out}")
+    log_path = Path(args.log) if args.log else out.parent / LOG
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    log_path.write_text(experiment_log(cfg))
+    out.write_text(reader(cfg))
+    print(f"wrote {out} and {log_path}")
     return out
 
 

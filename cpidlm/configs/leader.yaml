@@ -19,7 +19,7 @@ leader:
   horizons: [1, 5, 10, 20, 30, 50]  # the loss and the selection score balance these
   stride: 2                         # steps between training window starts
   val_stride: 5                     # steps between validation window starts
-  epochs: 24                        # chosen on the peer split's validation: 0.842 at 8, 0.804 at 24
+  epochs: 24                        # chosen on validation (docs/model_choices.md)
   batch_size: 256
   lr: 2.0e-3
   grad_clip: 1.0

@@ -21,6 +21,55 @@ intro: >-
   (their copies under `results/runs/`) say "not run yet" with their command. The two
   reference rows need no training. The sections after the tuning table record earlier
   configurations and the choices made on validation.
+# the first screen of RESULTS.md: one line each on data, split and protocol (the revisions
+# are generated from the headline's evaluation folders), then the headline table
+summary_lines:
+  - "Data: NGSIM I-80 platoons of six vehicles (the peer re-extraction), 0.1 s; zero-shot sets: the NGSIM I-80 pairs of 5:00-5:30 pm, OpenACC AstaZero and the Coifman-Li re-extraction; generalization: OpenACC's human-driven runs (docs/datasets.md)."
+  - "Splits: the group split (60/20/20 of the platoons by shared vehicles, seed 0) and the peer split (`cpidlm/splits/ngsim-i80-platoons-peer.json`: 23 training, 15 test platoons); choices on validation platoons only."
+  - "Protocol (docs/protocol.md): 50 steps (5 s) of history, follower speed and gap RMSE pooled over steps 1..h and every predicted follower; `platoon` setting: every follower of the window predicted, the front vehicle's recorded future given."
+headline:
+  about: >-
+    Follower speed RMSE (m/s; mean ± sample std over the training seeds) pooled over
+    steps 1..h in the `platoon` setting, on each
+    test split and data set: CPIDLM, the trained model with the lowest mean at each
+    horizon (named in its cell; branch-alone and seed-ensemble rows do not count), the
+    calibrated IDM, constant speed and constant acceleration. The peer split and the
+    zero-shot sets are the one default CPIDLM and every model trained as it is
+    (`multirun/peer30`, section "The peer comparison with the one default CPIDLM"); the
+    group split and OpenACC rows are the tuned settings of the paper's tables, an earlier
+    CPIDLM configuration ("Table 2 analogue", "Generalization"), not yet retrained with
+    the current defaults.
+  metric: speed_rmse
+  columns: [h=1, h=10, h=50]
+  digits: 4
+  model: cpidlm
+  references: [idm, constant_speed, constant_acceleration]
+  sets:
+    - label: NGSIM I-80 group split, test (tuned settings)
+      eval_dir: multirun/tables/eval/platoon-test
+    - label: NGSIM I-80 peer split, test
+      eval_dir: multirun/peer30/eval/platoon-test
+    - label: "zero-shot: NGSIM I-80 pairs, 5:00-5:30 pm"
+      eval_dir: multirun/peer30/eval/zeroshot-ngsim-pairs-late
+    - label: "zero-shot: OpenACC AstaZero"
+      eval_dir: multirun/peer30/eval/zeroshot-openacc-astazero
+    - label: "zero-shot: Coifman-Li NGSIM I-80"
+      eval_dir: multirun/peer30/eval/zeroshot-coifman-li
+    - label: "OpenACC human-driven, test period, zero-shot (tuned settings)"
+      eval_dir: multirun/generalization/eval/f0.0
+    - label: "OpenACC human-driven, test period, fine-tuned on 100 % (tuned settings)"
+      eval_dir: multirun/generalization/eval/f1.0
+  claim:
+    eval_dir: multirun/peer30/eval/pair-predicted-leader-test
+    metric: speed_rmse
+    digits: 4
+    text: >-
+      Against the CPIDLM paper's public code on the peer split (the `pair` setting with
+      a learned leader model, every window of the 15 test platoons; speed RMSE pooled
+      over steps 1..K, its figures from docs/protocol.md), the default
+    reference: {h=10: 0.072, h=20: 0.221}
+  notes:
+    - "Test reads: the `multirun/peer30` runs read the peer split's test platoons and each zero-shot set twice, once per configuration (without, then with the collision guard and the default smoother; the tables here are the second); the group split's test platoons were read once per configuration of the sections listed as superseded and once by the tuned tables; OpenACC's test period once by the generalization runs. Validation choices read validation platoons only."
 # row order: CPIDLM, the paper's baselines, its ablations, then the reference rows
 model_order: [cpidlm, "cpidlm (physics branch)", "cpidlm (data branch)", cpidlm_h,
   "cpidlm_h (ensemble of 3)", "cpidlm_h (physics branch)", "cpidlm_h (data branch)", lstm,
@@ -60,6 +109,8 @@ train_commands:
   - python train.py experiment=peer model=<model> seed=<0|1|2> hydra.run.dir=multirun/peer_all/<model>_seed<seed>    # cpidlm_h and every model of the tables with its own config (not the tuned settings); model=idm seed=0 only
 sections:
   - id: table1
+    status: final
+    reader_tables: [speed_rmse]   # RESULTS.md; the log has gap RMSE and both MAPEs
     title: "Table 1 analogue: `pair` setting, h = 1 (one step ahead)"
     evaluate: python evaluate.py runs_dir=multirun/tables eval.setting=pair eval.branches=[physics,data]
     eval_dir: multirun/tables/eval/pair-test
@@ -68,6 +119,7 @@ sections:
     digits: 4
     training_times: true
   - id: table2
+    status: final
     title: "Table 2 analogue: `platoon` setting, h = 5 ... 50"
     evaluate: python evaluate.py runs_dir=multirun/tables eval.setting=platoon eval.branches=[physics,data]
     eval_dir: multirun/tables/eval/platoon-test
@@ -87,6 +139,7 @@ sections:
         - [cpl_idm, cpl_idm_r, "SAM's graph (against a random one)"]
         - [cpl_idm, cpl_idm_p, "SAM's graph (against a permuted one)"]
   - id: tuning
+    status: validation
     title: "Every trainable model tuned with the same budget (validation only)"
     about: >-
       One Optuna search per model (`cpidlm/configs/tune/<model>.yaml`, TPE sampler, seed 0, the
@@ -102,6 +155,7 @@ sections:
     command: python train.py -m tune=cpidlm   # and every other trainable model; then python scripts/collect_tuning.py
     include: results/tuning/summary.md
   - id: robust_peer
+    status: final
     title: "The peer comparison with the one default CPIDLM: follower speed RMSE (m/s) pooled over steps 1..K on every pair window (stride 1) of the peer split's 15 test platoons"
     about: >-
       `python train.py experiment=peer model=<model> seed=<0|1|2>
@@ -136,6 +190,7 @@ sections:
     compare: {model: cpidlm, metric: speed_rmse, columns: [h=5, h=10, h=20], deterministic: [idm]}
     training_times: true
   - id: robust_horizons
+    status: final
     title: "Short and long horizons at once: the same runs in the `platoon` setting on the peer split's test platoons, h = 1 ... 50 (every follower, the recorded front vehicle)"
     about: >-
       The same runs as the table above, every window of the test platoons (stride 5). A
@@ -149,6 +204,8 @@ sections:
     figures: [rmse_vs_horizon.png]
     compare: {model: cpidlm, metric: speed_rmse, columns: [h=10, h=20, h=30, h=50], deterministic: [idm]}
   - id: robust_noise_raw
+    status: final
+    reader_tables: [speed_rmse]
     title: "Raw inputs: the same runs when every history gets white position noise (and the differentiated noise on speed and acceleration), `platoon` setting, peer split's test platoons"
     about: >-
       `eval.inputs.position_noise=<std>`: what a model reads of each window's history is the
@@ -176,6 +233,8 @@ sections:
     columns: [h=10, h=50]
     compare: {model: cpidlm, metric: speed_rmse, columns: [h=10, h=50], deterministic: [idm]}
   - id: robust_noise_smoothed
+    status: final
+    reader_tables: [speed_rmse]
     title: "Raw inputs as every evaluation reads them by default: the same noisy histories, each smoothed on its own by the RTS Kalman smoother told its estimated noise"
     about: >-
       `eval.inputs.position_noise=<std>` with the default
@@ -200,6 +259,8 @@ sections:
     columns: [h=10, h=50]
     compare: {model: cpidlm, metric: speed_rmse, columns: [h=10, h=50], deterministic: [idm]}
   - id: robust_zeroshot
+    status: final
+    reader_tables: [speed_rmse]
     title: "Zero-shot: the peer runs, trained on NGSIM I-80 platoons only, evaluated without fine-tuning on three other sets (`platoon` setting, every window of each set)"
     about: >-
       `python evaluate.py runs_dir=multirun/peer30 data=<set> eval.setting=platoon
@@ -230,6 +291,8 @@ sections:
     compare: {model: cpidlm, metric: speed_rmse, columns: [h=1, h=5, h=10, h=20, h=50], deterministic: [idm]}
     digits: 4
   - id: robust_stability
+    status: final
+    reader_include: [0]   # RESULTS.md: the default (guard on); the log has both
     title: "30 s closed loop: every follower of every test platoon of the peer split driven by the model for 300 steps"
     about: >-
       `python -m cpidlm.simulation.stability runs_dir=multirun/peer30 steps=300 split=test`
@@ -250,6 +313,7 @@ sections:
     include: [results/stability/peer30-test-300steps.md, results/stability/peer30-test-300steps-unguarded.md]
     include_source: [multirun/peer30/stability/test-300steps/tables.md, multirun/peer30/stability/test-300steps-unguarded/tables.md]
   - id: robust_val_training
+    status: validation
     title: "Robustness choices on validation (1): how CPIDLM and the LSTM are trained, `platoon` setting on the peer split's validation platoons, seed 0"
     about: >-
       The choices behind the default CPIDLM, made on the validation platoons of the peer
@@ -284,6 +348,7 @@ sections:
     tables: [speed_rmse, gap_rmse]
     columns: [h=10, h=20, h=50]
   - id: robust_val_noisy
+    status: validation
     title: "Robustness choices on validation (2): the same runs on noisy, smoothed histories (0.5 m position noise, Kalman smoother with jerk_noise 0.3)"
     about: >-
       The runs of the previous table, every history with 0.5 m of white position noise and
@@ -305,6 +370,7 @@ sections:
     tables: [speed_rmse]
     columns: [h=1, h=10, h=50]
   - id: robust_val_smoother
+    status: validation
     title: "Robustness choices on validation (3): the Kalman smoother's jerk_noise for raw inputs (0.5 m position noise; the default CPIDLM and LSTM runs, seed 0)"
     about: >-
       The smoother of the noise tables, `eval.inputs.smoother={method:kalman,
@@ -326,6 +392,7 @@ sections:
     tables: [speed_rmse]
     columns: [h=1, h=10, h=50]
   - id: robust_val_objective
+    status: validation
     title: "Robustness choices on validation (4): CPIDLM's objective horizons, three seeds (`platoon` setting, the peer split's validation platoons)"
     about: >-
       The default CPIDLM and LSTM (objective horizons 1, 5, 10, 20, 30, 50 of
@@ -347,6 +414,7 @@ sections:
     columns: [h=1, h=10, h=20, h=50]
     digits: 4
   - id: robust_val_guard
+    status: validation
     title: "Robustness choices on validation (5): the rollout's collision guard on (the default) and off, the peer runs on the peer split's validation platoons"
     about: >-
       The integrator holds back any follower that a step would bring within 0.1 m of the
@@ -367,6 +435,7 @@ sections:
     tables: [speed_rmse, gap_rmse]
     columns: [h=10, h=50]
   - id: robust_val_auto_smoother
+    status: validation
     title: "Robustness choices on validation (6): the default smoother, which estimates each window's noise, against the smoother told the true noise (the 50-step CPIDLM and LSTM, seed 0)"
     about: >-
       `eval.inputs.smoother={method:kalman,position_noise:auto,jerk_noise:0.3}` (the
@@ -397,6 +466,7 @@ sections:
     tables: [speed_rmse]
     columns: [h=1, h=10, h=50]
   - id: peer
+    status: superseded
     title: "The peer comparison, earlier configuration (CPIDLM-H trained on the 20 steps the comparison reads): follower speed RMSE (m/s) pooled over steps 1..K on every pair window (stride 1) of the peer split's 15 test platoons"
     about: >-
       Trained on the 23 training platoons of `cpidlm/splits/ngsim-i80-platoons-peer.json`
@@ -427,6 +497,7 @@ sections:
     digits: 4
     training_times: true
   - id: peer_all
+    status: superseded
     title: "The peer comparison for every model: follower speed RMSE (m/s) pooled over steps 1..K on every pair window (stride 1) of the peer split's 15 test platoons, three seeds each"
     about: >-
       `python train.py experiment=peer model=<model> seed=<seed>
@@ -464,6 +535,7 @@ sections:
         - [cpl_idm, cpl_idm_p, "SAM's graph (against a permuted one)"]
     training_times: true
   - id: peer_graphs
+    status: superseded
     title: "The causal graph ablation on the peer split's test platoons: CPIDLM-H with five CGAT priors, three seeds each (`pair` with the true and the learned leader, stride 1; speed RMSE pooled over steps 1..K)"
     about: >-
       `python train.py experiment=peer model=cpidlm_h model.name=cpidlm_h_<graph>
@@ -486,6 +558,7 @@ sections:
     digits: 4
     training_times: true
   - id: peer_nonlinear_choice
+    status: validation
     title: "The highway's nonlinear part, chosen on the peer split's validation platoons (`experiment=peer`, seeds 0 and 1 and their mean trajectory; pair, stride 1; speed RMSE pooled over steps 1..K)"
     about: >-
       `cpidlm_h` with the linear highway alone and with its nonlinear part at three sizes
@@ -508,6 +581,7 @@ sections:
     columns: [h=10, h=20]
     digits: 4
   - id: peer_linear
+    status: superseded
     title: "The peer comparison with the linear highway alone, trained on F = 50 steps (the previous configuration): follower speed RMSE (m/s) pooled over steps 1..K on every pair window (stride 1) of the peer split's 15 test platoons"
     about: >-
       Trained on the 23 training platoons of `cpidlm/splits/ngsim-i80-platoons-peer.json`
@@ -533,6 +607,7 @@ sections:
     digits: 4
     training_times: true
   - id: peer_levels
+    status: superseded
     title: "The peer comparison with the highway's earlier level inputs (seed 0): follower speed RMSE (m/s) pooled over steps 1..K on every pair window (stride 1) of the peer split's 15 test platoons"
     about: >-
       The same windows and protocol, with `cpidlm_h` as it was before its highway read
@@ -547,6 +622,7 @@ sections:
     tables: [speed_rmse]
     columns: [h=1, h=5, h=10, h=20]
   - id: peer_previous
+    status: superseded
     title: "The peer comparison with the default CPIDLM (no highway, k_max 0.4): follower speed RMSE (m/s) pooled over steps 1..K on every pair window (stride 1) of the peer split's 15 test platoons"
     about: >-
       The same windows and protocol as the section above, with the default
@@ -561,6 +637,7 @@ sections:
     tables: [speed_rmse]
     columns: [h=1, h=5, h=10, h=20]
   - id: peer_leader
+    status: superseded
     title: "The learned leader model (paper eq. 1) on the peer split's test platoons: the leader's own speed RMSE (m/s), pooled over steps 1..h"
     evaluate: python evaluate.py runs_dir=multirun/peer_relative eval.setting=pair-predicted-leader eval.leader_model=outputs/leaders/peer eval.stride=1 eval.horizons=[1,5,10,20] eval.branches=[physics,data] eval.ensemble=true eval.out_dir=multirun/peer_relative/eval/pair-predicted-leader-test
     eval_dir: multirun/peer_relative/eval/pair-predicted-leader-test
@@ -569,6 +646,7 @@ sections:
     table_titles: {leader_model_rmse: "leader speed RMSE, m/s (learned: `python -m cpidlm.training.leader experiment=peer`)"}
     columns: [speed h=1, speed h=5, speed h=10, speed h=20]
   - id: accuracy_choices
+    status: validation
     title: "Choices made on the peer split's validation platoons (CPIDLM unless named, seed 0; speed RMSE pooled over steps 1..h)"
     about: >-
       Score: the horizon-balanced objective on validation (mean over h = 1, 5, 10, 20, 30, 50
@@ -598,6 +676,7 @@ sections:
       "lstm + acceleration ahead + residual output": outputs/runs/peer_lstm_ar_seed0
       "lstm + acceleration ahead + residual output + highway": outputs/runs/peer_lstm_hw_seed0
   - id: objective_choice
+    status: validation
     title: "The training objective, chosen on the group split's validation platoons (LSTM, seed 0, `experiment=paper`; speed RMSE pooled over steps 1..h)"
     about: >-
       `horizon_balanced` (the default, `cpidlm/configs/train/default.yaml`) against the plain mean over
@@ -608,6 +687,7 @@ sections:
       "horizon_balanced": multirun/table2/lstm_seed0
       "mean over steps": outputs/runs/lstm_objective_mean_seed0
   - id: highway_group_choice
+    status: validation
     title: "The data branch's highway on the group split's validation platoons (`experiment=paper`; speed RMSE pooled over steps 1..h)"
     about: >-
       CPIDLM (the default) against CPIDLM-H (`cpidlm/configs/model/cpidlm_h.yaml`: the linear highway
@@ -629,6 +709,7 @@ sections:
       "cpidlm_h, relative inputs + nonlinear part (current), seed 1": multirun/table2_nonlinear/cpidlm_h_seed1
       "cpidlm_h, relative inputs + nonlinear part (current), seed 2": multirun/table2_nonlinear/cpidlm_h_seed2
   - id: highway_group_test
+    status: superseded
     title: "CPIDLM-H with the linear highway alone (relative inputs) on the group split's test platoons: speed and gap RMSE pooled over steps 1..h, three seeds and their ensemble"
     about: >-
       `python train.py experiment=paper model=cpidlm_h seed=<0, 1, 2>
@@ -644,6 +725,7 @@ sections:
     columns: [h=5, h=10, h=20, h=30, h=50]
     training_times: true
   - id: highway_group_test_pair
+    status: superseded
     title: "CPIDLM-H on the group split's test platoons, `pair` setting, h = 1"
     evaluate: python evaluate.py runs_dir=multirun/table2_relative eval.setting=pair eval.branches=[physics,data] eval.ensemble=true eval.out_dir=multirun/table2_relative/eval/pair-test
     eval_dir: multirun/table2_relative/eval/pair-test
@@ -651,6 +733,7 @@ sections:
     columns: [h=1]
     digits: 4
   - id: nonlinear_group_test
+    status: superseded
     title: "CPIDLM-H (the highway with its nonlinear part, the current `cpidlm_h`) on the group split's test platoons: speed and gap RMSE pooled over steps 1..h, three seeds and their ensemble"
     about: >-
       `python train.py experiment=paper model=cpidlm_h seed=<0, 1, 2>
@@ -666,6 +749,7 @@ sections:
     columns: [h=5, h=10, h=20, h=30, h=50]
     training_times: true
   - id: nonlinear_group_test_pair
+    status: superseded
     title: "CPIDLM-H (the current `cpidlm_h`) on the group split's test platoons, `pair` setting, h = 1"
     evaluate: python evaluate.py runs_dir=multirun/table2_nonlinear eval.setting=pair eval.branches=[physics,data] eval.ensemble=true
     eval_dir: multirun/table2_nonlinear/eval/pair-test
@@ -673,6 +757,8 @@ sections:
     columns: [h=1]
     digits: 4
   - id: table2_predicted_leader
+    status: final
+    reader_tables: [speed_rmse]
     title: "`platoon-predicted-leader` setting: the leader predicted by the learned leader model (paper eq. 1), its history only"
     about: >-
       The leader model is trained on every vehicle of the group split's training platoons
@@ -684,12 +770,16 @@ sections:
     tables: [speed_rmse, gap_rmse]
     columns: [h=5, h=10, h=20, h=30, h=50]
   - id: table3
+    status: final
+    reader_tables: [speed_rmse]
     title: "Table 3 analogue: `platoon` setting on the oscillation windows of the test split"
     evaluate: python evaluate.py runs_dir=multirun/tables eval.setting=platoon eval.regime=oscillation
     eval_dir: multirun/tables/eval/platoon-test-oscillation
     tables: [speed_rmse, gap_rmse]
     columns: [h=5, h=10, h=15, h=20, h=25, h=30, h=50]
   - id: generalization
+    status: final
+    reader_tables: [speed_rmse]
     title: "Generalization: NGSIM-trained models on OpenACC's human-driven runs, fine-tuned with 0 %, 50 % and 100 % of their training period (`platoon` setting, test period)"
     combine:
       "0 %":
@@ -715,6 +805,7 @@ sections:
     tables: [speed_rmse, gap_rmse]
     columns: [h=20, h=50]
   - id: simulation
+    status: final
     title: "Closed-loop platoon simulation (paper Fig. 10): the leader on its recording, each follower from 5 s of recorded history, then driven by the model for the rest of the recording"
     evaluate: >-
       python simulate.py "runs={cpidlm:multirun/tables/cpidlm_seed0,lstm:multirun/tables/lstm_seed0}"
@@ -726,6 +817,7 @@ sections:
     columns: [speed_rmse, gap_rmse, position_rmse]
     figures: [platoon.png]
   - id: sam_ngsim
+    status: final
     title: "SAM causal graph of the NGSIM I-80 platoons' training split (the CGAT prior of the causal models)"
     about: >-
       First the default settings (`cpidlm/configs/causal/sam.yaml`: the residual objective of the
@@ -742,6 +834,8 @@ sections:
       - results/causal/ngsim_sam_additive/causal_graph.md
     figures: [results/causal/ngsim_sam_residual/causal_graph.png, results/causal/ngsim_sam_joint/causal_graph.png]
   - id: sam_car_following
+    status: final
+    reader_include: true
     title: "SAM on synthetic car following with a known mechanism (a from v, gap and dv), held-out seeds"
     about: >-
       IDM platoons with driver noise (`cpidlm/data/synthetic.py`): the edges into a are
@@ -750,6 +844,7 @@ sections:
     command: python benchmarks/sam_car_following.py --seeds holdout --set nruns=2 --out results/causal/sam_car_following_holdout
     include: results/causal/sam_car_following_holdout/sam_car_following.md
   - id: sam_ngsim_variants
+    status: validation
     title: "SAM's sample settings on the NGSIM I-80 data (the edges into a): the defaults with 8 runs (group split's and peer split's training platoons), then the variants"
     command: python benchmarks/sam_ngsim.py data=ngsim_i80_platoons
     include:
@@ -758,10 +853,12 @@ sections:
       - results/causal/ngsim_variants/ngsim_i80_platoons_variants.md
       - results/causal/ngsim_variants/ngsim_i80_pairs_variants.md
   - id: sam_workers
+    status: final
     title: "SAM wall time with 1 and 2 worker processes (`causal.workers`)"
     command: python -m cpidlm.causal.discover data=ngsim_i80_platoons causal.workers=2 cache=false
     include: results/causal/sam_workers_timing.md
   - id: sam_recovery
+    status: final
     title: "SAM on known non-linear DAGs (2,000 samples per graph, 5-8 variables)"
     about: >-
       Target: mean recall >= 80 %, mean FDR <= 20 %. Settings were chosen on the
@@ -803,12 +900,14 @@ sections:
       - results/causal/sam_recovery_additive_dev_extra.md
       - results/causal/sam_recovery_additive_test.md
   - id: drivers
+    status: final
     title: "Driver models on real data: per-driver calibration, personalised energy, categories"
     command: python -m cpidlm.drivers.personal
     include:
       - results/drivers/README.md
     figures: [results/drivers/personal_energy_ngsim_test/energy_errors.png]
   - id: vehicle
+    status: final
     title: "Vehicle state estimation: the EKF on the 5-DOF bicycle model (environments A-D x tyre subsets 1-4)"
     command: python -m cpidlm.vehicle.experiment
     include: results/vehicle/tables.md

@@ -4,9 +4,15 @@ import json
 import shutil
 
 import pandas as pd
+import pytest
 import yaml
 
 from scripts.make_results import main
+
+
+def _log_of(out):
+    """The experiment log main() writes beside ``out`` (every section in full)."""
+    return (out.parent / "docs" / "experiment_log.md").read_text()
 
 
 def _eval_dir(root, name, speed):
@@ -53,6 +59,7 @@ def test_results_carry_the_table_values_and_provenance(tmp_path):
         "sections": [
             {
                 "id": "t1",
+                "status": "final",
                 "title": "Table one",
                 "evaluate": "python evaluate.py",
                 "eval_dir": str(tmp_path / "pair"),
@@ -64,11 +71,13 @@ def test_results_carry_the_table_values_and_provenance(tmp_path):
             },
             {
                 "id": "v",
+                "status": "final",
                 "title": "Variants",
                 "validation_runs": {"base": str(tmp_path / "run_a"), "other": "nowhere"},
             },
             {
                 "id": "t2",
+                "status": "final",
                 "title": "Table two",
                 "evaluate": "python evaluate.py eval.setting=platoon",
                 "eval_dir": str(tmp_path / "missing"),
@@ -79,7 +88,7 @@ def test_results_carry_the_table_values_and_provenance(tmp_path):
     }
     (tmp_path / "results.yaml").write_text(yaml.safe_dump(cfg))
     out = main(["--config", str(tmp_path / "results.yaml"), "--out", str(tmp_path / "R.md")])
-    text = out.read_text()
+    text = _log_of(out)
     assert "| cpidlm | 1 | 0.1234 ± 0.0100 | 1.2500 ± 0.2000 |" in text
     assert "| constant_speed | ref | 0.5000 | 2.0000 |" in text
     assert "git revision: `abc123`" in text and "data fingerprint: `f00`" in text
@@ -100,8 +109,8 @@ def test_results_carry_the_table_values_and_provenance(tmp_path):
     assert "| other | `nowhere` | not run yet |" in text
     # a section whose folder does not exist says so and gives its command
     assert (
-        "## Table two\n\nNot run yet. Command:\n\n    python evaluate.py eval.setting=platoon"
-        in text
+        "## Table two\n\n*Status: final.*\n\nNot run yet. Command:\n\n"
+        "    python evaluate.py eval.setting=platoon" in text
     )
 
 
@@ -112,16 +121,32 @@ def test_benchmark_markdown_is_included_with_its_headings_nested(tmp_path):
         "title": "T",
         "intro": "I",
         "sections": [
-            {"id": "s", "title": "SAM", "include": str(bench), "command": "c", "about": "why"},
-            {"id": "m", "title": "Missing", "include": str(tmp_path / "no.md"), "command": "c2"},
+            {
+                "id": "s",
+                "status": "final",
+                "title": "SAM",
+                "include": str(bench),
+                "command": "c",
+                "about": "why",
+            },
+            {
+                "id": "m",
+                "status": "final",
+                "title": "Missing",
+                "include": str(tmp_path / "no.md"),
+                "command": "c2",
+            },
         ],
     }
     (tmp_path / "results.yaml").write_text(yaml.safe_dump(cfg))
     text = main(["--config", str(tmp_path / "results.yaml"), "--out", str(tmp_path / "R.md")])
-    text = text.read_text()
-    assert "## SAM\n\nwhy\n\nCommand: `python benchmarks/sam_recovery.py` (git abc)" in text
+    text = _log_of(text)
+    assert (
+        "## SAM\n\n*Status: final.*\n\nwhy\n\n"
+        "Command: `python benchmarks/sam_recovery.py` (git abc)" in text
+    )
     assert "#### dev\n\n| a |" in text
-    assert "## Missing\n\nNot run yet. Command:\n\n    c2" in text
+    assert "## Missing\n\n*Status: final.*\n\nNot run yet. Command:\n\n    c2" in text
 
 
 def test_figures_of_the_same_name_are_kept_apart(tmp_path, monkeypatch):
@@ -135,6 +160,7 @@ def test_figures_of_the_same_name_are_kept_apart(tmp_path, monkeypatch):
         (tmp_path / run / "graph.md").write_text(f"### {run}\n")
     sec = {
         "id": "g",
+        "status": "final",
         "include": ["run_a/graph.md", "run_b/graph.md"],
         "figures": ["run_a/graph.png", "run_b/graph.png"],
         "command": "c",
@@ -166,6 +192,7 @@ def test_validation_rows_of_the_horizon_balanced_objective(tmp_path):
         "sections": [
             {
                 "id": "v",
+                "status": "final",
                 "title": "Variants",
                 "horizons": [10, 20, 50],
                 "validation_runs": {"constant lr": str(run)},
@@ -174,7 +201,7 @@ def test_validation_rows_of_the_horizon_balanced_objective(tmp_path):
     }
     (tmp_path / "r.yaml").write_text(yaml.safe_dump(cfg))
     out = main(["--config", str(tmp_path / "r.yaml"), "--out", str(tmp_path / "R.md")])
-    text = out.read_text()
+    text = _log_of(out)
     assert "| val speed RMSE h=10 | val speed RMSE h=20 | val speed RMSE h=50 |" in text
     assert f"| constant lr | `{run}` | 0.076 | 0.180 | 0.400 | 0.700 | 0.713 | 13 (358 s) |" in text
 
@@ -183,6 +210,7 @@ def _combined_section(root, **extra):
     """A section combining the evaluation folders ``root/true`` and ``root/learned``."""
     return {
         "id": "peer",
+        "status": "final",
         "title": "Peer",
         "combine": {
             label: {"evaluate": f"python evaluate.py {label}", "eval_dir": str(root / label)}
@@ -201,9 +229,9 @@ def test_a_combined_section_lists_its_runs_training_times_once(tmp_path):
     for flag in (True, False):
         cfg = {"title": "T", "intro": "I", "sections": [{**section, "training_times": flag}]}
         (tmp_path / "results.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
-        text = main(
-            ["--config", str(tmp_path / "results.yaml"), "--out", str(tmp_path / "R.md")]
-        ).read_text()
+        text = _log_of(
+            main(["--config", str(tmp_path / "results.yaml"), "--out", str(tmp_path / "R.md")])
+        )
         assert "| cpidlm | 0.100 ± 0.010 | 0.200 ± 0.010 |" in text
         row = "| cpidlm | 1 | 12 | SAM 201, calibration 95 | 301 | 8 | 512 |"
         assert text.count(row) == int(flag)
@@ -224,6 +252,7 @@ def test_the_horizon_figure_of_an_evaluation_folder_is_shown(tmp_path, monkeypat
     rmse_horizon_figure(Table(means), Table(means * 2), d / "rmse_vs_horizon.png")
     sec = {
         "id": "table2",
+        "status": "final",
         "title": "Table 2",
         "evaluate": "python evaluate.py",
         "eval_dir": "platoon",
@@ -273,6 +302,7 @@ def test_collected_copies_rebuild_the_same_results_without_the_run_folders(tmp_p
         "sections": [
             {
                 "id": "t1",
+                "status": "final",
                 "title": "Table one",
                 "evaluate": "python evaluate.py",
                 "eval_dir": "multirun/pair",
@@ -283,6 +313,7 @@ def test_collected_copies_rebuild_the_same_results_without_the_run_folders(tmp_p
             },
             {
                 "id": "v",
+                "status": "final",
                 "title": "Validation",
                 "horizons": [50],
                 "validation_runs": {"a": "run_a", "missing": "run_missing"},
@@ -308,13 +339,15 @@ def test_collected_copies_rebuild_the_same_results_without_the_run_folders(tmp_p
     assert summary["checkpoint"] == "run_a/checkpoint.pt" and summary["wall_time_s"] == 301.0
     assert summary["last"] == "run_a/last.pt" and summary["best"] == "run_a/checkpoint.pt"
     first = make_results.main(["--config", str(config), "--out", str(tmp_path / "R1.md")])
-    text = first.read_text()
+    text = _log_of(first)
     assert "0.123" in text and "301" in text and "Not run yet" not in text
-    assert "![t1 rmse_vs_horizon.png](results/t1_rmse_vs_horizon.png)" in text
+    assert "![t1 rmse_vs_horizon.png](../results/t1_rmse_vs_horizon.png)" in text
+    assert "![t1 rmse_vs_horizon.png](results/t1_rmse_vs_horizon.png)" in first.read_text()
+    first_log = _log_of(first)
     for folder in ("multirun", "run_a"):  # the run folders are gone: the copies remain
         shutil.rmtree(source / folder)
     again = make_results.main(["--config", str(config), "--out", str(tmp_path / "R2.md")])
-    assert again.read_bytes() == first.read_bytes()
+    assert again.read_bytes() == first.read_bytes() and _log_of(again) == first_log
     # collecting again without the folders keeps the copies (and copies nothing)
     assert make_results.collect(cfg, source_root=source) == 0
     assert (mirror / "multirun" / "pair" / "speed_rmse.csv").exists()
@@ -331,13 +364,20 @@ def test_the_committed_results_rebuild_byte_for_byte(tmp_path, monkeypatch):
     assert out.read_text() == committed.read_text(), (
         "RESULTS.md is stale: run `python scripts/make_results.py` and commit it"
     )
+    assert _log_of(out) == (make_results.ROOT / make_results.LOG).read_text(), (
+        "docs/experiment_log.md is stale: run `python scripts/make_results.py` and commit it"
+    )
+    # a reader's document: the headline first, under 600 lines
+    lines = committed.read_text().splitlines()
+    assert len(lines) < 600
+    assert [line for line in lines if line.startswith("## ")][0] == "## Headline"
     for copy in (tmp_path / "results").iterdir():
         assert copy.read_bytes() == (make_results.ROOT / "results" / copy.name).read_bytes()
     assert "-dirty" not in committed.read_text()
 
 
 def test_the_ablation_statement_judges_each_margin_against_the_seed_spread(tmp_path):
-    from scripts.make_results import ablation_statement, margin_verdict
+    from scripts.results_tables import ablation_statement, margin_verdict
 
     table = pd.DataFrame(
         {"h=20": [1.00, 1.20, 1.02, 0.80], "h=20 std": [0.05, 0.05, 0.05, float("nan")]},
@@ -369,7 +409,7 @@ def test_the_ablation_statement_judges_each_margin_against_the_seed_spread(tmp_p
 
 
 def test_the_comparison_leaves_single_seed_rivals_unjudged(tmp_path):
-    from scripts.make_results import comparison
+    from scripts.results_tables import comparison
 
     table = pd.DataFrame(
         {
@@ -396,7 +436,7 @@ def test_the_comparison_leaves_single_seed_rivals_unjudged(tmp_path):
 
 
 def test_the_comparison_skips_rows_of_the_same_configuration_and_keeps_the_digits(tmp_path):
-    from scripts.make_results import comparison
+    from scripts.results_tables import comparison
 
     table = pd.DataFrame(
         {"h=10": [0.0681, 0.0681, 0.0686], "h=10 std": [0.0003, 0.0003, 0.0001]},
@@ -436,7 +476,7 @@ def test_a_combined_section_judges_each_label_on_its_own_table(tmp_path):
     cfg = {"title": "T", "intro": "I", "sections": [section]}
     (tmp_path / "results.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
     text = main(["--config", str(tmp_path / "results.yaml"), "--out", str(tmp_path / "R.md")])
-    text = text.read_text()
+    text = _log_of(text)
     assert "*true.* Where cpidlm stands" in text and "*learned.* Where cpidlm stands" in text
     assert "- the physics (cpidlm against lstm): hurts at h=1." in text  # true: lstm 0.05
     assert "- the physics (cpidlm against lstm): helps at h=1." in text  # learned: lstm 0.5
@@ -460,6 +500,7 @@ def test_a_commands_markdown_is_collected_as_the_sections_include(tmp_path, monk
     written.write_text("# Stability\n\n| model | collisions |\n|---|---|\n| cpidlm | 0 |\n")
     sec = {
         "id": "stab",
+        "status": "final",
         "title": "Stability",
         "command": "python -m cpidlm.simulation.stability runs_dir=multirun/peer",
         "include": "results/stability/peer.md",
@@ -473,9 +514,7 @@ def test_a_commands_markdown_is_collected_as_the_sections_include(tmp_path, monk
     assert "Not run yet" in before.read_text()
     assert make_results.collect(cfg, source_root=source) == 1
     assert (repo / "results" / "stability" / "peer.md").read_text() == written.read_text()
-    text = make_results.main(
-        ["--config", str(config), "--out", str(tmp_path / "R1.md")]
-    ).read_text()
+    text = _log_of(make_results.main(["--config", str(config), "--out", str(tmp_path / "R1.md")]))
     assert "| cpidlm | 0 |" in text and "### Stability" in text
 
 
@@ -490,6 +529,7 @@ def test_a_list_of_command_markdowns_is_collected_in_order(tmp_path, monkeypatch
         written.write_text(f"# Stability {name}\n\n| model | collisions |\n|---|---|\n{rows}\n")
     sec = {
         "id": "stab",
+        "status": "final",
         "title": "Stability",
         "command": "python -m cpidlm.simulation.stability runs_dir=stab",
         "include": ["results/stability/on.md", "results/stability/off.md"],
@@ -501,5 +541,132 @@ def test_a_list_of_command_markdowns_is_collected_in_order(tmp_path, monkeypatch
     _repo_at(monkeypatch, make_results, repo)
     assert make_results.collect(cfg, source_root=source) == 2
     assert "| cv | 10 |" in (repo / "results" / "stability" / "off.md").read_text()
-    text = make_results.main(["--config", str(config), "--out", str(tmp_path / "R.md")]).read_text()
+    text = _log_of(make_results.main(["--config", str(config), "--out", str(tmp_path / "R.md")]))
     assert text.index("| cv | 0 |") < text.index("| cv | 10 |")
+
+
+def _reader_config(root):
+    """Two evaluation folders; a final, a validation and a superseded section; a headline."""
+    _eval_dir(root, "peer", 0.1234)
+    _eval_dir(root, "zeroshot", 0.6)
+    # a branch-alone row and a second trained model in the zero-shot folder
+    table = pd.read_csv(root / "zeroshot" / "speed_rmse.csv", index_col=0)
+    table.loc["cpidlm (physics branch)"] = [0.01, 0.2, None, None]
+    table.loc["transformer"] = [0.4, 0.9, 0.05, 0.1]
+    table.to_csv(root / "zeroshot" / "speed_rmse.csv")
+    runs = pd.read_csv(root / "zeroshot" / "runs.csv")
+    runs.loc[1] = [str(root / "run_a"), "transformer", 0]
+    runs.to_csv(root / "zeroshot" / "runs.csv", index=False)
+    table_section = {
+        "evaluate": "python evaluate.py",
+        "tables": ["speed_rmse"],
+        "columns": ["h=1", "h=50"],
+        "training_times": True,
+    }
+    return {
+        "title": "T",
+        "intro": "I",
+        "summary_lines": ["Data: one line."],
+        "headline": {
+            "about": "Speed RMSE.",
+            "columns": ["h=1", "h=50"],
+            "digits": 2,
+            "model": "cpidlm",
+            "references": ["idm", "constant_speed"],
+            "sets": [
+                {"label": "peer", "eval_dir": str(root / "peer")},
+                {"label": "zero-shot", "eval_dir": str(root / "zeroshot")},
+                {"label": "missing set", "eval_dir": str(root / "nowhere")},
+            ],
+            "claim": {
+                "eval_dir": str(root / "peer"),
+                "text": "Against the paper's code, the default",
+                "reference": {"h=1": 0.2, "h=50": 1.0},
+            },
+            "notes": ["Test reads: once."],
+        },
+        "sections": [
+            {
+                "id": "fin",
+                "status": "final",
+                "title": "Final table",
+                **table_section,
+                "eval_dir": str(root / "zeroshot"),
+            },
+            {
+                "id": "val",
+                "status": "validation",
+                "title": "A choice",
+                **table_section,
+                "eval_dir": str(root / "peer"),
+            },
+            {
+                "id": "old",
+                "status": "superseded",
+                "title": "An old one",
+                **table_section,
+                "eval_dir": str(root / "peer"),
+            },
+        ],
+    }
+
+
+def test_results_for_a_reader_open_with_the_headline_and_show_final_sections(tmp_path):
+    cfg = _reader_config(tmp_path)
+    (tmp_path / "r.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    out = main(["--config", str(tmp_path / "r.yaml"), "--out", str(tmp_path / "R.md")])
+    text, log = out.read_text(), _log_of(out)
+    headings = [line for line in text.splitlines() if line.startswith("## ")]
+    assert headings == [
+        "## Headline",
+        "## Final table",
+        "## Validation choices and superseded configurations",
+    ]
+    assert "- Data: one line." in text
+    assert (
+        "- Revisions of the headline's evaluations: `abc123` (data `f00`): peer, zero-shot." in text
+    )
+    # the model, the best other trained model per column (named), then the references
+    assert "| peer | cpidlm | 1 | 0.12 ± 0.01 | 1.25 ± 0.20 |" in text
+    assert "| peer | best other model | ref | 0.30 (lstm) | 1.00 (lstm) |" in text
+    assert "| peer | constant_speed | ref | 0.50 | 2.00 |" in text
+    # branch rows are not other models; the transformer is the best at h=50 here
+    assert "| zero-shot | best other model | ref/1 | 0.30 (lstm) | 0.90 ± 0.10 (transformer) |" in (
+        text
+    )
+    assert "| missing set | not run yet |" in text
+    assert (
+        "Against the paper's code, the default cpidlm: h=1: 0.1234 ± 0.0100, at or below 0.2; "
+        "h=50: 1.2500 ± 0.2000, above 1.0." in text
+    )
+    assert "Test reads: once." in text
+    # a final section: its table without branch rows, provenance or training times
+    final = text.split("## Final table")[1].split("## Validation")[0]
+    assert "| transformer | 1 |" in final and "(physics branch)" not in final
+    assert "Provenance" not in final and "Training time" not in final
+    assert "[experiment log](docs/experiment_log.md#fin)" in final
+    # the others are listed with their status and a link, not shown
+    assert (
+        "- validation choice (validation platoons only): [A choice](docs/experiment_log.md#val)"
+        in (text)
+    )
+    assert (
+        "- superseded (an earlier configuration): [An old one](docs/experiment_log.md#old)" in text
+    )
+    # the log has every section in full, each with its anchor and status
+    for sid, title, status in (
+        ("fin", "Final table", "final"),
+        ("val", "A choice", "validation choice (validation platoons only)"),
+        ("old", "An old one", "superseded (an earlier configuration)"),
+    ):
+        assert f'<a id="{sid}"></a>\n\n## {title}\n\n*Status: {status}.*' in log
+    assert "| cpidlm (physics branch) | 1 |" in log and log.count("Provenance:") == 3
+
+
+def test_a_section_without_a_status_is_refused(tmp_path):
+    cfg = _reader_config(tmp_path)
+    del cfg["sections"][1]["status"]
+    cfg["sections"][2]["status"] = "old"
+    (tmp_path / "r.yaml").write_text(yaml.safe_dump(cfg))
+    with pytest.raises(SystemExit, match=r"sections \['val', 'old'\] need status"):
+        main(["--config", str(tmp_path / "r.yaml"), "--out", str(tmp_path / "R.md")])

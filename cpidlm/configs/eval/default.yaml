@@ -29,17 +29,12 @@ ensemble: false
 # 0.003 m, or speeds / accelerations off their positions' differences by more than
 # 0.1 m/s / 0.2 m/s^2, and above twice what the runs' training data carried (the synthetic
 # set's 0.05 m: its windows are read as they are); every window of the project's real data
-# sets is read as recorded (their estimates stay below 0.0011 m). Chosen on the peer split's validation platoons (seed 0,
-# h = 10 / 50, CPIDLM): the same errors as no smoother at noise 0 (0.068 / 0.429 m/s), and
-# at 0.1 / 0.3 / 0.5 m of noise 0.293 / 0.440 / 0.537 at h = 10, as the smoother told
-# the true noise, against 6.26 / 10.95 / 13.81 without a smoother (constant speed 1.41 /
-# 3.81 / 5.51 without, 0.409 / 0.520 / 0.608 with). Other smoothers: {method: kalman,
-# position_noise: <m>, jerk_noise: <m/s^3>} (every window, told that noise) or {method:
-# savgol, window: <s>, polyorder: 3}; null reads every history as recorded (with noise:
-# the output folder is labelled noise<m>-raw). jerk_noise 0.3 was chosen on the same
-# platoons (noise 0.1 / 0.3 / 0.5 m, told smoother): CPIDLM 0.293 / 0.440 / 0.537 m/s
-# against 0.361 / 0.539 / 0.657 with 1.0 (0.1 at 0.3 and 0.5 m, and 3.0 at 0.5 m, were
-# worse for every model). The output folder's name gets the noise and a non-default
+# sets is read as recorded (their estimates stay below 0.0011 m). Chosen, with its
+# jerk_noise, on the peer split's validation platoons (docs/model_choices.md, "Evaluation
+# inputs"). Other smoothers: {method: kalman, position_noise: <m>, jerk_noise: <m/s^3>}
+# (every window, told that noise) or {method: savgol, window: <s>, polyorder: 3}; null
+# reads every history as recorded (with noise: the output folder is labelled
+# noise<m>-raw). The output folder's name gets the noise and a non-default
 # smoother, e.g. platoon-test-noise0.3-kalman.
 inputs:
   position_noise: 0.0
@@ -53,9 +48,8 @@ out_dir: null        # default: <run, runs_dir or the runs' parent>/eval/<settin
 # {_target_: ...} building a cpidlm.models.leader.LeaderModel. The paper does not say
 # what f_1 is. Of the two
 # extrapolations from the leader's own history, holding its last acceleration predicts the
-# leader better on the validation splits (speed RMSE at h = 50: 1.081 versus 1.289 m/s
-# with constant speed on NGSIM I-80 platoons; 0.988 versus 2.579 m/s on the synthetic
-# set), so it is the default; the test split played no part in the choice.
+# leader better on the validation splits (docs/model_choices.md, "Evaluation inputs"), so
+# it is the default.
 leader_model: constant_acceleration
 # regime rule (cpidlm/evaluation/regimes.py): a window is an oscillation window if its
 # front vehicle's speed range over history + future >= speed_range, or its minimum

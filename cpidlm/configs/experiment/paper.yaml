@@ -7,10 +7,8 @@ defaults:
   - override /data: ngsim_i80_platoons
 
 train:
-  # 20 epochs, early stopping (patience 3) usually ends it at 10-19: the validation score
-  # was still falling at the 8 epochs of the earlier budget (CPIDLM and LSTM, seed 0).
-  # A cosine learning-rate decay (train.lr_decay) did not help on the peer split's
-  # validation (score 0.738 against 0.713 with a constant rate), so the rate stays constant.
+  # 20 epochs with early stopping (patience 3) and a constant learning rate, chosen on
+  # validation (docs/model_choices.md, "Training")
   epochs: 20
   batch_size: 256
   lr: 2.0e-3

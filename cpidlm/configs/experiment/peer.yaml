@@ -21,11 +21,8 @@ defaults:
 train:
   train_stride: 1
   # trained on all 50 steps over the default horizons (1, 5, 10, 20, 30, 50) of
-  # cpidlm/configs/train/default.yaml, like every other table: a run trained on 20 steps is best up
-  # to K = 20 and diverges past it (platoon setting, h = 50: speed 0.936 m/s against the
-  # LSTM's 0.530), while the 50-step run keeps K = 10 and 20 (validation, seed 0, platoon
-  # setting: CPIDLM speed h = 10 / 20 / 50 of 0.068 / 0.173 / 0.429 m/s, LSTM 0.075 / 0.183
-  # / 0.460)
+  # cpidlm/configs/train/default.yaml, like every other table: a run trained on the 20 steps
+  # this comparison reads diverges past them (docs/model_choices.md, "Training")
   future: 50
 
 data:

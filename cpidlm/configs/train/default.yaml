@@ -19,9 +19,8 @@ objective:
   # horizon counts the same (a model as good as constant acceleration everywhere scores 1
   # per quantity). mean: the plain mean over all steps, in which steps 1-5 of 50 weigh
   # 0.25 % of the squared error and the short horizons are lost
-  # (cpidlm/training/objective.py). Chosen on validation (group split, LSTM, seed 0):
-  # speed RMSE at h = 5 / 10 / 50 of 0.025 / 0.066 / 0.453 m/s against 0.037 / 0.083 /
-  # 0.423 with the mean (RESULTS.md, "The training objective").
+  # (cpidlm/training/objective.py). Chosen on validation (docs/model_choices.md,
+  # "Training").
   kind: horizon_balanced
   horizons: [1, 5, 10, 20, 30, 50]
   reference: constant_acceleration   # constant_acceleration | constant_speed
