@@ -28,7 +28,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from cpidlm.physics.calibration import _load_split, calibrate_per_driver
+from cpidlm.calibrate import load_named_split
+from cpidlm.physics.calibration import calibrate_per_driver
 from cpidlm.physics.calibration_data import prepare_calibration_data
 
 
@@ -147,7 +148,7 @@ def main() -> None:
     )
     args = parser.parse_args()
     torch.set_num_threads(1)
-    platoons, source = _load_split(args.data, "all")
+    platoons, source = load_named_split(args.data, "all")
     data = prepare_calibration_data(platoons, mode="pairs", source=source)
     drivers = sorted({ids[0] for ids in data.follower_ids})
     rng = np.random.default_rng(args.seed)

@@ -130,7 +130,9 @@ def hydra_command(
 ) -> int:
     """Run ``task(cfg)`` (or ``task(cfg, output_dir)``) on ``cpidlm/configs/<config_name>.yaml``
     composed with the command-line overrides (``argv``, default ``sys.argv[1:]``); a
-    :class:`DataError` is printed as one line with exit status 2."""
+    :class:`DataError` is printed as one line with exit status 2. ``--help`` answers as
+    every command does (:func:`answer_help`, with the task's module docstring)."""
+    answer_help(config_name, sys.modules[task.__module__].__doc__, argv)
     import hydra
     from hydra.core.hydra_config import HydraConfig
 

@@ -142,11 +142,11 @@ PLAN: dict[str, Run | Skip] = {
         extra=EVAL, fill={"<run folder>": "{cpidlm}", "<same>": "{leader}"}
     ),
     # Physics and estimation
-    "python -m cpidlm.physics.calibration --split train --out outputs/calibration/idm.json": Run(
-        extra="--direct-maxfun 60 --slsqp-maxiter 5 --max-units 20 --window 100"
+    "python -m cpidlm.calibrate split=train out=outputs/calibration/idm.json": Run(
+        extra="direct_maxfun=60 slsqp_maxiter=5 max_units=20 window=100"
     ),
-    "python -m cpidlm.physics.calibration --data ngsim_i80_pairs --split all --per-driver "
-    "--out outputs/calibration/idm_per_driver.json": Run(extra="--max-units 10"),
+    "python -m cpidlm.calibrate data=ngsim_i80_pairs split=all per_driver=true "
+    "out=outputs/calibration/idm_per_driver.json": Run(extra="max_units=10"),
     "python -m cpidlm.physics.sensitivity out_dir=outputs/sensitivity": Run(),
     "python benchmarks/ekf_convergence.py --trials 50 --out-dir outputs/ekf": Run(
         extra="--trials 2 --observations 100"

@@ -15,7 +15,7 @@ export:
   # model: the parameters the run's model emits at the first predicted step of each window
   #        (cpidlm, *_idm; a run of `idm` gives its calibrated global parameters)
   # ekf: the constrained EKF (cpidlm/estimation/ekf.py) over each driver's recording
-  # calibration: a parameter file of `python -m cpidlm.physics.calibration`
+  # calibration: a parameter file of `python -m cpidlm.calibrate`
   source: model
   split: test
   stride: 10                 # steps between rows (10 = one row per second)

@@ -1,7 +1,7 @@
 """The data doctor, every problem of a data set at once with the override that repairs it::
 
-    python -m cpidlm.data.check <file, folder or data=<name>> [data.<key>=<value> ...]
-                                [--fix OUT]
+    python -m cpidlm.data.check target=<file or folder> [data.<key>=<value> ...] [fix=OUT]
+    python -m cpidlm.data.check data=<data config name> [data.<key>=<value> ...]
 
 Reads the data in any supported layout (interchange, wide platoon CSVs, pair manifests,
 NGSIM official files and pair tables, or a data config of ``cpidlm/configs/data/``) and prints
@@ -10,8 +10,10 @@ vehicles, position jumps, copied trajectories, speed against position, accelerat
 each with its count, where it is first, and the override that repairs it
 (:mod:`cpidlm.data.doctor`). It then prints the overrides that make the data load,
 checked by loading it with them, for ``train.py``, ``evaluate.py`` or this command.
+Config ``cpidlm/configs/check.yaml``; every ``data=`` and ``data.<key>=<value>`` argument is
+a reader override the data is read with, passed to the doctor as given.
 
-``--fix OUT`` writes the repaired data (interchange format, ``.csv`` or ``.parquet``)
+``fix=OUT`` writes the repaired data (interchange format, ``.csv`` or ``.parquet``)
 and ``OUT`` + ``.repairs.txt``: the overrides used and every line of the load report
 (what was cut, trimmed, moved, resampled, smoothed, dropped).
 
@@ -21,15 +23,15 @@ of the command (a path that does not exist, a bad override).
 
 from __future__ import annotations
 
-import argparse
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 from cpidlm.data.doctor import Diagnosis, diagnose
 from cpidlm.data.errors import DataError
 from cpidlm.data.findings import Finding
 from cpidlm.data.interchange import write_interchange
-from cpidlm.entrypoints import user_errors
+from cpidlm.entrypoints import exit_with_error, hydra_command
 
 
 def _repair_text(f: Finding, diag: Diagnosis) -> str:
@@ -77,7 +79,7 @@ def write_fix(diag: Diagnosis, out: Path, overrides: list[str]) -> Path:
         DataError: the data does not load even with the suggested overrides.
     """
     if not diag.loads:
-        raise DataError(diag.target, f"--fix: no repair makes it load: {diag.remaining}")
+        raise DataError(diag.target, f"fix: no repair makes it load: {diag.remaining}")
     write_interchange(diag.platoons, out)
     used = [*overrides, *(f"{k}={v}" for k, v in diag.overrides.items())]
     lines = [f"repaired from {diag.target} with: {' '.join(used) or '(no overrides)'}"]
@@ -87,24 +89,54 @@ def write_fix(diag: Diagnosis, out: Path, overrides: list[str]) -> Path:
     return report
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the doctor; the exit status is the module docstring's."""
-    parser = argparse.ArgumentParser(
-        prog="python -m cpidlm.data.check", description=__doc__.split("\n\n")[2]
-    )
-    parser.add_argument("target", help="a file or folder, or data=<name>")
-    parser.add_argument("overrides", nargs="*", help="data.<key>=<value> to read it with")
-    parser.add_argument("--fix", type=Path, metavar="OUT", help="write the repaired data")
-    args = parser.parse_args(argv)
-    if args.fix is not None and args.fix.suffix not in (".csv", ".parquet"):
-        raise DataError(args.fix, "--fix writes the interchange format: .csv or .parquet")
-    diag = diagnose(args.target, args.overrides)
+def reader_overrides(args: Sequence[str]) -> tuple[list[str], list[str]]:
+    """``args`` split into the doctor's reader overrides (``data=<name>``,
+    ``data.<key>=<value>``) and the command's own (``target=``, ``fix=``, Hydra flags)."""
+    ours = [a for a in args if a.startswith(("data=", "data."))]
+    return ours, [a for a in args if a not in ours]
+
+
+def check_data(target: str | None, fix: str | None, overrides: list[str]) -> int:
+    """Run the doctor on ``target`` (or the ``data=<name>`` among ``overrides``), print its
+    report, write the repaired data to ``fix``; returns the exit status of the module
+    docstring (0 loads as given, 1 problems found)."""
+    named = [o for o in overrides if o.startswith("data=")]
+    if target is None and not named:
+        raise DataError("target", "give the data to check: target=<file or folder>, or data=<name>")
+    if target is not None and named:
+        raise DataError("target", f"give target=<path> or {named[0]}, not both")
+    if fix is not None and Path(fix).suffix not in (".csv", ".parquet"):
+        raise DataError("fix", f"{fix}: the interchange format is written as .csv or .parquet")
+    target = target if target is not None else named[0]
+    overrides = [o for o in overrides if o not in named]
+    diag = diagnose(target, overrides)
     print("\n".join(summary_lines(diag)))
-    if args.fix is not None:
-        report = write_fix(diag, args.fix, args.overrides)
-        print(f"wrote {args.fix} and {report}")
+    if fix is not None:
+        report = write_fix(diag, Path(fix), overrides)
+        print(f"wrote {fix} and {report}")
     return 0 if not diag.findings else 1
 
 
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m cpidlm.data.check target=<path> ...``: the exit status of the module
+    docstring."""
+    args = sys.argv[1:] if argv is None else list(argv)
+    overrides, own = reader_overrides(args)
+    if "--fix" in own:  # the command line of an earlier version
+        exit_with_error("--fix: write the repaired data with fix=<OUT.csv or OUT.parquet>")
+    bare = [a for a in own if "=" not in a and not a.startswith("-")]
+    if bare:  # the same: the path alone
+        exit_with_error(f"{bare[0]}: name the data to check as target={bare[0]}")
+    status = {}
+
+    def task(cfg) -> None:
+        target = None if cfg.target is None else str(cfg.target)
+        fix = None if cfg.fix is None else str(cfg.fix)
+        status["code"] = check_data(target, fix, overrides)
+
+    hydra_command("check", task, own)
+    return status.get("code", 0)
+
+
 if __name__ == "__main__":
-    sys.exit(user_errors(main)())
+    sys.exit(main())

@@ -88,7 +88,7 @@ def _no_platoons(loader_cfg: Mapping[str, Any], name: str, report: LoadReport) -
         where,
         "the reader returned no platoons ("
         + (f"its report: {said}" if said else "it reported nothing: is the file empty?")
-        + f"); check data.loader.path, or run python -m cpidlm.data.check {where}",
+        + f"); check data.loader.path, or run python -m cpidlm.data.check target={where}",
     )
 
 

@@ -6,7 +6,7 @@
      first predicted step of each window (CPIDLM, the *_idm family; a run of ``idm`` gives
      its calibrated global parameters);
    - ``ekf``: the constrained EKF run offline over each driver's recording;
-   - ``calibration``: a parameter file of ``python -m cpidlm.physics.calibration``
+   - ``calibration``: a parameter file of ``python -m cpidlm.calibrate``
      (``export.calibration_file``; global or per driver).
 
 2. Files in ``export.out_dir`` (default ``<run>/export/<data>-<source>-<split>`` or
@@ -132,7 +132,7 @@ def collect_parameters(cfg: DictConfig) -> tuple[pd.DataFrame, PreparedData, dic
             raise DataError(
                 "export.calibration_file",
                 "export.source=calibration needs the parameter file of "
-                "`python -m cpidlm.physics.calibration` (export.calibration_file=<json>)",
+                "`python -m cpidlm.calibrate` (export.calibration_file=<json>)",
             )
         params, delta = _calibration_params(ex.calibration_file)
         if cfg.dataset is None:

@@ -13,11 +13,12 @@ The batch is made by :mod:`cpidlm.physics.calibration_data`; the objectives (``s
 result record are :mod:`cpidlm.physics.calibration_problem`'s. SLSQP minimises the mean
 squared error (smooth, unlike its square root at a perfect fit).
 
-Command line (writes a parameter file)::
+The command line that writes a parameter file is :mod:`cpidlm.calibrate` (``python -m
+cpidlm.calibrate``, or ``python -m cpidlm.physics.calibration``, the same command)::
 
-    python -m cpidlm.physics.calibration --out outputs/calibration/idm_ngsim_train.json
-    python -m cpidlm.physics.calibration --data ngsim_i80_pairs --split all --per-driver \
-        --out outputs/calibration/idm_per_driver.json     # batched over drivers
+    python -m cpidlm.calibrate split=train out=outputs/calibration/idm_ngsim_train.json
+    python -m cpidlm.calibrate data=ngsim_i80_pairs split=all per_driver=true \
+        out=outputs/calibration/idm_per_driver.json     # batched over drivers
 
 Per-driver calibration of many drivers is faster batched
 (:mod:`cpidlm.physics.batch_calibration`); :func:`calibrate_per_driver` is the sequential
@@ -26,11 +27,10 @@ reference.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -38,10 +38,8 @@ import numpy as np
 from scipy import optimize
 
 from cpidlm.data.errors import DataError
-from cpidlm.data.platoon import Platoon
-from cpidlm.physics.calibration_data import CalibrationData, prepare_calibration_data
+from cpidlm.physics.calibration_data import CalibrationData
 from cpidlm.physics.calibration_problem import (
-    OBJECTIVES,
     REPORTED_ERROR,
     CalibrationResult,
     Objective,
@@ -262,139 +260,7 @@ def load_parameter_file(path: str | Path) -> dict[str, Any]:
     return payload
 
 
-def _load_split(
-    data_name: str, split: str, overrides: Sequence[str] = ()
-) -> tuple[list[Platoon], str]:
-    """Platoons of one split of a data config (``cpidlm/configs/data/<data_name>.yaml``), split
-    exactly as ``train.py`` splits it (same reader settings, seed and weighting)."""
-    from hydra import compose, initialize_config_dir
+if __name__ == "__main__":  # the command reads the application config: cpidlm.calibrate
+    from cpidlm.calibrate import main
 
-    from cpidlm.config_dir import CONFIG_DIR as config_dir
-    from cpidlm.data.datamodule import prepare_data
-
-    with initialize_config_dir(config_dir=str(config_dir), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[f"data={data_name}", *overrides])
-    data = prepare_data(cfg.data, cache_root=cfg.paths.cache)
-    for line in data.report:
-        print(f"reader: {line}")
-    if split == "all":
-        chosen = [p for part in data.splits.values() for p in part]
-    else:
-        chosen = list(data.splits[split])
-    if not chosen:
-        raise DataError(data_name, f"split {split!r} has no platoons")
-    return chosen, f"{data.name} ({split} split, {len(chosen)} platoons, data {data.fingerprint})"
-
-
-def check_out_file(out: Path) -> None:
-    """``--out`` names a file the command can write: not a folder, in a folder it can make
-    and write (:func:`cpidlm.output_folders.check_output_folder`).
-
-    Raises:
-        DataError: naming ``--out`` and what to do.
-    """
-    from cpidlm.output_folders import check_output_folder
-
-    if out.is_dir():
-        raise DataError("--out", f"{out} is a folder: give a file name, e.g. {out / 'idm.json'}")
-    check_output_folder(out.parent, "--out", "set --out to a file in a writable folder")
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        description="Calibrate the IDM (DIRECT + SLSQP) on one split of a data config and save "
-        "a JSON parameter file."
-    )
-    parser.add_argument("--data", default="ngsim_i80_platoons", help="data config name")
-    parser.add_argument("--split", default="train", choices=["train", "val", "test", "all"])
-    parser.add_argument(
-        "--override", action="append", default=[], help="Hydra override, e.g. paths.data_root=..."
-    )
-    parser.add_argument("--mode", default="pairs", choices=["pairs", "platoon"])
-    parser.add_argument("--objective", default="speed", choices=list(OBJECTIVES))
-    parser.add_argument("--window", type=int, default=None, help="window length, steps")
-    parser.add_argument("--max-units", type=int, default=None, help="random subset size")
-    parser.add_argument(
-        "--direct-maxfun", type=int, default=None, help="DIRECT evaluation cap (default 1500)"
-    )
-    parser.add_argument(
-        "--slsqp-maxiter", type=int, default=None, help="SLSQP iteration cap (default 200)"
-    )
-    parser.add_argument("--per-driver", action="store_true")
-    parser.add_argument(
-        "--search",
-        default="batched",
-        choices=["batched", "sequential"],
-        help="per driver: every driver's search in one batch (cpidlm.physics.batch_calibration)"
-        " or DIRECT + SLSQP one driver after the other",
-    )
-    parser.add_argument(
-        "--out", type=Path, default=Path("outputs/calibration/idm_ngsim_train.json")
-    )
-    args = parser.parse_args(argv)
-    set_options = [
-        flag
-        for flag, value in (
-            ("--direct-maxfun", args.direct_maxfun),
-            ("--slsqp-maxiter", args.slsqp_maxiter),
-        )
-        if value is not None
-    ]
-    if args.per_driver and args.search == "batched" and set_options:
-        print(
-            f"error: {' and '.join(set_options)}: the DIRECT + SLSQP settings, which the batched "
-            "per-driver search does not use (it is a Sobol design refined by Levenberg-Marquardt); "
-            "add --search sequential, or drop them",
-            file=sys.stderr,
-        )
-        return 2
-    try:
-        check_out_file(args.out)  # before the calibration, which can take many minutes
-        platoons, source = _load_split(args.data, args.split, args.override)
-        data = prepare_calibration_data(
-            platoons,
-            mode=args.mode,
-            window=args.window,
-            max_units=args.max_units,
-            source=source,
-        )
-    except DataError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    kwargs = {
-        "objective": args.objective,
-        "direct_maxfun": 1500 if args.direct_maxfun is None else args.direct_maxfun,
-        "slsqp_maxiter": 200 if args.slsqp_maxiter is None else args.slsqp_maxiter,
-    }
-    if not args.per_driver:
-        kwargs["progress"] = True
-    if args.per_driver and args.search == "batched":
-        from cpidlm.physics.batch_calibration import calibrate_drivers_batched
-
-        results: Any = calibrate_drivers_batched(data, objective=args.objective)
-        summary = f"{len(results)} drivers calibrated (batched search)"
-    elif args.per_driver:
-        results = calibrate_per_driver(data, **kwargs)
-        summary = f"{len(results)} drivers calibrated"
-    else:
-        results = calibrate_idm(data, **kwargs)
-        summary = (
-            ", ".join(f"{n}={results.params[n]:.3f} {PARAM_UNITS[n]}" for n in PARAM_NAMES)
-            + f"; speed RMSE {results.rmse_speed:.3f} m/s, gap RMSE {results.rmse_gap:.3f} m"
-            + f" ({results.n_evaluations} simulations, {results.elapsed_s:.1f} s)"
-        )
-    try:
-        path = save_parameter_file(results, args.out)
-    except OSError as err:  # e.g. the disk filled up during the calibration
-        from cpidlm.entrypoints import os_error_line
-
-        print(summary)
-        print(f"error: {os_error_line(err)}", file=sys.stderr)
-        return 2
-    print(summary)
-    print(f"wrote {path}")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(main())

@@ -89,12 +89,12 @@ def test_collect_mode_reports_what_load_mode_raises_first(tmp_path):
 def test_command_exit_status_and_fix(tmp_path, capsys):
     path = raw_swap_file(tmp_path / "raw.csv")
     out = tmp_path / "fixed.csv"
-    assert main([str(path), "--fix", str(out)]) == 1
+    assert main([f"target={path}", f"fix={out}"]) == 1
     printed = capsys.readouterr().out
     assert "[position_jump]" in printed and "loads into 3 platoons" in printed
     repairs = (tmp_path / "fixed.csv.repairs.txt").read_text()
     assert "split_at_jumps=true" in repairs and "positions smoothed by kalman" in repairs
-    assert main([str(out)]) == 0  # the repaired file loads as it is
+    assert main([f"target={out}"]) == 0  # the repaired file loads as it is
     assert "0 problems" in capsys.readouterr().out
     assert len(read_interchange(out).platoons) == 3
 
@@ -102,8 +102,29 @@ def test_command_exit_status_and_fix(tmp_path, capsys):
 def test_a_clean_file_has_no_problems(tmp_path, capsys):
     path = tmp_path / "clean.csv"
     to_frame([make_platoon(3, pid="a"), make_platoon(3, pid="b")]).to_csv(path, index=False)
-    assert main([str(path)]) == 0
+    assert main([f"target={path}"]) == 0
     assert "loads into 2 platoons, 6 vehicles as given" in capsys.readouterr().out
+
+
+def test_the_command_takes_key_values_and_names_what_is_wrong_in_one_line(tmp_path, capsys):
+    """target= and fix= are the command's; data= and data.<key>= are the reader overrides
+    the doctor reads with; the old positional forms are refused with the new spelling."""
+    path = tmp_path / "clean.csv"
+    to_frame([make_platoon(3, pid="a")]).to_csv(path, index=False)
+    cases = [
+        ([str(path)], f"error: {path}: name the data to check as target={path}"),
+        ([f"target={path}", "--fix", "x.csv"], "error: --fix: write the repaired data with fix="),
+        ([], "error: target: give the data to check: target=<file or folder>, or data=<name>"),
+        ([f"target={path}", "data=synthetic"], "error: target: give target=<path> or data="),
+        ([f"target={path}", "fix=out.txt"], "error: fix: out.txt: the interchange format"),
+    ]
+    for args, expected in cases:
+        with pytest.raises(SystemExit) as exit_:
+            main(args)
+        message = capsys.readouterr().err.strip()
+        assert exit_.value.code == 2 and "\n" not in message and message.startswith(expected)
+    # a reader override reaches the doctor: the given unit is read, reported and kept
+    assert main([f"target={path}", "data.loader.negative_gaps=drop"]) == 0
 
 
 def test_overrides_given_are_kept_and_not_suggested_again(tmp_path):
