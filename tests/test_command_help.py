@@ -17,8 +17,7 @@ def _command_modules() -> list[str]:
     for path in sorted((REPO / "cpidlm").rglob("*.py")):
         tree = ast.parse(path.read_text())
         if any(
-            isinstance(node, ast.If) and "__main__" in ast.unparse(node.test)
-            for node in tree.body
+            isinstance(node, ast.If) and "__main__" in ast.unparse(node.test) for node in tree.body
         ):
             found.append(".".join(path.relative_to(REPO).with_suffix("").parts))
     return found
