@@ -100,3 +100,35 @@ def trajectory_table(results: Sequence[ClosedLoopResult]) -> pd.DataFrame:
             )
         )
     return pd.concat(parts, ignore_index=True)
+
+
+def ring_figure(runs: Sequence, path: str | Path, max_speed: float | None = None) -> Figure:
+    """Time-space diagrams of ring runs (:class:`~cpidlm.simulation.sumo_ring.RingRun`), one
+    panel per run: every car's position around the ring (m) over time, coloured by its
+    speed (one colour scale for all panels); a stop-and-go wave is a dark band that drifts
+    down the ring, against the traffic."""
+    if not runs:
+        raise ValueError("no ring runs to draw")
+    top = max_speed or max(float(np.nanmax(r.v)) for r in runs)
+    fig = Figure(figsize=(11, 2.4 * len(runs) + 0.8), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(len(runs), 1, sharex=True, squeeze=False)[:, 0])
+    shown = None
+    for ax, run in zip(axes, runs, strict=True):
+        t = np.broadcast_to(run.time - run.time[0], run.v.shape)
+        ring = np.mod(run.position, run.settings.circumference)
+        step = max(1, run.v.shape[1] // 1500)  # at most 1500 samples per car drawn
+        shown = ax.scatter(
+            t[:, ::step].ravel(), ring[:, ::step].ravel(), c=run.v[:, ::step].ravel(),
+            s=1.5, cmap="RdYlGn", vmin=0.0, vmax=top, linewidths=0, rasterized=True,
+        )  # fmt: skip
+        ax.set_ylim(0, run.settings.circumference)
+        ax.set_ylabel("position on ring (m)", fontsize=8)
+        ax.set_title(
+            f"{run.label}: {run.settings.vehicles} cars, {run.settings.circumference:g} m ring, "
+            f"{run.collisions} collisions",
+            fontsize=9,
+        )
+    axes[-1].set_xlabel("time (s)")
+    fig.colorbar(shown, ax=list(axes), label="speed (m/s)", shrink=0.8)
+    fig.savefig(path, dpi=110)
+    return fig

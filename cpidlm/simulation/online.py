@@ -16,8 +16,8 @@ commanded acceleration goes through the same driver response, integration step a
 collision guard as the rollout of :mod:`cpidlm.physics.rollout`; the next speed is
 returned. So a window model is used as it predicts: its history encoded once, then
 stepped on the states that happen; with ``replan = 1`` it re-encodes at every step. The
-leader's next position, which the guard reads, is taken at the leader's present speed
-(its future is the simulator's to decide); with the guard inactive, an online drive of a
+leader's next position, which the guard reads, is extrapolated at the leader's present
+acceleration (its future is the simulator's to decide); with the guard inactive, an online drive of a
 recorded platoon equals :func:`cpidlm.simulation.closed_loop.closed_loop_states` with
 ``horizon = replan`` (tested).
 
@@ -257,8 +257,9 @@ class OnlineDriver:
         target = plan.accel_fn(plan.step, PlatoonState(x=x, v=v, a=a, length=plan.length))
         accel = respond(a[:, 1:], target, plan.alpha)
         x_next, v_next, a_next = euler_step(x[:, 1:], v[:, 1:], accel, self.dt)
-        if plan.offset is not None:  # the leader's next position at its present speed
-            lead_next = x[:, :1] + v[:, :1] * self.dt
+        if plan.offset is not None:  # the leader's next position at its present acceleration
+            lead_v_next = (v[:, :1] + a[:, :1] * self.dt).clamp(min=0.0)
+            lead_next = x[:, :1] + 0.5 * (v[:, :1] + lead_v_next) * self.dt
             x_next, v_next, *_ = guard_gaps(
                 lead_next, x[:, 1:], v[:, 1:], x_next, v_next, a_next, plan.offset, self.dt
             )

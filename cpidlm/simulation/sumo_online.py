@@ -114,7 +114,8 @@ class SumoOnline:
 
     Args:
         conn: a started SUMO (:func:`start_sumo`).
-        driver: the :class:`OnlineDriver` of a trained run (its dt SUMO's step).
+        driver: the :class:`OnlineDriver` of a trained run (its dt SUMO's step); None:
+            SUMO's models drive every vehicle (the controller only records).
         controlled: which vehicle ids the model drives (default: all).
         speed_mode: SUMO speed mode of driven vehicles (0: the model's speed as is).
         look_ahead: how far ahead a leader is looked for, m.
@@ -122,7 +123,7 @@ class SumoOnline:
     """
 
     conn: Any
-    driver: OnlineDriver
+    driver: OnlineDriver | None
     controlled: Callable[[str], bool] = lambda vid: True  # noqa: E731
     speed_mode: int = 0
     look_ahead: float = 250.0
@@ -141,7 +142,8 @@ class SumoOnline:
             self._static[vid] = (vehicle.getLength(vid), vehicle.getMinGap(vid))
         gone = list(self.conn.simulation.getArrivedIDList())
         if gone:
-            self.driver.forget(gone)
+            if self.driver is not None:
+                self.driver.forget(gone)
             for vid in gone:
                 self._static.pop(vid, None)
                 self._mode.pop(vid, None)
@@ -178,7 +180,7 @@ class SumoOnline:
                 recorded leader or a replayed warm-up; the driver still observes them.
         """
         results, obs = self.observe()
-        speeds = self.driver.step(obs)
+        speeds = self.driver.step(obs) if self.driver is not None else {}
         override = override or {}
         for vid, speed in override.items():
             self._set(vid, float(speed), 0)
@@ -218,3 +220,14 @@ def _record(conn: Any, results: dict, static: dict, speeds: dict) -> StepRecord:
         lane_pos=take(_LANE_POS), lane=take(_LANE_INDEX).astype(int), gap=gap,
         controlled=np.array([vid in speeds for vid in ids], dtype=bool),
     )  # fmt: skip
+
+
+if __name__ == "__main__":  # python -m cpidlm.simulation.sumo_online: the command's module runs it
+    import sys
+
+    from cpidlm.entrypoints import answer_help
+
+    answer_help("sumo_online", __doc__)
+    from cpidlm.simulation.sumo_command import sumo_online_command
+
+    sys.exit(sumo_online_command())

@@ -1,9 +1,13 @@
-"""The check's road: a straight single-lane edge :data:`ROAD_EDGE` built by ``netconvert``."""
+"""SUMO networks built by ``netconvert`` from plain node and edge files: the export check's
+straight single-lane road (:data:`ROAD_EDGE`) and the ring road of online driving
+(:data:`RING_EDGES`)."""
 
 from __future__ import annotations
 
 import subprocess
 from pathlib import Path
+
+import numpy as np
 
 from cpidlm.data.errors import DataError
 from cpidlm.export.sumo.xml_files import float_attribute
@@ -37,6 +41,57 @@ def write_straight_network(
         netconvert or find_sumo("netconvert"),
         "--node-files", str(nodes), "--edge-files", str(edges), "--output-file", str(net),
         "--no-turnarounds", "true",
+    ]  # fmt: skip
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    if done.returncode != 0 or not net.exists():
+        raise DataError(net, f"netconvert failed: {done.stderr.strip()[-500:]}")
+    return net
+
+
+RING_EDGES = ("ring_north", "ring_south")
+"""Ids of the ring road's two edges, each half of the circumference."""
+
+
+def write_ring_network(
+    folder: str | Path,
+    circumference: float,
+    speed: float = 30.0,
+    lanes: int = 1,
+    netconvert: str | None = None,
+) -> Path:
+    """A circular road of ``circumference`` m (two half-circle edges of :data:`RING_EDGES`,
+    each given its exact length; no internal junction lanes, so a vehicle's drive around
+    it is exactly ``circumference``), speed limit ``speed`` m/s; returns the ``.net.xml``."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    radius = circumference / (2 * np.pi)
+    nodes, edges, net = folder / "ring.nod.xml", folder / "ring.edg.xml", folder / "ring.net.xml"
+    nodes.write_text(
+        "<nodes>\n"
+        f'  <node id="east" x="{float_attribute(radius)}" y="0"/>\n'
+        f'  <node id="west" x="{float_attribute(-radius)}" y="0"/>\n'
+        "</nodes>\n"
+    )
+
+    def half(start: float) -> str:
+        angles = start + np.linspace(0.0, np.pi, 33)[1:-1]
+        return " ".join(f"{radius * np.cos(t):.3f},{radius * np.sin(t):.3f}" for t in angles)
+
+    lines = []
+    for edge, (src, dst, start) in zip(
+        RING_EDGES, (("east", "west", 0.0), ("west", "east", np.pi)), strict=True
+    ):
+        lines.append(
+            f'  <edge id="{edge}" from="{src}" to="{dst}" numLanes="{int(lanes)}" '
+            f'speed="{float_attribute(speed)}" length="{float_attribute(circumference / 2)}" '
+            f'shape="{radius * np.cos(start):.3f},0 {half(start)} '
+            f'{-radius * np.cos(start):.3f},0"/>'
+        )
+    edges.write_text("<edges>\n" + "\n".join(lines) + "\n</edges>\n")
+    cmd = [
+        netconvert or find_sumo("netconvert"),
+        "--node-files", str(nodes), "--edge-files", str(edges), "--output-file", str(net),
+        "--no-turnarounds", "true", "--no-internal-links", "true",
     ]  # fmt: skip
     done = subprocess.run(cmd, capture_output=True, text=True)
     if done.returncode != 0 or not net.exists():
