@@ -26,7 +26,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 import torch
 
 from cpidlm.config_dir import CONFIG_DIR, group_config
@@ -98,7 +97,9 @@ def latencies(repeats: int) -> dict[str, float]:
     windows = make_windows(platoons, history=50, future=50, stride=50, kind="platoon")
     one = windows.gather([0])
     norm = Normalizer.fit(platoons)
-    names = sorted(p.stem for p in (CONFIG_DIR / "model").glob("*.yaml") if not p.stem.startswith("_"))
+    names = sorted(
+        p.stem for p in (CONFIG_DIR / "model").glob("*.yaml") if not p.stem.startswith("_")
+    )
     out = {}
     for name in names:
         model = build_model(group_config("model", name), dt=0.1, normalizer=norm).eval()
@@ -111,7 +112,9 @@ def latencies(repeats: int) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--run", default=None, help="trained run folder (default: untrained CPIDLM)")
+    parser.add_argument(
+        "--run", default=None, help="trained run folder (default: untrained CPIDLM)"
+    )
     parser.add_argument("--vehicles", default="22,100,1000")
     parser.add_argument("--duration", type=float, default=60.0)
     parser.add_argument("--replan", type=int, default=10)

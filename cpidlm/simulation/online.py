@@ -17,9 +17,10 @@ collision guard as the rollout of :mod:`cpidlm.physics.rollout`; the next speed 
 returned. So a window model is used as it predicts: its history encoded once, then
 stepped on the states that happen; with ``replan = 1`` it re-encodes at every step. The
 leader's next position, which the guard reads, is extrapolated at the leader's present
-acceleration (its future is the simulator's to decide); with the guard inactive, an online drive of a
-recorded platoon equals :func:`cpidlm.simulation.closed_loop.closed_loop_states` with
-``horizon = replan`` (tested).
+acceleration (its future is the simulator's to decide); with the guard inactive, an
+online drive of a recorded platoon equals
+:func:`cpidlm.simulation.closed_loop.closed_loop_states` with ``horizon = replan``
+(tested).
 
 A vehicle without ``P`` steps of history with a leader (just inserted, or alone) is not
 returned and drives on the simulator's own model; one that becomes ready mid-plan joins

@@ -125,9 +125,13 @@ def exported_vtypes(source: str, n_cars: int, seed: int) -> tuple[Path, list[str
 
     path = Path(source)
     if path.is_dir():
-        found = sorted(path.glob("drivers.rou.xml")) or sorted(path.glob("export/*/drivers.rou.xml"))
+        found = sorted(path.glob("drivers.rou.xml")) or sorted(
+            path.glob("export/*/drivers.rou.xml")
+        )
         if not found:
-            raise DataError(path, "no drivers.rou.xml here: write it with `python export.py run=...`")
+            raise DataError(
+                path, "no drivers.rou.xml here: write it with `python export.py run=...`"
+            )
         path = found[0]
     _, dists = read_route_file(path)
     drivers = dists[DRIVER_DISTRIBUTION]
@@ -214,8 +218,9 @@ def run_sumo_online(cfg: DictConfig) -> dict[str, Any]:
     study = recorded_study if kind == "recorded" else ring_study
     result = study(cfg, runs, out_dir)
     title = f"online driving in SUMO, scenario {kind}"
+    fingerprints = ", ".join(sorted({str(r.ckpt.get("data_fingerprint")) for r in runs}))
     record = provenance_record(
-        OmegaConf.to_yaml(cfg), ", ".join(sorted({str(r.ckpt.get('data_fingerprint')) for r in runs})),
+        OmegaConf.to_yaml(cfg), fingerprints,
         {"runs": [str(r.path) for r in runs], "replan": int(cfg.replan),
          "speed mode": int(cfg.speed_mode), "backend": str(cfg.backend)},
     )  # fmt: skip

@@ -196,7 +196,9 @@ def run_ring(
     return _ring_run(online, settings, label, problem_lines(read_log(log)))
 
 
-def _ring_run(online: SumoOnline, settings: RingSettings, label: str, warnings: list[str]) -> RingRun:
+def _ring_run(
+    online: SumoOnline, settings: RingSettings, label: str, warnings: list[str]
+) -> RingRun:
     """The records of a ring run as (N, T) arrays, cars in departure order."""
     ids = [f"car{i:03d}" for i in range(settings.vehicles)]
     index = {vid: i for i, vid in enumerate(ids)}

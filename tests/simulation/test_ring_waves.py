@@ -18,7 +18,9 @@ def travelling_wave(mean_speed, amplitude, wave_speed, duration=300.0, onset=0.0
     x[:, 0] = C / N * (np.arange(N) + 0.5)
     for k in range(1, len(t)):
         on = amplitude if t[k - 1] >= onset else 0.0
-        x[:, k] = x[:, k - 1] + DT * (mean_speed + on * np.sin(2 * np.pi * (x[:, k - 1] - wave_speed * t[k - 1]) / C))
+        x[:, k] = x[:, k - 1] + DT * (
+            mean_speed + on * np.sin(2 * np.pi * (x[:, k - 1] - wave_speed * t[k - 1]) / C)
+        )
     v = np.gradient(x, DT, axis=1)
     ahead = np.roll(x, -1, axis=0)
     ahead[-1] += C
