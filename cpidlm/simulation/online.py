@@ -12,15 +12,18 @@ from the follower's and the observed gap, ``x_leader = x + gap + length_leader``
 that have ``P`` steps of them, in one batch (``pair`` windows, ``replan`` future steps),
 through the model's acceleration callback (:meth:`~cpidlm.models.base.Predictor.acceleration_fn`).
 At each step of the plan the callback reads the *observed* state of the pair, and the
-commanded acceleration goes through the same driver response, integration step and
-collision guard as the rollout of :mod:`cpidlm.physics.rollout`; the next speed is
-returned. So a window model is used as it predicts: its history encoded once, then
-stepped on the states that happen; with ``replan = 1`` it re-encodes at every step. The
-leader's next position, which the guard reads, is extrapolated at the leader's present
-acceleration (its future is the simulator's to decide); with the guard inactive, an
-online drive of a recorded platoon equals
+commanded acceleration goes through the same driver response and integration step as
+the rollout of :mod:`cpidlm.physics.rollout`; the next speed is returned. So a window
+model is used as it predicts: its history encoded once, then stepped on the states that
+happen; with ``replan = 1`` it re-encodes at every step. The
+collision guard (:func:`guard_chain`, on when the model's is) is the rollout's for a
+simulator that moves every vehicle at once, ballistically: no vehicle ends a step closer
+than the model's ``min_gap`` to the one ahead, given that one's next speed (chosen in the
+same step when it is driven too, known to the simulator, or its acceleration held). Where
+the guard does not act, an online drive of a recorded platoon equals
 :func:`cpidlm.simulation.closed_loop.closed_loop_states` with ``horizon = replan``
-(tested).
+(tested); where it acts, the two differ by construction (the rollout can stop a vehicle
+within one step, a ballistic simulator cannot, so this guard acts a step earlier).
 
 A vehicle without ``P`` steps of history with a leader (just inserted, or alone) is not
 returned and drives on the simulator's own model; one that becomes ready mid-plan joins
@@ -30,7 +33,7 @@ initial acceleration) are called whole at every step (``replan = 1`` only).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -41,8 +44,6 @@ from cpidlm.data.windows import WindowBatch
 from cpidlm.physics.rollout import (
     PlatoonState,
     euler_step,
-    guard_gaps,
-    guard_offsets,
     respond,
     response_alpha,
 )
@@ -63,6 +64,8 @@ class Observations:
         length: the vehicle's length, m.
         gap: net gap to the vehicle ahead (rear bumper to front bumper), m; NaN: none.
         v_lead, a_lead, length_lead: that vehicle's speed, acceleration and length.
+        leader: that vehicle's id (None: none, or not known); the collision guard uses
+            the next speed the driver or the simulator gives it in the same step.
     """
 
     ids: Sequence[str]
@@ -74,6 +77,7 @@ class Observations:
     v_lead: np.ndarray
     a_lead: np.ndarray
     length_lead: np.ndarray
+    leader: Sequence[str | None] | None = None
 
     def rows(self) -> np.ndarray:
         """The pair states in :data:`PAIR_FIELDS` order, (N, 8)."""
@@ -174,7 +178,6 @@ class _Plan:
     alpha: torch.Tensor | None
     shift: np.ndarray
     length: torch.Tensor
-    offset: torch.Tensor | None
     last: np.ndarray  # the last observed pair states (B, 8), for rows not observed
     step: int = 0
 
@@ -195,7 +198,8 @@ class OnlineDriver:
         if self.replan < 1:
             raise ValueError(f"replan must be >= 1 step, got {replan}")
         self.dt = float(model.dt)
-        self.min_gap = getattr(model, "min_gap", None)
+        members = getattr(model, "members", None)  # a seed ensemble: its members' guard
+        self.min_gap = getattr(model if members is None else members[0], "min_gap", None)
         self.histories = PairHistories(self.history)
         self.stepped = _has_callback(model)
         if not self.stepped and self.replan != 1:
@@ -204,24 +208,33 @@ class OnlineDriver:
                 "use replan=1 (it is called whole at every step)"
             )
         self._plan: _Plan | None = None
+        self.guarded = 0  # vehicle-steps the collision guard held back
 
     def forget(self, vehicle_ids: Sequence[str]) -> None:
         """Drop the histories of vehicles that left the simulation."""
         self.histories.forget(vehicle_ids)
 
     @torch.inference_mode()
-    def step(self, obs: Observations) -> dict[str, float]:
-        """Observe one step; the next speed (m/s) of every vehicle the model drives now."""
+    def step(self, obs: Observations, known: Mapping[str, float] | None = None) -> dict[str, float]:
+        """Observe one step; the next speed (m/s) of every vehicle the model drives now.
+
+        Args:
+            obs: the controlled vehicles now.
+            known: next speeds the simulator has already set for other vehicles this step
+                (e.g. a recorded leader), read by the collision guard.
+        """
         ready = self.histories.append(obs)
+        ids = [vid for vid, ok in zip(obs.ids, ready, strict=True) if ok]
         if not self.stepped:
-            ids = [vid for vid, ok in zip(obs.ids, ready, strict=True) if ok]
-            return self._whole(ids) if ids else {}
-        if self._plan is None or self._plan.step >= self.replan:
-            ids = [vid for vid, ok in zip(obs.ids, ready, strict=True) if ok]
-            self._plan = self._encode(ids) if ids else None
-        if self._plan is None:
-            return {}
-        return self._advance(self._plan, obs)
+            speeds = self._whole(ids) if ids else {}
+        else:
+            if self._plan is None or self._plan.step >= self.replan:
+                self._plan = self._encode(ids) if ids else None
+            speeds = self._advance(self._plan, obs) if self._plan is not None else {}
+        if self.min_gap is not None and speeds:
+            speeds, held = guard_chain(obs, speeds, known or {}, self.min_gap, self.dt)
+            self.guarded += held
+        return speeds
 
     def _whole(self, ids: list[str]) -> dict[str, float]:
         batch, _ = pair_batch(self.histories.windows(ids), 1, self.dt)
@@ -234,10 +247,9 @@ class OnlineDriver:
         accel_fn, extras = self.model.acceleration_fn(batch)
         tau = extras.get("tau")
         alpha = response_alpha(tau, self.dt) if isinstance(tau, torch.Tensor) else None
-        offset = None if self.min_gap is None else guard_offsets(batch.length, self.min_gap)
         return _Plan(
             ids=ids, row={vid: i for i, vid in enumerate(ids)}, accel_fn=accel_fn,
-            alpha=alpha, shift=shift, length=batch.length, offset=offset,
+            alpha=alpha, shift=shift, length=batch.length,
             last=rows[:, -1].copy(),
         )  # fmt: skip
 
@@ -257,18 +269,66 @@ class OnlineDriver:
         a = as_t(np.stack([state[:, c["a_lead"]], state[:, c["a"]]], axis=1))
         target = plan.accel_fn(plan.step, PlatoonState(x=x, v=v, a=a, length=plan.length))
         accel = respond(a[:, 1:], target, plan.alpha)
-        x_next, v_next, a_next = euler_step(x[:, 1:], v[:, 1:], accel, self.dt)
-        if plan.offset is not None:  # the leader's next position at its present acceleration
-            lead_v_next = (v[:, :1] + a[:, :1] * self.dt).clamp(min=0.0)
-            lead_next = x[:, :1] + 0.5 * (v[:, :1] + lead_v_next) * self.dt
-            x_next, v_next, *_ = guard_gaps(
-                lead_next, x[:, 1:], v[:, 1:], x_next, v_next, a_next, plan.offset, self.dt
-            )
+        _, v_next, _ = euler_step(x[:, 1:], v[:, 1:], accel, self.dt)
         plan.step += 1
         speeds = v_next[:, 0].double().numpy()
         observed = {vid for vid, ok in zip(obs.ids, np.isfinite(obs.gap), strict=True) if ok}
         keep = [vid for vid in plan.ids if vid in observed]
         return _checked(keep, speeds[[plan.row[vid] for vid in keep]])
+
+
+def guard_chain(
+    obs: Observations,
+    speeds: Mapping[str, float],
+    known: Mapping[str, float],
+    min_gap: float,
+    dt: float,
+    max_passes: int = 50,
+) -> tuple[dict[str, float], int]:
+    """Hold back driven vehicles that could not stay ``min_gap`` behind the vehicle ahead,
+    for a simulator that moves them ballistically (``x += (v + v') dt / 2``).
+
+    In such a simulator a vehicle at speed ``v'`` moves at least ``v' dt / 2`` in the next
+    step, even braking to a stop. So the guard keeps, after every step, room for that:
+    ``(v + v') dt / 2 + v' dt / 2 <= d``, with ``d`` the gap plus the move of the vehicle
+    ahead minus ``min_gap``; a held-back vehicle gets ``v' = max(d / dt - v / 2, 0)``.
+    Kept from step to step, this leaves no collision behind a vehicle whose move is known.
+    The vehicle ahead moves by its own next speed: the one just chosen for it (driven
+    too), the one in ``known``, or else its present acceleration held. Holding back a
+    vehicle shortens the move of the one behind it, so the passes repeat until nothing
+    changes (a chain of n vehicles needs at most n passes; a ring as many).
+
+    Returns:
+        The guarded speeds and the number of vehicles held back.
+    """
+    index = {vid: i for i, vid in enumerate(obs.ids)}
+    driven = [vid for vid in speeds if vid in index]
+    rows = np.array([index[vid] for vid in driven], dtype=np.int64)
+    v_next = np.array([speeds[vid] for vid in driven], dtype=np.float64)
+    v, gap = np.asarray(obs.v, float)[rows], np.asarray(obs.gap, float)[rows]
+    v_lead, a_lead = np.asarray(obs.v_lead, float)[rows], np.asarray(obs.a_lead, float)[rows]
+    leaders = list(obs.leader) if obs.leader is not None else [None] * len(obs.ids)
+    lead_ids = [leaders[r] for r in rows]
+    pos = {vid: i for i, vid in enumerate(driven)}
+    ahead = np.array([pos.get(lid, -1) for lid in lead_ids], dtype=np.int64)
+    lead_next = np.maximum(v_lead + a_lead * dt, 0.0)  # unknown: its acceleration held
+    for i, lid in enumerate(lead_ids):
+        if lid in known:
+            lead_next[i] = known[lid]
+    free = np.ones(len(driven), dtype=bool)
+    for _ in range(max_passes):
+        if (ahead >= 0).any():
+            lead_next = np.where(ahead >= 0, v_next[np.maximum(ahead, 0)], lead_next)
+        allowed = gap + 0.5 * (v_lead + lead_next) * dt - min_gap
+        # this step's ballistic move, plus the least the next one can move (braking to 0)
+        over = 0.5 * v * dt + v_next * dt > allowed + 1e-12
+        if not over.any():
+            break
+        v_next = np.where(over, np.maximum(allowed / dt - 0.5 * v, 0.0), v_next)
+        free &= ~over
+    out = dict(speeds)
+    out.update({vid: float(s) for vid, s in zip(driven, v_next, strict=True)})
+    return out, int((~free).sum())
 
 
 def _has_callback(model: Any) -> bool:

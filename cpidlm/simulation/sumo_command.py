@@ -163,12 +163,14 @@ def ring_study(cfg: DictConfig, runs: list[LoadedRun], out_dir: Path) -> dict[st
             rows.append({
                 "model": spec["label"], "run": spec["run"], "model_seed": spec["seed"],
                 "ring_seed": int(seed), **waves.as_row(), "collisions": run.collisions,
+                "guarded": run.guarded,
                 "driven_share": float(run.driven.mean()),
                 "real_time_factor": settings.duration / seconds,
             })  # fmt: skip
             log.info("ring, %s (seed %s), ring seed %s: wave %.1f km/h, speed std %.2f m/s, "
-                     "%d collisions, %.1f s", spec["label"], spec["seed"], seed,
-                     waves.wave_speed, waves.speed_std, run.collisions, seconds)  # fmt: skip
+                     "%d collisions, guard held %d car-steps, %.1f s", spec["label"],
+                     spec["seed"], seed, waves.wave_speed, waves.speed_std, run.collisions,
+                     run.guarded, seconds)  # fmt: skip
             shown.setdefault(spec["label"], run)
     table = pd.DataFrame(rows)
     figure = out_dir / "ring_time_space.png"
@@ -200,6 +202,7 @@ def ring_summary(rows: pd.DataFrame) -> Table:
     mean = grouped[cols].mean()
     mean.insert(0, "ring runs", grouped.size())
     mean["collisions"] = grouped["collisions"].sum()
+    mean["guarded"] = grouped["guarded"].sum()
     mean["waves"] = grouped["wave_speed_kmh"].apply(lambda s: f"{s.notna().sum()}/{len(s)}")
     std = grouped[cols].std().reindex(columns=mean.columns)
     return Table(mean=mean, std=std)

@@ -155,6 +155,7 @@ class SumoOnline:
         ids = [vid for vid in results if self.controlled(vid)]
         n = len(ids)
         cols = {k: np.full(n, np.nan) for k in ("x", "v", "a", "length", "gap", "vl", "al", "ll")}
+        leaders: list[str | None] = [None] * n
         for i, vid in enumerate(ids):
             res = results[vid]
             length, min_gap = self._static[vid]
@@ -166,9 +167,10 @@ class SumoOnline:
                 cols["gap"][i] = leader[1] + min_gap
                 cols["vl"][i], cols["al"][i] = ahead[_SPEED], ahead[_ACCEL]
                 cols["ll"][i] = self._static[leader[0]][0]
+                leaders[i] = leader[0]
         obs = Observations(
             ids, cols["x"], cols["v"], cols["a"], cols["length"], cols["gap"], cols["vl"],
-            cols["al"], cols["ll"],
+            cols["al"], cols["ll"], leader=leaders,
         )  # fmt: skip
         return results, obs
 
@@ -180,8 +182,8 @@ class SumoOnline:
                 recorded leader or a replayed warm-up; the driver still observes them.
         """
         results, obs = self.observe()
-        speeds = self.driver.step(obs) if self.driver is not None else {}
         override = override or {}
+        speeds = self.driver.step(obs, known=override) if self.driver is not None else {}
         for vid, speed in override.items():
             self._set(vid, float(speed), 0)
         driven = {vid: s for vid, s in speeds.items() if vid not in override}

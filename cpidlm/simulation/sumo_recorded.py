@@ -60,7 +60,7 @@ def online_vtype_file(path: Path, settings: SumoSettings) -> Path:
     ET.SubElement(root, "vType", {
         "id": ONLINE_VTYPE, "carFollowModel": "IDM", "maxSpeed": str(settings.max_speed),
         "accel": "20", "decel": "20", "emergencyDecel": "20", "minGap": "0",
-        "speedDev": "0", "length": "4.5",
+        "speedDev": "0", "length": "4.5", "collisionMinGapFactor": "0",
     })  # fmt: skip
     write_xml(root, path)
     return path

@@ -79,7 +79,9 @@ class RingRun:
         v: speed, m/s, (N, T).
         gap: net gap to the car ahead, m, (N, T).
         driven: bool (N, T): the run chose the car's speed at that step.
-        collisions: SUMO's collision count.
+        collisions: SUMO's collision count (vehicles in a collision, summed over steps).
+        guarded: car-steps the online collision guard held back (what the run, left
+            alone, would have driven within ``min_gap`` of the car ahead).
         settings: the experiment.
         warnings: SUMO's warning lines.
     """
@@ -91,6 +93,7 @@ class RingRun:
     gap: np.ndarray
     driven: np.ndarray
     collisions: int
+    guarded: int
     settings: RingSettings
     warnings: list[str]
 
@@ -134,6 +137,8 @@ def ring_vtypes(settings: RingSettings, path: Path, model: str = "IDM") -> Path:
     ET.SubElement(root, "vType", {
         "id": f"ring_{model}", "carFollowModel": model, "length": float_attribute(settings.length),
         "speedDev": "0", "maxSpeed": float_attribute(settings.speed_limit),
+        # a collision is an overlap (SUMO's default also counts gaps below a tenth of minGap)
+        "collisionMinGapFactor": "0",
     })  # fmt: skip
     write_xml(root, path)
     return path
@@ -215,6 +220,7 @@ def _ring_run(
     position = distance + departure_positions(settings)[:, None]
     return RingRun(
         label=label, time=np.array([rec.time for rec in online.records]), position=position,
-        v=v, gap=gap, driven=driven, collisions=online.collisions, settings=settings,
+        v=v, gap=gap, driven=driven, collisions=online.collisions,
+        guarded=online.driver.guarded if online.driver is not None else 0, settings=settings,
         warnings=warnings,
     )  # fmt: skip

@@ -9,7 +9,7 @@ from cpidlm.data.synthetic import generate_platoons
 from cpidlm.data.windows import Normalizer
 from cpidlm.models.ensemble import SeedEnsemble
 from cpidlm.simulation.closed_loop import closed_loop_states
-from cpidlm.simulation.online import Observations, OnlineDriver, PairHistories
+from cpidlm.simulation.online import Observations, OnlineDriver, PairHistories, guard_chain
 from cpidlm.simulation.predictors import ConstantIDM
 from cpidlm.training.runs import build_model
 
@@ -130,3 +130,37 @@ def test_vehicles_join_at_the_next_plan_and_drop_out_without_leader(cpidlm):
     assert joined[-1]
     assert 49 <= joined.index(True) < 54  # full at index 49, then at most replan - 1 more
     assert set(driver.step(_obs(["a", "b"], [8.0, np.nan]))) == {"a"}
+
+
+def test_the_guard_keeps_ballistic_vehicles_apart_down_a_chain_and_round_a_ring():
+    """A reckless driver (it keeps its speed) behind a standing vehicle, four deep, and on a
+    ring: moved ballistically, no gap ever drops below min_gap, and the guard counts."""
+    dt, min_gap, length = 0.1, 0.1, 4.0
+    for ring in (False, True):
+        n = 5
+        x = np.array([100.0, 88.0, 75.0, 60.0, 44.0])  # front first
+        v = np.array([0.0, 10.0, 12.0, 14.0, 15.0])
+        ids = [f"c{i}" for i in range(n)]
+        held = 0
+        for _ in range(60):
+            ahead = np.roll(np.arange(n), 1)  # vehicle i follows i - 1; c0 follows c4 on a ring
+            gap = x[ahead] - x - length
+            if ring:
+                gap[0] = x[-1] + 200.0 - x[0] - length
+            drive = slice(0, n) if ring else slice(1, n)
+            obs = Observations(
+                ids[drive], x[drive], v[drive], np.zeros(n)[drive], np.full(n, length)[drive],
+                gap[drive], v[ahead][drive], np.zeros(n)[drive], np.full(n, length)[drive],
+                leader=[ids[j] for j in ahead[drive]],
+            )  # fmt: skip
+            wanted = {vid: float(s) for vid, s in zip(ids[drive], v[drive], strict=True)}
+            known = {} if ring else {"c0": 0.0}
+            speeds, k = guard_chain(obs, wanted, known, min_gap, dt)
+            held += k
+            v_new = np.array([speeds.get(vid, 0.0) for vid in ids])
+            x, v = x + 0.5 * (v + v_new) * dt, v_new
+            gap = x[ahead] - x - length
+            if ring:
+                gap[0] = x[-1] + 200.0 - x[0] - length
+            assert (gap[drive] >= min_gap - 1e-9).all()
+        assert held > 0 and (v[1:] < 1e-6).all()  # all stand behind the standing one
