@@ -78,6 +78,7 @@ def recorded_study(cfg: DictConfig, runs: list[LoadedRun], out_dir: Path) -> dic
                     "speed_rmse_vs_closed_loop": res.speed_rmse,
                     "position_rmse_vs_closed_loop": res.position_rmse,
                     "collisions": res.collisions, "guard_acted": res.guarded,
+                    "online_guard_acted": res.online_guarded,
                     "seconds": time.perf_counter() - started,
                 })  # fmt: skip
                 log.info("%s seed %s, platoon %s: SUMO vs closed loop %.2e m/s", r.name,
@@ -89,6 +90,7 @@ def recorded_study(cfg: DictConfig, runs: list[LoadedRun], out_dir: Path) -> dic
         speed_rmse_mean=("speed_rmse_vs_closed_loop", "mean"),
         position_rmse_max=("position_rmse_vs_closed_loop", "max"),
         collisions=("collisions", "sum"), guard_acted=("guard_acted", "sum"),
+        online_guard_acted=("online_guard_acted", "sum"),
     )  # fmt: skip
     return {"summary": summary, "rows": table, "figures": []}
 

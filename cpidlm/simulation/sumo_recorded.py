@@ -76,7 +76,8 @@ class RecordedOnline:
         sumo_v, sumo_x: SUMO's speeds (m/s) and positions (m, from the recording's origin),
             (n, T).
         reference_v, reference_x: the closed loop's, (n, T).
-        guarded: steps where the closed loop's collision guard acted.
+        guarded: follower-steps the closed loop's collision guard held back.
+        online_guarded: follower-steps the online guard held back.
         collisions: SUMO's collision count.
     """
 
@@ -87,6 +88,7 @@ class RecordedOnline:
     reference_v: np.ndarray
     reference_x: np.ndarray
     guarded: int
+    online_guarded: int
     collisions: int
 
     @property
@@ -170,5 +172,6 @@ def drive_recorded(
         raise RuntimeError(f"SUMO reported errors, see {log}")
     return RecordedOnline(
         platoon=rec, warmup=warmup, sumo_v=sumo_v, sumo_x=sumo_x, reference_v=states.v[0],
-        reference_x=states.x[0], guarded=guarded, collisions=online.collisions,
+        reference_x=states.x[0], guarded=guarded, online_guarded=driver.guarded,
+        collisions=online.collisions,
     )  # fmt: skip
