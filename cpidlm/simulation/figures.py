@@ -132,3 +132,29 @@ def ring_figure(runs: Sequence, path: str | Path, max_speed: float | None = None
     fig.colorbar(shown, ax=list(axes), label="speed (m/s)", shrink=0.8)
     fig.savefig(path, dpi=110)
     return fig
+
+
+def fundamental_diagram_figure(
+    points: dict, curves: dict, edges: np.ndarray, path: str | Path, max_points: int = 20000
+) -> Figure:
+    """Speed against density (veh/km per lane), one panel per source (the recording first):
+    a sample of the points in grey and the binned median of every source in colour, the
+    panel's own thick."""
+    fig = Figure(figsize=(4.2 * len(points), 3.8), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(points), sharex=True, sharey=True, squeeze=False)[0])
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    rng = np.random.default_rng(0)
+    for ax, (label, (k, v)) in zip(axes, points.items(), strict=True):
+        take = rng.choice(len(k), size=min(max_points, len(k)), replace=False)
+        ax.scatter(k[take], v[take], s=1, color="0.6", alpha=0.3, rasterized=True)
+        for i, (name, curve) in enumerate(curves.items()):
+            ax.plot(centres, curve, color=f"C{i}", lw=2.5 if name == label else 1.0,
+                    label=name)  # fmt: skip
+        ax.set_title(label, fontsize=9)
+        ax.set_xlabel("density (veh/km per lane)")
+        ax.set_xlim(0, edges[-1])
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("speed (m/s)")
+    axes[0].legend(fontsize=7)
+    fig.savefig(path, dpi=110)
+    return fig

@@ -5,6 +5,12 @@ trained runs driving SUMO vehicles online, in the scenario of ``scenario=``.
   to ``scenario.max_platoons``) behind the recorded leader in SUMO
   (:mod:`cpidlm.simulation.sumo_recorded`); the table gives SUMO's speed and position RMSE
   against the project's closed loop of the same platoons.
+- ``scenario=highway``: a 3-lane highway with an on-ramp
+  (:mod:`cpidlm.simulation.sumo_highway`), SUMO changing lanes and every run following
+  cars online, with ``idm_calibrated`` and ``krauss`` beside them; the table gives
+  throughput, mean speed, lane changes, collisions and real-time factor, and the
+  speed-density points of every car-step against those of the runs' recorded data (the
+  microscopic fundamental diagram, binned medians and a figure).
 - ``scenario=ring``: the ring road of Sugiyama et al. (2008)
   (:mod:`cpidlm.simulation.sumo_ring`) for every run and the references (``idm_calibrated``:
   the IDM calibrated on the runs' training split, driven online; ``exported``: the static
@@ -39,7 +45,7 @@ from cpidlm.simulation.sumo_ring import RingRun, RingSettings, ring_vtypes, run_
 
 log = logging.getLogger("cpidlm")
 
-SCENARIOS = ("recorded", "ring")
+SCENARIOS = ("recorded", "ring", "highway")
 RING_REFERENCES = ("idm_calibrated", "exported", "krauss")
 
 
@@ -210,6 +216,83 @@ def ring_summary(rows: pd.DataFrame) -> Table:
     return Table(mean=mean, std=std)
 
 
+DENSITY_BINS = np.arange(0.0, 170.0, 10.0)
+"""veh/km per lane: the bins of the fundamental diagram's medians."""
+
+
+def recorded_points(cfg: DictConfig, runs: list[LoadedRun]) -> tuple[np.ndarray, np.ndarray, str]:
+    """Speed-density points of every follower sample of the runs' data (all splits):
+    density ``1000 / (gap + leader length)`` veh/km, speed m/s; and the data's name."""
+    group = load_group(_group_view(cfg, "train"), group_by_data(runs)[0])
+    density, speed = [], []
+    for platoons in group.data.splits.values():
+        for p in platoons:
+            density.append((1000.0 / (p.gap + p.length[:-1, None])).ravel())
+            speed.append(p.v[1:].ravel())
+    return np.concatenate(density), np.concatenate(speed), group.name
+
+
+def highway_study(cfg: DictConfig, runs: list[LoadedRun], out_dir: Path) -> dict[str, Any]:
+    """Every model of :func:`ring_models` (exported rows excluded) on the on-ramp highway."""
+    from cpidlm.simulation.figures import fundamental_diagram_figure
+    from cpidlm.simulation.sumo_highway import HighwaySettings, run_highway, speed_by_density
+
+    sc = cfg.scenario
+    rows, curves, points = [], {}, {}
+    rec_k, rec_v, data_name = recorded_points(cfg, runs)
+    curves[f"recorded ({data_name})"] = speed_by_density(rec_k, rec_v, DENSITY_BINS)
+    points[f"recorded ({data_name})"] = (rec_k, rec_v)
+    for spec in ring_models(cfg, runs, out_dir):
+        if "exported" in spec:
+            continue
+        for seed in sc.seeds:
+            settings = HighwaySettings(
+                main_flow=float(sc.main_flow), ramp_flow=float(sc.ramp_flow),
+                speed_limit=float(sc.speed_limit), duration=float(sc.duration),
+                warmup=float(sc.warmup), seed=int(seed),
+            )  # fmt: skip
+            work = out_dir / "work" / f"{spec['label'].replace(' ', '_')}-{spec['seed']}-{seed}"
+            started = time.perf_counter()
+            if "model" in spec:
+                run = run_highway(
+                    work, settings, spec["model"], spec["label"], history=spec["history"],
+                    replan=int(cfg.replan), speed_mode=int(cfg.speed_mode),
+                    backend=str(cfg.backend),
+                )  # fmt: skip
+            else:
+                run = run_highway(work, settings, None, spec["label"], vtype_model="Krauss",
+                                  backend=str(cfg.backend))  # fmt: skip
+            seconds = time.perf_counter() - started
+            rows.append({
+                "model": spec["label"], "run": spec["run"], "model_seed": spec["seed"],
+                "traffic_seed": int(seed), "throughput_veh_h": run.throughput,
+                "mean_speed_ms": run.mean_speed, "lane_changes": run.lane_changes,
+                "collisions": run.collisions, "guarded": run.guarded,
+                "driven_share": run.driven_share, "real_time_factor": settings.duration / seconds,
+            })  # fmt: skip
+            log.info("highway, %s (seed %s), traffic seed %s: %.0f veh/h, mean speed %.1f m/s, "
+                     "%d collisions, %.1f s", spec["label"], spec["seed"], seed, run.throughput,
+                     run.mean_speed, run.collisions, seconds)  # fmt: skip
+            if spec["label"] not in curves:
+                curves[spec["label"]] = speed_by_density(run.density, run.speed, DENSITY_BINS)
+                points[spec["label"]] = (run.density, run.speed)
+    table = pd.DataFrame(rows)
+    grouped = table.groupby("model", sort=False)
+    cols = ["throughput_veh_h", "mean_speed_ms", "lane_changes", "guarded", "driven_share",
+            "real_time_factor"]  # fmt: skip
+    mean = grouped[cols].mean()
+    mean.insert(0, "runs", grouped.size())
+    mean["collisions"] = grouped["collisions"].sum()
+    std = grouped[cols].std().reindex(columns=mean.columns)
+    labels = [f"{lo:g}-{hi:g}" for lo, hi in zip(DENSITY_BINS[:-1], DENSITY_BINS[1:], strict=True)]
+    fd = pd.DataFrame(curves, index=labels).T
+    fd.index.name = "median speed (m/s) by density (veh/km per lane)"
+    figure = out_dir / "highway_fundamental_diagram.png"
+    fundamental_diagram_figure(points, curves, DENSITY_BINS, figure)
+    return {"summary": Table(mean=mean, std=std), "rows": table, "extra": {"highway_fd": fd},
+            "figures": [figure]}  # fmt: skip
+
+
 def run_sumo_online(cfg: DictConfig) -> dict[str, Any]:
     """``python -m cpidlm.simulation.sumo_online``: see the module docstring."""
     set_threads(cfg)
@@ -220,7 +303,7 @@ def run_sumo_online(cfg: DictConfig) -> dict[str, Any]:
         raise DataError("replan", f"must be at least 1 step, got {cfg.replan}")
     runs = load_runs(resolve_runs(cfg))
     out_dir = default_out_dir(cfg, runs)
-    study = recorded_study if kind == "recorded" else ring_study
+    study = {"recorded": recorded_study, "ring": ring_study, "highway": highway_study}[kind]
     result = study(cfg, runs, out_dir)
     title = f"online driving in SUMO, scenario {kind}"
     fingerprints = ", ".join(sorted({str(r.ckpt.get("data_fingerprint")) for r in runs}))
@@ -229,7 +312,8 @@ def run_sumo_online(cfg: DictConfig) -> dict[str, Any]:
         {"runs": [str(r.path) for r in runs], "replan": int(cfg.replan),
          "speed mode": int(cfg.speed_mode), "backend": str(cfg.backend)},
     )  # fmt: skip
-    tables = {kind: result["summary"], f"{kind}_rows": Table(mean=result["rows"], markdown=False)}
+    tables = {kind: result["summary"], **result.get("extra", {}),
+              f"{kind}_rows": Table(mean=result["rows"], markdown=False)}  # fmt: skip
     md = write_tables(out_dir, title, tables, provenance_markdown(record), record)
     summary = result["summary"]
     frame = summary.mean if isinstance(summary, Table) else summary

@@ -46,6 +46,9 @@ BACKENDS = ("libsumo", "traci")
 _SPEED, _ACCEL, _DISTANCE, _LEADER = 0x40, 0x72, 0x84, 0x68
 _LANE_POS, _ROAD, _LANE_INDEX = 0x56, 0x50, 0x52
 _labels = count()
+# the guard may brake a driven car beyond its vType's emergency deceleration: not SUMO's
+# to warn about at every step (collisions are counted, and the guard's actions)
+QUIET = ("--emergencydecel.warning-threshold", "1e9")
 SUMO_SPEED_MODE = 31
 """SUMO's default speed mode: all its own checks on."""
 
@@ -71,6 +74,7 @@ def start_sumo(cmd: Sequence[str], backend: str = "libsumo", verbose: bool = Fal
     or a TraCI connection), whose ``close()`` ends the run."""
     if backend not in BACKENDS:
         raise DataError("backend", f"must be one of {BACKENDS}, got {backend!r}")
+    cmd = [*cmd, *QUIET]
     if backend == "libsumo":
         libsumo = import_libsumo()
         libsumo.start(list(cmd))
@@ -151,7 +155,13 @@ class SumoOnline:
     def observe(self) -> tuple[dict[str, dict], Observations]:
         """The subscription results of every vehicle and the controlled ones' observations."""
         self._subscribe()
-        results = self.conn.vehicle.getAllSubscriptionResults()
+        present = set(self.conn.vehicle.getIDList())
+        # libsumo keeps the results of a closed run's vehicles: only those present count
+        results = {
+            vid: res
+            for vid, res in self.conn.vehicle.getAllSubscriptionResults().items()
+            if vid in present and vid in self._static
+        }
         ids = [vid for vid in results if self.controlled(vid)]
         n = len(ids)
         cols = {k: np.full(n, np.nan) for k in ("x", "v", "a", "length", "gap", "vl", "al", "ll")}
