@@ -258,6 +258,22 @@ PLAN: dict[str, Run | Skip] = {
     ),
     # the tables' runs hold an idm run: no calibration of an idm_calibrated reference
     "python -m cpidlm.simulation.stability runs_dir=multirun/tables": Run(),
+    # Learned drivers inside SUMO, online
+    "python -m cpidlm.simulation.sumo_online scenario=recorded run=outputs/runs/<run>": Run(
+        extra="scenario.max_platoons=1", fill={"outputs/runs/<run>": "{cpidlm}"}
+    ),
+    "python -m cpidlm.simulation.sumo_online run=outputs/runs/<run> "
+    '"exported=[outputs/runs/<run>]"': Run(
+        extra="scenario.duration=30 scenario.seeds=[0] references=[exported,krauss]",
+        fill={"outputs/runs/<run>": "{cpidlm}"},
+    ),
+    "python -m cpidlm.simulation.sumo_online scenario=highway run=outputs/runs/<run>": Run(
+        extra="scenario.duration=60 scenario.warmup=30 references=[krauss]",
+        fill={"outputs/runs/<run>": "{cpidlm}"},
+    ),
+    'python -m cpidlm.simulation.driver_stability "exports={cpidlm: [outputs/runs/<run>]}"': Run(
+        fill={"outputs/runs/<run>": "{cpidlm}"}
+    ),
 }
 
 # the command blocks of README.md: fenced blocks whose lines start with a command

@@ -60,3 +60,45 @@ def test_sumo_online_command_recorded_and_ring(tmp_path):
     bad = _run([*MODULE, f"runs_dir={runs}", "replan=0", cache])
     assert bad.returncode == 2 and bad.stderr.startswith("error: replan")
     assert len(bad.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.slow
+def test_the_readme_sumo_example_drives_your_own_network(tmp_path):
+    """The README's "driving your own SUMO network" block, on a straight road of this test
+    where cars named cav* and hdv* depart one after another and leave at its end."""
+    import re
+
+    from cpidlm.export.sumo.network import write_straight_network
+    from cpidlm.sumo_binaries import find_sumo
+
+    cache = f"paths.cache={tmp_path / 'cache'}"
+    run = tmp_path / "idm"
+    done = _run(["train.py", "experiment=smoke", "model=idm", f"hydra.run.dir={run}", cache])
+    assert done.returncode == 0, done.stderr[-2000:]
+    net = write_straight_network(tmp_path, 1500.0)
+    cars = "\n".join(
+        f'  <vehicle id="{"cav" if i % 2 else "hdv"}{i}" depart="{2.5 * i}" route="r" '
+        'departSpeed="max"/>'
+        for i in range(12)
+    )
+    (tmp_path / "cars.rou.xml").write_text(
+        f'<routes>\n  <route id="r" edges="road"/>\n{cars}\n</routes>\n'
+    )
+    (tmp_path / "my.sumocfg").write_text(
+        f'<configuration><input><net-file value="{net}"/>'
+        f'<route-files value="{tmp_path / "cars.rou.xml"}"/></input></configuration>\n'
+    )
+    readme = (REPO / "README.md").read_text()
+    section = readme[readme.index("Driving your own SUMO network") :]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    code = code.replace("outputs/runs/<run>", str(run))
+    code = code.replace('"my.sumocfg"', repr(str(tmp_path / "my.sumocfg")))
+    code = code.replace('["sumo",', f"[{find_sumo('sumo')!r},")
+    namespace: dict = {}
+    exec(compile(code, "README.md", "exec"), namespace)  # noqa: S102 - the README's own code
+    online = namespace["online"]
+    driven = {
+        vid for rec in online.records for vid, c in zip(rec.ids, rec.controlled, strict=True) if c
+    }
+    assert driven and all(vid.startswith("cav") for vid in driven)  # only the cav* cars
+    assert online.collisions == 0 and len(online.records) > 300
