@@ -14,7 +14,9 @@ values), measured in turn in the same process, each as a ratio to constant accel
 (median of ``--repeats`` calls). The load average is printed before and after.
 
     python benchmarks/bench_sumo_online.py [--run <run folder>] [--vehicles 22,100,1000]
-        [--duration 60] [--replan 10] [--backend libsumo] [--repeats 100]
+        [--duration 60] [--replan 10] [--backend libsumo] [--repeats 100] [--out <file.md>]
+
+``--out`` also writes both tables as Markdown with the command, revision and load.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from cpidlm.data.windows import Normalizer, make_windows
 from cpidlm.export.sumo.network import write_ring_network
 from cpidlm.export.sumo.run import sumo_command
 from cpidlm.export.sumo.settings import SumoSettings
+from cpidlm.reporting import git_revision
 from cpidlm.simulation.online import OnlineDriver
 from cpidlm.simulation.sumo_online import SumoOnline, start_sumo
 from cpidlm.simulation.sumo_ring import RingSettings, ring_vtypes, write_ring_routes
@@ -48,9 +51,9 @@ class TimedDriver(OnlineDriver):
 
     seconds = 0.0
 
-    def step(self, obs):
+    def step(self, obs, known=None):
         start = time.perf_counter()
-        out = super().step(obs)
+        out = super().step(obs, known)
         self.seconds += time.perf_counter() - start
         return out
 
@@ -120,9 +123,11 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--replan", type=int, default=10)
     parser.add_argument("--backend", default="libsumo")
     parser.add_argument("--repeats", type=int, default=100)
+    parser.add_argument("--out", default=None, help="Markdown file for the tables")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    print(f"load average before: {load_average()}")
+    load_before = load_average()
+    print(f"load average before: {load_before}")
     if args.run:
         model = load_run(Path(args.run))[0]
         label = args.run
@@ -144,8 +149,38 @@ def main(argv: list[str] | None = None) -> dict:
     print("single-window latency (6 vehicles, P = 50, 50 steps, batch 1, 1 thread):")
     for name, ms in sorted(lat.items(), key=lambda kv: kv[1]):
         print(f"  {name:>22}: {ms:8.2f} ms  ({ms / base:6.1f} x constant acceleration)")
-    print(f"load average after: {load_average()}")
+    load_after = load_average()
+    print(f"load average after: {load_after}")
+    if args.out:
+        write_markdown(Path(args.out), label, args, rows, lat, (load_before, load_after))
     return {"rtf": rows, "latency_ms": lat, "ratio": {k: v / base for k, v in lat.items()}}
+
+
+def write_markdown(path: Path, label: str, args, rows, lat, loads) -> None:
+    """The two tables with the command, git revision and load averages."""
+    base = lat["constant_acceleration"]
+    lines = [
+        f"- command: `python benchmarks/bench_sumo_online.py {' '.join(sys.argv[1:])}`",
+        f"- git revision: `{git_revision()}`",
+        f"- driver: {label}, replan {args.replan}, backend {args.backend}, one torch thread",
+        f"- load average (1, 5, 15 min) before / after: {loads[0]} / {loads[1]} (2 cores)",
+        "",
+        f"Real-time factor over {args.duration:g} simulated s after the warm-up, every car "
+        "driven online (ring road at the Sugiyama spacing):",
+        "",
+        "| controlled cars | real-time factor | wall s | driver's share of it | collisions |",
+        "|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(f"| {r['vehicles']} | {r['rtf']:.1f} | {r['wall_s']:.1f} | "
+                     f"{100 * r['driver_share']:.0f} % | {r['collisions']} |")  # fmt: skip
+    lines += ["", "Single-window latency (6 vehicles, P = 50, 50 steps ahead, batch 1, one "
+              f"thread; median of {args.repeats} calls, models in turn in one process):", "",
+              "| model | ms | x constant acceleration |", "|---|---|---|"]  # fmt: skip
+    for name, ms in sorted(lat.items(), key=lambda kv: kv[1]):
+        lines.append(f"| {name} | {ms:.2f} | {ms / base:.1f} |")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":
