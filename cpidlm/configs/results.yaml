@@ -816,6 +816,100 @@ sections:
     table_titles: {errors: "errors over the simulated part, all followers (speed m/s, gap and position m)"}
     columns: [speed_rmse, gap_rmse, position_rmse]
     figures: [platoon.png]
+  - id: sumo_recorded
+    status: final
+    title: "Online driving in SUMO behind the recorded leader: SUMO against the project's closed loop, every test platoon of the peer split"
+    about: >-
+      `python -m cpidlm.simulation.sumo_online scenario=recorded runs_dir=multirun/peer33`
+      (`cpidlm/simulation/sumo_recorded.py`): each run (`experiment=peer`, the default
+      CPIDLM and the LSTM with three seeds, the calibrated IDM) drives the followers of
+      every test platoon inside SUMO, one batched forward pass per step through
+      `cpidlm/simulation/sumo_online.py` (libsumo, speed mode 0, ballistic steps, a plan
+      encoded every 10 steps); the leader follows its recorded speeds and the followers
+      replay their first 5 s. The reference is the project's own closed loop of the same
+      platoons with the same re-encoding (`closed_loop_states(horizon=10, replan=10)`).
+      `guard_acted` / `online_guard_acted`: follower-steps where the closed loop's / the
+      online collision guard held a follower back; there the two differ by construction
+      (the rollout may stop a car within one step, a ballistic simulator cannot), and the
+      LSTM's rows show it. These runs were trained for this section
+      (`python train.py experiment=peer model=<cpidlm|lstm|idm> seed=<s>
+      hydra.run.dir=multirun/peer33/<model>_seed<s>`); no test split was read for a
+      choice.
+    command: python -m cpidlm.simulation.sumo_online scenario=recorded runs_dir=multirun/peer33
+    include: results/simulation/sumo_recorded.md
+    include_source: multirun/peer33/sumo_online/recorded/tables.md
+    reader_include: true
+  - id: sumo_ring
+    status: final
+    title: "The ring road of Sugiyama et al. (2008) in SUMO: 22 cars on 230 m, driven online by each run, 300 s, three ring seeds"
+    about: >-
+      `python -m cpidlm.simulation.sumo_online runs_dir=multirun/peer33
+      "exported=[multirun/peer33/cpidlm_seed0,multirun/peer33/cpidlm_seed1,multirun/peer33/cpidlm_seed2]"`
+      (`cpidlm/simulation/sumo_ring.py`, `cpidlm/simulation/ring_waves.py`): the cars start
+      at rest, spaced uniformly with offsets of 0.5 m std (ring seeds 0-2), drive on SUMO's
+      IDM for their first 5 s, then on the run (CPIDLM and LSTM: three training seeds x
+      three ring seeds; the calibrated IDM run: three ring seeds). `exported static IDM`:
+      SUMO's IDM with the vTypes of `python export.py` of each CPIDLM run (22 of its 64
+      test drivers drawn per ring seed), driven by SUMO; `sumo_krauss`: SUMO's default
+      model. Measures over the second half of each run: the wave's ground-frame speed
+      (km/h, negative: against the traffic; the experiment's waves moved at about -15 to
+      -20 km/h), the speed's std and 5-95 % range per car, the dominant period of a car's
+      speed, the first time the cars' speeds differ by more than 1 m/s (onset), the share
+      of standing car-steps, the smallest gap; `guarded`: car-steps the online collision
+      guard held back (what the run alone would have driven into the car ahead);
+      `collisions`: SUMO's overlaps; `real_time_factor`: of the whole run, beside other
+      work. The time-space diagram shows the first run of each model.
+    command: python -m cpidlm.simulation.sumo_online runs_dir=multirun/peer33 "exported=[...]"
+    include: results/simulation/sumo_ring.md
+    include_source: multirun/peer33/sumo_online/ring/tables.md
+    reader_include: true
+    figures: [results/simulation/sumo_ring_time_space.png]
+  - id: sumo_highway
+    status: final
+    title: "A 3-lane highway with an on-ramp in SUMO: SUMO changes lanes, each run follows cars online; throughput and the fundamental diagram against NGSIM I-80"
+    about: >-
+      `python -m cpidlm.simulation.sumo_online scenario=highway runs_dir=multirun/peer33`
+      (`cpidlm/simulation/sumo_highway.py`): 800 m upstream, a 250 m merge section whose
+      acceleration lane ends, 700 m downstream; random flows of 4,800 veh/h on the main
+      road and 900 veh/h on the ramp for 420 s, the first 120 s left out; SUMO's LC2013
+      changes lanes, every car follows on the run once it has 5 s of history behind a
+      leader. The second table: the median speed of every car-step on the main road by
+      its density (1 / (gap + leader length), veh/km in its lane), beside the same points
+      of every follower sample of the NGSIM I-80 platoons the runs were trained and tested
+      on (congested traffic: the recorded speeds stay below about 16 m/s). One traffic
+      seed.
+    command: python -m cpidlm.simulation.sumo_online scenario=highway runs_dir=multirun/peer33
+    include: results/simulation/sumo_highway.md
+    include_source: multirun/peer33/sumo_online/highway/tables.md
+    reader_include: true
+    figures: [results/simulation/sumo_highway_fundamental_diagram.png]
+  - id: driver_stability
+    status: final
+    title: "String stability of the exported drivers: IDM's linear criterion at each driver's median parameters and equilibrium speed"
+    about: >-
+      `python -m cpidlm.simulation.driver_stability "exports={cpidlm: [multirun/peer33/cpidlm_seed0,
+      multirun/peer33/cpidlm_seed1, multirun/peer33/cpidlm_seed2], idm: [multirun/peer33/idm_seed0]}"
+      out_dir=multirun/peer33/driver_stability` (`cpidlm/physics/string_stability.py`):
+      a platoon in equilibrium damps a small disturbance on its way upstream at every
+      frequency when f_v^2 / 2 - f_dv f_v - f_s >= 0 (partials of the project's IDM at the
+      equilibrium gap). The share of the 64 exported test drivers that are string
+      unstable, per equilibrium speed below their v0 (mean over the three CPIDLM seeds;
+      the calibrated IDM is one parameter set for all drivers). CPIDLM's physics branch
+      learns a small a_max (the drivers' median 0.15-0.19 m/s^2 over the three seeds) and
+      a short T (0.26-0.36 s), while its data branch carries most of the acceleration (k
+      0.76-0.87): its IDM parameters alone are not a stable driver, which the ring's
+      exported rows show as well.
+    command: python -m cpidlm.simulation.driver_stability "exports={...}" out_dir=multirun/peer33/driver_stability
+    include: results/simulation/driver_stability.md
+    include_source: multirun/peer33/driver_stability/tables.md
+    reader_include: true
+    figures: [results/simulation/driver_string_stability.png]
+  - id: sumo_speed
+    status: final
+    title: "Online driving speed: real-time factor by fleet size, and single-window latency of every model"
+    command: python benchmarks/bench_sumo_online.py --run multirun/peer33/cpidlm_seed0 --out results/simulation/sumo_speed.md
+    include: results/simulation/sumo_speed.md
+    reader_include: true
   - id: sam_ngsim
     status: final
     title: "SAM causal graph of the NGSIM I-80 platoons' training split (the CGAT prior of the causal models)"

@@ -117,7 +117,8 @@ def write_highway_network(folder: Path, settings: HighwaySettings) -> Path:
         find_sumo("netconvert"), "--node-files", str(folder / "highway.nod.xml"),
         "--edge-files", str(folder / "highway.edg.xml"),
         "--connection-files", str(folder / "highway.con.xml"), "--output-file", str(net),
-        "--no-turnarounds", "true",
+        # no internal junction lanes: a leader across a junction is seen on the next edge
+        "--no-turnarounds", "true", "--no-internal-links", "true",
     ]  # fmt: skip
     done = subprocess.run(cmd, capture_output=True, text=True)
     if done.returncode != 0 or not net.exists():
