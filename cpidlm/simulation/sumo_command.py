@@ -4,7 +4,7 @@ trained runs driving SUMO vehicles online, in the scenario of ``scenario=``.
 - ``scenario=recorded``: every run drives the followers of its data's test platoons (up
   to ``scenario.max_platoons``) behind the recorded leader in SUMO
   (:mod:`cpidlm.simulation.sumo_recorded`); the table gives SUMO's speed and position RMSE
-  against the project's closed loop of the same platoons.
+  against the project's closed loop of the same platoons, in mm/s and mm.
 - ``scenario=highway``: a 3-lane highway with an on-ramp
   (:mod:`cpidlm.simulation.sumo_highway`), SUMO changing lanes and every run following
   cars online, with ``idm_calibrated`` and ``krauss`` beside them; the table gives
@@ -81,20 +81,21 @@ def recorded_study(cfg: DictConfig, runs: list[LoadedRun], out_dir: Path) -> dic
                 rows.append({
                     "data": group.name, "model": r.name, "run": str(r.path), "seed": r.seed,
                     "platoon": p.platoon_id, "vehicles": p.n_vehicles,
-                    "speed_rmse_vs_closed_loop": res.speed_rmse,
-                    "position_rmse_vs_closed_loop": res.position_rmse,
+                    # mm/s and mm: the differences are float32 rounding where the guard rests
+                    "speed_rmse_mm_s": 1e3 * res.speed_rmse,
+                    "position_rmse_mm": 1e3 * res.position_rmse,
                     "collisions": res.collisions, "guard_acted": res.guarded,
                     "online_guard_acted": res.online_guarded,
                     "seconds": time.perf_counter() - started,
                 })  # fmt: skip
-                log.info("%s seed %s, platoon %s: SUMO vs closed loop %.2e m/s", r.name,
-                         r.seed, p.platoon_id, res.speed_rmse)  # fmt: skip
+                log.info("%s seed %s, platoon %s: SUMO vs closed loop %.3f mm/s", r.name,
+                         r.seed, p.platoon_id, 1e3 * res.speed_rmse)  # fmt: skip
     table = pd.DataFrame(rows)
     summary = table.groupby("model").agg(
         runs=("run", "nunique"), platoons=("platoon", "nunique"),
-        speed_rmse_max=("speed_rmse_vs_closed_loop", "max"),
-        speed_rmse_mean=("speed_rmse_vs_closed_loop", "mean"),
-        position_rmse_max=("position_rmse_vs_closed_loop", "max"),
+        speed_rmse_max_mm_s=("speed_rmse_mm_s", "max"),
+        speed_rmse_mean_mm_s=("speed_rmse_mm_s", "mean"),
+        position_rmse_max_mm=("position_rmse_mm", "max"),
         collisions=("collisions", "sum"), guard_acted=("guard_acted", "sum"),
         online_guard_acted=("online_guard_acted", "sum"),
     )  # fmt: skip

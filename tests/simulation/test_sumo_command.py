@@ -38,8 +38,8 @@ def test_sumo_online_command_recorded_and_ring(tmp_path):
     # position and the two differ: counted, not hidden
     rows = pd.read_csv(out / "recorded_rows.csv", index_col=0)
     calm = rows["guard_acted"] == 0
-    assert calm.any() and (rows.loc[calm, "speed_rmse_vs_closed_loop"] < 1e-3).all()
-    assert table.loc["idm", "speed_rmse_max"] < 1e-3 and table.loc["idm", "collisions"] == 0
+    assert calm.any() and (rows.loc[calm, "speed_rmse_mm_s"] < 1.0).all()
+    assert table.loc["idm", "speed_rmse_max_mm_s"] < 1.0 and table.loc["idm", "collisions"] == 0
 
     ring = tmp_path / "ring"
     done = _run([*MODULE, f"runs_dir={runs}", "scenario.duration=20", "scenario.seeds=[0,1]",
