@@ -16,7 +16,8 @@ values), measured in turn in the same process, each as a ratio to constant accel
     python benchmarks/bench_sumo_online.py [--run <run folder>] [--vehicles 22,100,1000]
         [--duration 60] [--replan 10] [--backend libsumo] [--repeats 100] [--out <file.md>]
 
-``--out`` also writes both tables as Markdown with the command, revision and load.
+``--out`` also writes the tables as Markdown: the real-time factor with the command, revision
+and load in that file, the latencies beside it (``<name>_latency.md``).
 """
 
 from __future__ import annotations
@@ -174,13 +175,14 @@ def write_markdown(path: Path, label: str, args, rows, lat, loads) -> None:
     for r in rows:
         lines.append(f"| {r['vehicles']} | {r['rtf']:.1f} | {r['wall_s']:.1f} | "
                      f"{100 * r['driver_share']:.0f} % | {r['collisions']} |")  # fmt: skip
-    lines += ["", "Single-window latency (6 vehicles, P = 50, 50 steps ahead, batch 1, one "
-              f"thread; median of {args.repeats} calls, models in turn in one process):", "",
-              "| model | ms | x constant acceleration |", "|---|---|---|"]  # fmt: skip
+    latency = [f"Single-window latency (6 vehicles, P = 50, 50 steps ahead, batch 1, one "
+               f"thread; median of {args.repeats} calls, models in turn in the process above):",
+               "", "| model | ms | x constant acceleration |", "|---|---|---|"]  # fmt: skip
     for name, ms in sorted(lat.items(), key=lambda kv: kv[1]):
-        lines.append(f"| {name} | {ms:.2f} | {ms / base:.1f} |")
+        latency.append(f"| {name} | {ms:.2f} | {ms / base:.1f} |")
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n")
+    path.with_name(f"{path.stem}_latency.md").write_text("\n".join(latency) + "\n")
 
 
 if __name__ == "__main__":

@@ -221,9 +221,10 @@ def nested_headings(text: str, top: int = 4) -> str:
 
 
 def tables_only(text: str) -> str:
-    """A command's Markdown without its provenance: no ``<details>`` blocks and no bullet
-    lines except its ``- verdict`` (the log keeps all of it)."""
+    """A command's Markdown without its provenance: no ``<details>`` blocks, no headings of
+    CSV-only tables, and no bullet lines except its ``- verdict`` (the log keeps all of it)."""
     text = re.sub(r"<details>.*?</details>\n?", "", text, flags=re.S)
+    text = re.sub(r"^#+ [^\n]*\n\nCSV only: [^\n]*\n?", "", text, flags=re.M)
     kept = [
         line
         for line in text.splitlines()

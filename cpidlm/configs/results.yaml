@@ -124,6 +124,7 @@ sections:
     evaluate: python evaluate.py runs_dir=multirun/tables eval.setting=platoon eval.branches=[physics,data]
     eval_dir: multirun/tables/eval/platoon-test
     tables: [speed_rmse, gap_rmse]
+    reader_tables: [speed_rmse]   # RESULTS.md: speed; the gap table is in the log
     columns: [h=5, h=10, h=15, h=20, h=25, h=30, h=50]
     figures: [rmse_vs_horizon.png]
     compare: {model: cpidlm, metric: gap_rmse, columns: [h=20, h=25, h=30, h=50], deterministic: [idm]}
@@ -838,7 +839,6 @@ sections:
     command: python -m cpidlm.simulation.sumo_online scenario=recorded runs_dir=multirun/peer33
     include: results/simulation/sumo_recorded.md
     include_source: multirun/peer33/sumo_online/recorded/tables.md
-    reader_include: true
   - id: sumo_ring
     status: final
     title: "The ring road of Sugiyama et al. (2008) in SUMO: 22 cars on 230 m, driven online by each run, 300 s, three ring seeds"
@@ -881,7 +881,6 @@ sections:
     command: python -m cpidlm.simulation.sumo_online scenario=highway runs_dir=multirun/peer33
     include: results/simulation/sumo_highway.md
     include_source: multirun/peer33/sumo_online/highway/tables.md
-    reader_include: true
     figures: [results/simulation/sumo_highway_fundamental_diagram.png]
   - id: driver_stability
     status: final
@@ -902,14 +901,13 @@ sections:
     command: python -m cpidlm.simulation.driver_stability "exports={...}" out_dir=multirun/peer33/driver_stability
     include: results/simulation/driver_stability.md
     include_source: multirun/peer33/driver_stability/tables.md
-    reader_include: true
     figures: [results/simulation/driver_string_stability.png]
   - id: sumo_speed
     status: final
     title: "Online driving speed: real-time factor by fleet size, and single-window latency of every model"
     command: python benchmarks/bench_sumo_online.py --run multirun/peer33/cpidlm_seed0 --out results/simulation/sumo_speed.md
-    include: results/simulation/sumo_speed.md
-    reader_include: true
+    include: [results/simulation/sumo_speed.md, results/simulation/sumo_speed_latency.md]
+    reader_include: [0]   # RESULTS.md: the real-time factor; the log has the latencies too
   - id: sam_ngsim
     status: final
     title: "SAM causal graph of the NGSIM I-80 platoons' training split (the CGAT prior of the causal models)"
