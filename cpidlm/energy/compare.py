@@ -205,6 +205,23 @@ def error_summary(rec: pd.DataFrame, sim: pd.DataFrame, column: str) -> dict[str
     }
 
 
+DIVERGENCE_FACTOR = 3.0
+"""A simulated profile diverges when its acceleration's RMS exceeds this many times the
+recorded one's (see :func:`divergent`)."""
+
+
+def divergent(rec_v: np.ndarray, sim_v: np.ndarray, start: int, dt: float) -> bool:
+    """Whether a closed-loop profile diverged: over samples ``start..``, its acceleration
+    RMS above :data:`DIVERGENCE_FACTOR` times the recorded one's (an oscillating or
+    runaway model), or a speed outside [0, 1.5 x the recorded maximum], or non-finite."""
+    sim, rec = np.asarray(sim_v[start:], float), np.asarray(rec_v[start:], float)
+    if not np.isfinite(sim).all():
+        return True
+    rms = lambda v: float(np.sqrt(np.mean((np.diff(v) / dt) ** 2)))  # noqa: E731
+    too_fast = sim.max() > 1.5 * rec.max() or sim.min() < -1e-9
+    return bool(too_fast or rms(sim) > DIVERGENCE_FACTOR * max(rms(rec), 1e-9))
+
+
 def _speed_rmse(rec: Mapping[str, np.ndarray], sim: Mapping[str, np.ndarray], start: int) -> float:
     err = np.concatenate([sim[k][start:] - rec[k][start:] for k in sim])
     return float(np.sqrt(np.mean(err**2)))
@@ -334,17 +351,23 @@ def relative_error_rows(
     for name, tab in table_e.items():
         if name == "recorded":
             continue
+        recorded = profiles["recorded"]
+        n_divergent = sum(
+            divergent(recorded[k], v, s.warmup, s.dt) for k, v in profiles[name].items()
+        )
         rows[name] = {
             **error_summary(rec, tab, "energy_kj"),
             "per_km_mean_%": error_summary(rec, tab, "kwh_per_100km")["mean_%"],
             "per_km_std_%": error_summary(rec, tab, "kwh_per_100km")["std_%"],
             "speed_rmse_m/s": _speed_rmse(profiles["recorded"], profiles[name], s.warmup),
+            "divergent": n_divergent,
             "source": notes[name],
         }
         for cls in s.sumo_classes:
             summary = error_summary(rec, tab, f"sumo_kj[{cls}]")
             keys = ("n", "mean_%", "std_%", "median_%", "mean_abs_%")
-            rows_sumo[f"{name} [{cls}]"] = {k: summary[k] for k in keys}
+            rows_sumo[f"{name} [{cls}]"] = {**{k: summary[k] for k in keys},
+                                             "divergent": n_divergent}  # fmt: skip
     return rows, rows_sumo
 
 

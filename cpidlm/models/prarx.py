@@ -33,6 +33,7 @@ from cpidlm.data.windows import Normalizer, WindowBatch
 from cpidlm.drivers.arx import ARXStructure, channels, driver_series, regressor_from_buffers
 from cpidlm.drivers.prarx import PAPER_MODE_BOUNDS, Decimation, PrARXModel, identify_prarx
 from cpidlm.models.base import Predictor
+from cpidlm.models.prarx_refine import RefineSettings, refine_by_simulation
 from cpidlm.physics.rollout import AccelerationFn, PlatoonState
 
 if TYPE_CHECKING:
@@ -79,6 +80,9 @@ class PrARXPredictor(Predictor):
         accel_bounds: the output is clamped to this physical range, m/s^2.
         decimation: learning-data decimation settings (``cell_width``, ``max_factors``, see
             :class:`~cpidlm.drivers.prarx.Decimation`); None: every sample.
+        refine: after the least squares, refine the modes on their closed-loop simulation
+            error (:mod:`cpidlm.models.prarx_refine`; keys of
+            :class:`~cpidlm.models.prarx_refine.RefineSettings`); None: least squares only.
         dt, normalizer: see :class:`~cpidlm.models.base.Predictor` (no normalisation is used).
     """
 
@@ -99,6 +103,7 @@ class PrARXPredictor(Predictor):
         logistic_l2: float = 1e-3,
         accel_bounds: Sequence[float] = (-9.0, 5.0),
         decimation: Mapping[str, Any] | None = None,
+        refine: Mapping[str, Any] | None = None,
         dt: float = 0.1,
         normalizer: Normalizer | None = None,
     ) -> None:
@@ -123,6 +128,7 @@ class PrARXPredictor(Predictor):
             if "max_factors" in d:
                 d["max_factors"] = tuple(int(f) for f in d["max_factors"])
             self.decimation = Decimation(**d)
+        self.refine = RefineSettings.from_config(refine)
         n = self.structure.n_regressors
         self.register_buffer("theta", torch.zeros(n_modes, n))
         self.register_buffer("eta", torch.zeros(n_modes, n))
@@ -168,7 +174,8 @@ class PrARXPredictor(Predictor):
         prior_samples: float = 0.0,
     ) -> PrARXModel:
         """Identify on ``platoons`` (every follower) and take the parameters; ``prior`` and
-        ``prior_samples``: shrink towards another model (:func:`identify_prarx`)."""
+        ``prior_samples``: shrink towards another model (:func:`identify_prarx`); with
+        ``refine`` set, then refined on the closed-loop error over the same platoons."""
         model = identify_prarx(
             training_series(platoons, self.structure.inputs),
             self.structure,
@@ -181,6 +188,10 @@ class PrARXPredictor(Predictor):
             prior_samples=prior_samples,
         )
         self.load_model(model)
+        if self.refine is not None:
+            info = refine_by_simulation(self, platoons, self.refine)
+            model = PrARXModel(model.structure, self.model().theta, model.eta,
+                               {**model.info, "refine": info})  # fmt: skip
         return model
 
     def setup(self, data: PreparedData, run_dir: Path) -> None:

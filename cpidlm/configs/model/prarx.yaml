@@ -18,3 +18,6 @@ net:
   # learning-data decimation by acceleration cells (sec. III-D-3); null: every sample,
   # e.g. {cell_width: 0.1, max_factors: [10, 8, 6, 4, 3, 2]}
   decimation: null
+  # refine on the closed-loop simulation error after the least squares (model=prarx_se);
+  # null: least squares only, as the paper identifies it
+  refine: null
