@@ -9,10 +9,13 @@ identification removes that: starting from the least-squares parameters, every m
 ``theta`` is moved (L-BFGS, the partition ``eta`` fixed) to minimise the *closed-loop*
 error of the shared rollout over windows of the identification data,
 
-    mean over windows and steps of  (v_sim - v)^2 + gap_weight (gap_sim - gap)^2,
+    mean over windows and steps of
+        (v_sim - v)^2 + gap_weight (gap_sim - gap)^2 + accel_weight (a_sim - a)^2,
 
 each window starting from ``history`` recorded steps and driven ``horizon`` steps behind
-its recorded leader. Short windows first (``stages``, then ``horizon``): over a long
+its recorded leader (``a`` the recorded speed differences; the acceleration term keeps a
+model from tracking the speed with a chattering acceleration, which the energy of a
+profile would count). Short windows first (``stages``, then ``horizon``): over a long
 window an oscillating start gives a rugged objective, over a short one a smooth one, and
 each stage starts from the last (a start 40 times too stiff comes back this way, tested).
 The parameters are scaled by their regressors' RMS, so one step size suits a gap in
@@ -47,6 +50,7 @@ class RefineSettings:
         history: recorded steps each window starts from (>= the model's lags).
         iterations: L-BFGS iterations.
         gap_weight: weight of the squared gap error (m^2) against the speed error ((m/s)^2).
+        accel_weight: weight of the squared acceleration error ((m/s^2)^2).
         max_windows: at most this many windows (evenly spaced) per refinement.
     """
 
@@ -56,6 +60,7 @@ class RefineSettings:
     history: int = 50
     iterations: int = 40
     gap_weight: float = 0.1
+    accel_weight: float = 0.1
     max_windows: int = 2048
 
     @classmethod
@@ -73,15 +78,18 @@ class RefineSettings:
         return cls(**kwargs)
 
 
-def closed_loop_loss(model: PrARXPredictor, batch, gap_weight: float) -> torch.Tensor:
+def closed_loop_loss(model: PrARXPredictor, batch, settings: RefineSettings) -> torch.Tensor:
     """The objective of the module docstring on one batch of pair windows."""
     p = batch.history
     traj = model(batch).trajectory
     v_true = batch.v[:, 1, p:]
     gap_true = batch.x[:, 0, p:] - batch.x[:, 1, p:] - batch.length[:, :1]
-    return ((traj.v[:, 1] - v_true) ** 2).mean() + gap_weight * (
-        (traj.gap[:, 0] - gap_true) ** 2
-    ).mean()
+    a_true = torch.diff(batch.v[:, 1, p - 1 :], dim=-1) / model.dt
+    return (
+        ((traj.v[:, 1] - v_true) ** 2).mean()
+        + settings.gap_weight * ((traj.gap[:, 0] - gap_true) ** 2).mean()
+        + settings.accel_weight * ((traj.a[:, 1] - a_true) ** 2).mean()
+    )
 
 
 def _windows(platoons: Sequence[Platoon], settings: RefineSettings, horizon: int):
@@ -101,7 +109,7 @@ def _stage(model: PrARXPredictor, batch, scale: torch.Tensor, settings: RefineSe
     def closure() -> torch.Tensor:
         opt.zero_grad()
         model.theta = z / scale  # the buffer, as a function of z for the gradient
-        loss = closed_loop_loss(model, batch, settings.gap_weight)
+        loss = closed_loop_loss(model, batch, settings)
         loss.backward()
         return loss
 
@@ -131,12 +139,12 @@ def refine_by_simulation(
     scale = scale.clamp(min=1e-6)
     start = model.theta.detach().clone()
     with torch.no_grad():
-        before = float(closed_loop_loss(model, final, settings.gap_weight))
+        before = float(closed_loop_loss(model, final, settings))
     for horizon in [h for h in settings.stages if h < settings.horizon]:
         _stage(model, _windows(platoons, settings, horizon), scale, settings)
     _stage(model, final, scale, settings)
     with torch.no_grad():
-        after = float(closed_loop_loss(model, final, settings.gap_weight))
+        after = float(closed_loop_loss(model, final, settings))
     if not np.isfinite(after) or after > before:
         model.theta = start
         after = before

@@ -9,4 +9,4 @@ defaults:
 name: prarx_se
 net:
   refine: {horizon: 100, stages: [20, 50], stride: 10, history: 50, iterations: 40,
-           gap_weight: 0.1, max_windows: 2048}
+           gap_weight: 0.1, accel_weight: 0.1, max_windows: 2048}
