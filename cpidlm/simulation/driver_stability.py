@@ -31,8 +31,9 @@ log = logging.getLogger("cpidlm")
 
 
 def find_summary(source: str | Path) -> Path:
-    """The ``summary.csv`` of an export given as the file, its folder or a run folder
-    holding exactly one export."""
+    """The ``summary.csv`` of an export given as the file, its folder or a run folder: its
+    one export, or among several the run's own, ``<its data>-model-test`` (what
+    ``python export.py run=<run>`` writes)."""
     path = Path(source)
     if path.is_file():
         return path
@@ -42,9 +43,21 @@ def find_summary(source: str | Path) -> Path:
     if len(found) == 1:
         return found[0]
     if found:
+        own = path / "export" / f"{_run_data_name(path)}-model-test" / "summary.csv"
+        if own in found:
+            return own
         there = [p.parent.name for p in found]
         raise DataError(path, f"several exports here ({there}): pass one export folder")
     raise DataError(path, "no export here: write one with `python export.py run=<run folder>`")
+
+
+def _run_data_name(run_dir: Path) -> str | None:
+    """The data a run was trained on (its checkpoint's data config), None when unknown."""
+    ckpt = run_dir / "checkpoint.pt"
+    if not ckpt.exists():
+        return None
+    data_cfg = torch.load(ckpt, map_location="cpu", weights_only=False).get("data_cfg") or {}
+    return data_cfg.get("name")
 
 
 def driver_margins(summary: pd.DataFrame, speeds: np.ndarray, delta: float) -> pd.DataFrame:

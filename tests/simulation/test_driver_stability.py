@@ -60,3 +60,13 @@ def test_missing_exports_are_one_line_errors(tmp_path):
     cfg = OmegaConf.create({"exports": None, "speeds": [5.0], "out_dir": str(tmp_path)})
     with pytest.raises(DataError, match="exports"):
         run_driver_stability(cfg)
+
+
+def test_a_run_with_several_exports_gives_its_own(tmp_path):
+    import torch
+
+    run = tmp_path / "run"
+    _export(run / "export" / "mydata-model-test", {"d": STABLE})
+    _export(run / "export" / "other-model-test", {"d": UNSTABLE})
+    torch.save({"data_cfg": {"name": "mydata"}}, run / "checkpoint.pt")
+    assert find_summary(run) == run / "export" / "mydata-model-test" / "summary.csv"
