@@ -102,11 +102,26 @@ def trajectory_table(results: Sequence[ClosedLoopResult]) -> pd.DataFrame:
     return pd.concat(parts, ignore_index=True)
 
 
+def ring_image(run, columns: int = 600, cell: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """The time-space image of a ring run: every ``cell`` m of the ring (rows) at up to
+    ``columns`` times, the speed of the car covering it (NaN where no car is); returns the
+    image (rows, columns) and its times (s)."""
+    s = run.settings
+    take = np.linspace(0, run.v.shape[1] - 1, min(columns, run.v.shape[1])).astype(int)
+    front = np.mod(run.position[:, take], s.circumference)  # (N, T')
+    centres = (np.arange(int(np.ceil(s.circumference / cell))) + 0.5) * cell
+    # a cell is covered by a car when it lies within its length behind the front bumper
+    behind = np.mod(front[None] - centres[:, None, None], s.circumference)  # (cells, N, T')
+    covered = behind < s.length
+    speeds = np.where(covered, run.v[None, :, take], -np.inf).max(axis=1)
+    return np.where(np.isfinite(speeds), speeds, np.nan), run.time[take] - run.time[0]
+
+
 def ring_figure(runs: Sequence, path: str | Path, max_speed: float | None = None) -> Figure:
     """Time-space diagrams of ring runs (:class:`~cpidlm.simulation.sumo_ring.RingRun`), one
-    panel per run: every car's position around the ring (m) over time, coloured by its
-    speed (one colour scale for all panels); a stop-and-go wave is a dark band that drifts
-    down the ring, against the traffic."""
+    panel per run: the ring's positions (m) over time, each car drawn over its length in
+    the colour of its speed (one scale for all panels); a stop-and-go wave is a red band
+    that drifts down the ring, against the traffic."""
     if not runs:
         raise ValueError("no ring runs to draw")
     top = max_speed or max(float(np.nanmax(r.v)) for r in runs)
@@ -114,14 +129,12 @@ def ring_figure(runs: Sequence, path: str | Path, max_speed: float | None = None
     axes = np.atleast_1d(fig.subplots(len(runs), 1, sharex=True, squeeze=False)[:, 0])
     shown = None
     for ax, run in zip(axes, runs, strict=True):
-        t = np.broadcast_to(run.time - run.time[0], run.v.shape)
-        ring = np.mod(run.position, run.settings.circumference)
-        step = max(1, run.v.shape[1] // 1500)  # at most 1500 samples per car drawn
-        shown = ax.scatter(
-            t[:, ::step].ravel(), ring[:, ::step].ravel(), c=run.v[:, ::step].ravel(),
-            s=1.5, cmap="RdYlGn", vmin=0.0, vmax=top, linewidths=0, rasterized=True,
+        image, times = ring_image(run)
+        shown = ax.imshow(
+            image, origin="lower", aspect="auto", cmap="RdYlGn", vmin=0.0, vmax=top,
+            interpolation="nearest",
+            extent=(times[0], times[-1], 0.0, run.settings.circumference),
         )  # fmt: skip
-        ax.set_ylim(0, run.settings.circumference)
         ax.set_ylabel("position on ring (m)", fontsize=8)
         ax.set_title(
             f"{run.label}: {run.settings.vehicles} cars, {run.settings.circumference:g} m ring, "

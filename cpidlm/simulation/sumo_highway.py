@@ -12,7 +12,6 @@ the microscopic fundamental diagram), for comparison with the same points of a r
 
 from __future__ import annotations
 
-import subprocess
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,13 +19,11 @@ from typing import Any
 
 import numpy as np
 
-from cpidlm.data.errors import DataError
+from cpidlm.export.sumo.network import run_netconvert
 from cpidlm.export.sumo.run import problem_lines, read_log, sumo_command
 from cpidlm.export.sumo.settings import SumoSettings
 from cpidlm.export.sumo.xml_files import float_attribute, write_xml
-from cpidlm.simulation.online import OnlineDriver
-from cpidlm.simulation.sumo_online import SumoOnline, start_sumo
-from cpidlm.sumo_binaries import find_sumo
+from cpidlm.simulation.sumo_online import SumoOnline, start_online, write_vtype
 
 
 @dataclass(frozen=True)
@@ -112,18 +109,10 @@ def write_highway_network(folder: Path, settings: HighwaySettings) -> Path:
         ET.SubElement(root, "connection", {"from": src, "to": dst, "fromLane": str(sl),
                                            "toLane": str(dl)})  # fmt: skip
     write_xml(root, folder / "highway.con.xml")
-    net = folder / "highway.net.xml"
-    cmd = [
-        find_sumo("netconvert"), "--node-files", str(folder / "highway.nod.xml"),
-        "--edge-files", str(folder / "highway.edg.xml"),
-        "--connection-files", str(folder / "highway.con.xml"), "--output-file", str(net),
-        # no internal junction lanes: a leader across a junction is seen on the next edge
-        "--no-turnarounds", "true", "--no-internal-links", "true",
-    ]  # fmt: skip
-    done = subprocess.run(cmd, capture_output=True, text=True)
-    if done.returncode != 0 or not net.exists():
-        raise DataError(net, f"netconvert failed: {done.stderr.strip()[-500:]}")
-    return net
+    inputs = []
+    for kind, suffix in (("node", "nod"), ("edge", "edg"), ("connection", "con")):
+        inputs += [f"--{kind}-files", str(folder / f"highway.{suffix}.xml")]
+    return run_netconvert(folder / "highway.net.xml", inputs, internal_links=False)
 
 
 def write_highway_routes(settings: HighwaySettings, vtype: str, path: Path) -> Path:
@@ -143,16 +132,9 @@ def write_highway_routes(settings: HighwaySettings, vtype: str, path: Path) -> P
 
 
 def highway_vtypes(settings: HighwaySettings, path: Path, model: str = "IDM") -> Path:
-    """The cars' vType ``highway_<model>``: SUMO's ``model`` with its defaults (no speed
-    deviation), LC2013 lane changes, collisions counted as overlaps."""
-    root = ET.Element("routes")
-    ET.SubElement(root, "vType", {
-        "id": f"highway_{model}", "carFollowModel": model, "laneChangeModel": "LC2013",
-        "length": float_attribute(settings.length), "speedDev": "0",
-        "maxSpeed": float_attribute(settings.speed_limit), "collisionMinGapFactor": "0",
-    })  # fmt: skip
-    write_xml(root, path)
-    return path
+    """The cars' vType ``highway_<model>`` (:func:`write_vtype`), LC2013 lane changes."""
+    return write_vtype(path, f"highway_{model}", model, settings.length, settings.speed_limit,
+                       laneChangeModel="LC2013")  # fmt: skip
 
 
 def run_highway(
@@ -175,9 +157,9 @@ def run_highway(
     sumo = SumoSettings(seed=settings.seed)
     log = work_dir / "sumo.log"
     cmd = sumo_command(net, [vtypes, routes], log, sumo, settings.duration)
-    conn = start_sumo([*cmd, "--time-to-teleport", "-1"], backend)
-    driver = OnlineDriver(model, history=history, replan=replan) if model is not None else None
-    online = SumoOnline(conn, driver, speed_mode=speed_mode)
+    online = start_online([*cmd, "--time-to-teleport", "-1"], model, history, replan,
+                          speed_mode, backend)  # fmt: skip
+    conn = online.conn
     n_steps = int(round(settings.duration / sumo.step_length))
     first = int(round(settings.warmup / sumo.step_length))
     arrived = 0

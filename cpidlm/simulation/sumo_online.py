@@ -28,14 +28,17 @@ import contextlib
 import io
 import os
 import subprocess
+import xml.etree.ElementTree as ET
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from itertools import count
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from cpidlm.data.errors import DataError
+from cpidlm.export.sumo.xml_files import float_attribute, write_xml
 from cpidlm.simulation.online import Observations, OnlineDriver
 from cpidlm.sumo_binaries import import_traci
 
@@ -85,6 +88,39 @@ def start_sumo(cmd: Sequence[str], backend: str = "libsumo", verbose: bool = Fal
     with quiet:
         traci.start(list(cmd), label=label, stdout=None if verbose else subprocess.DEVNULL)
     return traci.getConnection(label)
+
+
+def write_vtype(
+    path: Path, vtype_id: str, model: str, length: float, max_speed: float, **attributes: str
+) -> Path:
+    """A route file with one vType for vehicles a run may drive: SUMO's car-following
+    ``model`` (its defaults, no speed deviation; the vehicles' model until the run drives
+    them), ``length`` m, ``maxSpeed``, collisions counted as overlaps only (SUMO's default
+    also counts gaps below a tenth of minGap), and any further vType ``attributes``."""
+    root = ET.Element("routes")
+    ET.SubElement(root, "vType", {
+        "id": vtype_id, "carFollowModel": model, "length": float_attribute(length),
+        "maxSpeed": float_attribute(max_speed), "speedDev": "0", "collisionMinGapFactor": "0",
+        **attributes,
+    })  # fmt: skip
+    write_xml(root, path)
+    return path
+
+
+def start_online(
+    cmd: Sequence[str],
+    model: Any | None,
+    history: int = 50,
+    replan: int = 10,
+    speed_mode: int = 0,
+    backend: str = "libsumo",
+    record: bool = True,
+) -> SumoOnline:
+    """SUMO started with ``cmd`` (:func:`start_sumo`) and the controller of ``model``
+    (None: SUMO's models drive, the controller only records); ``.conn.close()`` ends it."""
+    conn = start_sumo(cmd, backend)
+    driver = OnlineDriver(model, history=history, replan=replan) if model is not None else None
+    return SumoOnline(conn, driver, speed_mode=speed_mode, record=record)
 
 
 @dataclass

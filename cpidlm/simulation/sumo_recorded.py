@@ -17,7 +17,6 @@ nothing but rounding.
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,10 +28,8 @@ from cpidlm.export.sumo.network import write_straight_network
 from cpidlm.export.sumo.run import read_log, sumo_command
 from cpidlm.export.sumo.scenario import vehicle_ids, write_scenario
 from cpidlm.export.sumo.settings import SumoSettings
-from cpidlm.export.sumo.xml_files import write_xml
 from cpidlm.simulation.closed_loop import closed_loop_states
-from cpidlm.simulation.online import OnlineDriver
-from cpidlm.simulation.sumo_online import SumoOnline, start_sumo
+from cpidlm.simulation.sumo_online import start_online, write_vtype
 
 ONLINE_VTYPE = "cpidlm_online"
 """vType of the vehicles a run drives (SUMO's IDM until the run takes over)."""
@@ -51,19 +48,6 @@ def step_consistent(platoon: Platoon) -> Platoon:
         platoon_id=platoon.platoon_id, vehicle_ids=platoon.vehicle_ids, x=x, v=v.copy(), a=a,
         length=platoon.length.copy(), dt=dt,
     )  # fmt: skip
-
-
-def online_vtype_file(path: Path, settings: SumoSettings) -> Path:
-    """A route file with the driven vehicles' vType: SUMO's IDM with wide limits, so that
-    only the run's speeds (speed mode 0) move them once it drives."""
-    root = ET.Element("routes")
-    ET.SubElement(root, "vType", {
-        "id": ONLINE_VTYPE, "carFollowModel": "IDM", "maxSpeed": str(settings.max_speed),
-        "accel": "20", "decel": "20", "emergencyDecel": "20", "minGap": "0",
-        "speedDev": "0", "length": "4.5", "collisionMinGapFactor": "0",
-    })  # fmt: skip
-    write_xml(root, path)
-    return path
 
 
 @dataclass
@@ -136,7 +120,11 @@ def drive_recorded(
     work_dir.mkdir(parents=True, exist_ok=True)
     offset = 20.0 - float(rec.x[:, 0].min())
     net = write_straight_network(work_dir, float(rec.x[0].max()) + offset + 300.0)
-    types = online_vtype_file(work_dir / "online_vtype.rou.xml", settings)
+    # wide limits: once the run drives (speed mode 0) only its speeds move the followers
+    types = write_vtype(
+        work_dir / "online_vtype.rou.xml", ONLINE_VTYPE, "IDM", 4.5, settings.max_speed,
+        accel="20", decel="20", emergencyDecel="20", minGap="0",
+    )  # fmt: skip
     ids = vehicle_ids(rec.n_vehicles)
     scenario = write_scenario(
         rec, [ONLINE_VTYPE] * (rec.n_vehicles - 1), rec.v[1:, 0], offset, settings,
@@ -144,9 +132,10 @@ def drive_recorded(
     )  # fmt: skip
     log = work_dir / "sumo.log"
     end = (rec.n_steps + 1) * settings.step_length
-    conn = start_sumo(sumo_command(net, [types, scenario], log, settings, end), backend)
-    driver = OnlineDriver(model, history=history, replan=replan)
-    online = SumoOnline(conn, driver, controlled=lambda vid: vid != ids[0], record=False)
+    cmd = sumo_command(net, [types, scenario], log, settings, end)
+    online = start_online(cmd, model, history, replan, backend=backend, record=False)
+    online.controlled = lambda vid: vid != ids[0]
+    conn = online.conn
     sumo_x, sumo_v = np.full((2, rec.n_vehicles, rec.n_steps), np.nan)
     try:
         conn.simulationStep()  # departure: sample 0
@@ -172,6 +161,6 @@ def drive_recorded(
         raise RuntimeError(f"SUMO reported errors, see {log}")
     return RecordedOnline(
         platoon=rec, warmup=warmup, sumo_v=sumo_v, sumo_x=sumo_x, reference_v=states.v[0],
-        reference_x=states.x[0], guarded=guarded, online_guarded=driver.guarded,
+        reference_x=states.x[0], guarded=guarded, online_guarded=online.driver.guarded,
         collisions=online.collisions,
     )  # fmt: skip

@@ -29,8 +29,7 @@ from cpidlm.export.sumo.network import RING_EDGES, write_ring_network
 from cpidlm.export.sumo.run import problem_lines, read_log, sumo_command
 from cpidlm.export.sumo.settings import SumoSettings
 from cpidlm.export.sumo.xml_files import float_attribute, write_xml
-from cpidlm.simulation.online import OnlineDriver
-from cpidlm.simulation.sumo_online import SumoOnline, start_sumo
+from cpidlm.simulation.sumo_online import SumoOnline, start_online, write_vtype
 
 
 @dataclass(frozen=True)
@@ -131,17 +130,9 @@ def write_ring_routes(settings: RingSettings, vtypes: list[str], path: Path) -> 
 
 
 def ring_vtypes(settings: RingSettings, path: Path, model: str = "IDM") -> Path:
-    """A route file with the vType ``ring_<model>``: SUMO's ``model`` (its defaults, no
-    speed deviation) with the ring's car length; the warm-up model of driven cars."""
-    root = ET.Element("routes")
-    ET.SubElement(root, "vType", {
-        "id": f"ring_{model}", "carFollowModel": model, "length": float_attribute(settings.length),
-        "speedDev": "0", "maxSpeed": float_attribute(settings.speed_limit),
-        # a collision is an overlap (SUMO's default also counts gaps below a tenth of minGap)
-        "collisionMinGapFactor": "0",
-    })  # fmt: skip
-    write_xml(root, path)
-    return path
+    """A route file with the vType ``ring_<model>`` (:func:`write_vtype`) with the ring's
+    car length; SUMO's IDM is the warm-up model of driven cars."""
+    return write_vtype(path, f"ring_{model}", model, settings.length, settings.speed_limit)
 
 
 def run_ring(
@@ -188,9 +179,8 @@ def run_ring(
     log = work_dir / "sumo.log"
     cmd = sumo_command(net, [vtype_file, routes], log, sumo, settings.duration + sumo.step_length)
     cmd += ["--time-to-teleport", "-1"]  # a car stopped in a jam stays in it
-    conn = start_sumo(cmd, backend)
-    driver = OnlineDriver(model, history=history, replan=replan) if model is not None else None
-    online = SumoOnline(conn, driver, speed_mode=speed_mode)
+    online = start_online(cmd, model, history, replan, speed_mode, backend)
+    conn = online.conn
     n_steps = int(round(settings.duration / sumo.step_length))
     try:
         conn.simulationStep()  # departure

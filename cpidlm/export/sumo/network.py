@@ -13,6 +13,27 @@ from cpidlm.data.errors import DataError
 from cpidlm.export.sumo.xml_files import float_attribute
 from cpidlm.sumo_binaries import find_sumo
 
+
+def run_netconvert(
+    net: Path, inputs: list[str], netconvert: str | None = None, internal_links: bool = True
+) -> Path:
+    """``netconvert`` from plain input files (``inputs``: its ``--*-files`` options) to
+    ``net``, without turnarounds; ``internal_links=False`` also without junction-internal
+    lanes (a vehicle's leader across a junction is then on the next edge). Returns ``net``.
+
+    Raises:
+        DataError: naming ``net`` with netconvert's message when it fails.
+    """
+    cmd = [netconvert or find_sumo("netconvert"), *inputs, "--output-file", str(net),
+           "--no-turnarounds", "true"]  # fmt: skip
+    if not internal_links:
+        cmd += ["--no-internal-links", "true"]
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    if done.returncode != 0 or not net.exists():
+        raise DataError(net, f"netconvert failed: {done.stderr.strip()[-500:]}")
+    return net
+
+
 ROAD_EDGE = "road"
 """Id of the road's one edge."""
 
@@ -37,15 +58,7 @@ def write_straight_network(
         f'speed="{float_attribute(speed)}"/>\n'
         "</edges>\n"
     )
-    cmd = [
-        netconvert or find_sumo("netconvert"),
-        "--node-files", str(nodes), "--edge-files", str(edges), "--output-file", str(net),
-        "--no-turnarounds", "true",
-    ]  # fmt: skip
-    done = subprocess.run(cmd, capture_output=True, text=True)
-    if done.returncode != 0 or not net.exists():
-        raise DataError(net, f"netconvert failed: {done.stderr.strip()[-500:]}")
-    return net
+    return run_netconvert(net, ["--node-files", str(nodes), "--edge-files", str(edges)], netconvert)
 
 
 RING_EDGES = ("ring_north", "ring_south")
@@ -88,12 +101,5 @@ def write_ring_network(
             f'{-radius * np.cos(start):.3f},0"/>'
         )
     edges.write_text("<edges>\n" + "\n".join(lines) + "\n</edges>\n")
-    cmd = [
-        netconvert or find_sumo("netconvert"),
-        "--node-files", str(nodes), "--edge-files", str(edges), "--output-file", str(net),
-        "--no-turnarounds", "true", "--no-internal-links", "true",
-    ]  # fmt: skip
-    done = subprocess.run(cmd, capture_output=True, text=True)
-    if done.returncode != 0 or not net.exists():
-        raise DataError(net, f"netconvert failed: {done.stderr.strip()[-500:]}")
-    return net
+    inputs = ["--node-files", str(nodes), "--edge-files", str(edges)]
+    return run_netconvert(net, inputs, netconvert, internal_links=False)
