@@ -1,5 +1,6 @@
 # python -m cpidlm.vehicle.experiment [environments=[A,C]] [subsets=[1,3]] [seeds=1]
 #                                     [manoeuvre.duration=10] [adaptive.enabled=false]
+#                                     [filter.tuning=paper]
 # Vehicle state estimation with an EKF on the non-linear 5-DOF bicycle model: the
 # experiment of the source paper (environments A-D x tyre subsets 1-4, Tables 6-7,
 # Fig. 2) and an adaptive filter that identifies the tyre on the mismatched subset 3.
@@ -93,10 +94,27 @@ noise:
 # any model error). R = the sensors' variances (the paper tuned R by hand; its Table 5
 # values 0.003162, 0.3162, 0.1, 3.162, 3.162 and 1e-4 for a_y ignore the yaw-rate sensor).
 filter:
+  tuning: project             # project: the entries below; paper: Table 5 (filter_tunings.paper)
   process_var: {vx: 1.0e-4, vy: 1.0e-4, yaw_rate: 1.0e-4, omega_f: 1.0e-4, omega_r: 1.0e-4}
   input_var: {torque: 10.0, steer_f: 1.0e-4, steer_r: 0.0}
   measurement_var: {vx: 0.0376, vy: 0.0376, yaw_rate: 3.76e-5, omega_f: 3.76, omega_r: 3.76, a_y: 1.0e-3}
   initial_var: {vx: 0.01, vy: 0.01, yaw_rate: 1.0e-4, omega_f: 1.0, omega_r: 1.0}
+
+# The source paper's own EKF design, its Table 5 ("Disturbance and measurement covariances
+# used for the KF design"), as printed: disturbances vx 0.1, vy 0.1, yaw rate 0.3162,
+# front and rear spin 0.1, drive torque 10, steer 1e-4; measurements vx 0.003162,
+# vy 0.3162, yaw rate 0.1, front and rear spin 3.162, lateral acceleration 1e-4. The
+# paper gives no unit for the state disturbances; they are read as variance rates per
+# second like process_var above (Q_k = q dt + G var_u G^T). It gives one steer entry
+# (front; the rear steer is the RWS law's, from the estimate: 0) and no initial
+# covariance (the filter's initial_var is kept). The plant's sensors are unchanged
+# (noise.measurement_var), so this R trusts the vx sensor 12x more than its noise
+# (0.003162 against 0.0376) and the yaw-rate sensor 2,700x less (0.1 against 3.76e-5).
+filter_tunings:
+  paper:
+    process_var: {vx: 0.1, vy: 0.1, yaw_rate: 0.3162, omega_f: 0.1, omega_r: 0.1}
+    input_var: {torque: 10.0, steer_f: 1.0e-4, steer_r: 0.0}
+    measurement_var: {vx: 0.003162, vy: 0.3162, yaw_rate: 0.1, omega_f: 3.162, omega_r: 3.162, a_y: 1.0e-4}
 
 # Adaptive filter on subset 3: the Fiala structure with an unknown friction coefficient
 # (log-scale in the augmented state, multiplying mu_static and mu_dynamic), started from

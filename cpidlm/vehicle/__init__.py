@@ -7,7 +7,9 @@
 - :mod:`~cpidlm.vehicle.filter`: the vehicle EKF (plain and tyre-adaptive) on the
   package's EKF core :mod:`cpidlm.estimation.kalman`;
 - :mod:`~cpidlm.vehicle.closed_loop`: plants, drivers and filters in one batch;
-- :mod:`~cpidlm.vehicle.experiment`: ``python -m cpidlm.vehicle.experiment``.
+- :mod:`~cpidlm.vehicle.experiment`: ``python -m cpidlm.vehicle.experiment``;
+- :mod:`~cpidlm.vehicle.slip_sweep`: ``python -m cpidlm.vehicle.slip_sweep``, the bounded
+  wheel spin and both filter tunings against the paper's Table 7.
 """
 
 from cpidlm.vehicle.dynamics import derivative, propagate

@@ -3,6 +3,7 @@
     python -m cpidlm.vehicle.experiment
     python -m cpidlm.vehicle.experiment environments=[A,C] subsets=[1,3] seeds=1
     python -m cpidlm.vehicle.experiment manoeuvre.duration=12 adaptive.enabled=false
+    python -m cpidlm.vehicle.experiment filter.tuning=paper
 
 Every cell (environment A-D x tyre subset 1-4, plus the adaptive filter on subset 3 in
 ``adaptive.environments``) is simulated ``seeds`` times in one vectorised batch
@@ -19,7 +20,9 @@ subset (paper Tables 6-7 layout: states x environments x measurement/estimate), 
 table, the adaptive filter's identified tyre parameters; CSVs of each; ``summary.json``;
 ``velocities.png`` (paper Fig. 2: true, measured and estimated longitudinal and lateral
 velocity). The small files are also written to ``results_dir`` (``results/vehicle``).
-Configuration: ``cpidlm/configs/vehicle.yaml``.
+Configuration: ``cpidlm/configs/vehicle.yaml``; ``filter.tuning=paper`` replaces the
+filter's covariances with the paper's Table 5 (``filter_tunings.paper``,
+:func:`filter_design`).
 """
 
 from __future__ import annotations
@@ -52,7 +55,7 @@ from cpidlm.vehicle.closed_loop import (
 )
 from cpidlm.vehicle.filter import ADAPTIVE_PARAMETERS, MEASUREMENT
 from cpidlm.vehicle.manoeuvre import Manoeuvre, NoiseProfile, as_floats
-from cpidlm.vehicle.params import INPUT, STATE, TyreParams, VehicleParams
+from cpidlm.vehicle.params import INPUT, STATE, TyreParams, VehicleParams, check_config_keys
 
 log = logging.getLogger(__name__)
 
@@ -90,8 +93,34 @@ def build_cells(cfg: DictConfig) -> list[Cell]:
     return cells
 
 
+TUNINGS = ("project", "paper")
+"""Filter designs: ``project`` (the ``filter`` entries as they are) and ``paper`` (the
+source paper's Table 5 process and measurement covariances, ``filter_tunings.paper``)."""
+
+TUNED = ("process_var", "input_var", "measurement_var", "initial_var")
+"""Filter entries a tuning may replace."""
+
+
+def filter_design(cfg: DictConfig) -> dict[str, Any]:
+    """The ``filter`` node as plain Python with ``filter.tuning`` applied: ``project``
+    keeps its entries, another tuning replaces those it names with
+    ``filter_tunings.<tuning>``'s."""
+    design = dict(plain(cfg.filter))
+    tuning = str(design.pop("tuning", "project"))
+    if tuning not in TUNINGS:
+        raise DataError(CONFIG, f"filter.tuning must be one of {list(TUNINGS)}, got {tuning!r}")
+    if tuning == "project":
+        return design
+    node = (plain(cfg.get("filter_tunings")) or {}).get(tuning)
+    if not node:
+        raise DataError(CONFIG, f"filter.tuning={tuning} needs the entries filter_tunings.{tuning}")
+    check_config_keys(node, TUNED, f"filter_tunings.{tuning}", "filter entries")
+    return design | node
+
+
 def build_settings(cfg: DictConfig) -> tuple[NoiseSettings, FilterSettings]:
-    """Plant noise and filter design from the config (named entries, SI units)."""
+    """Plant noise and filter design from the config (named entries, SI units; the filter
+    as :func:`filter_design` gives it)."""
     noise = NoiseSettings(
         measurement_var=as_floats(
             plain(cfg.noise.measurement_var), MEASUREMENT, "noise.measurement_var"
@@ -107,12 +136,12 @@ def build_settings(cfg: DictConfig) -> tuple[NoiseSettings, FilterSettings]:
             CONFIG,
             f"adaptive.parameters {unknown} unknown; choose from {list(ADAPTIVE_PARAMETERS)}",
         )
-    f = cfg.filter
+    f = filter_design(cfg)
     settings = FilterSettings(
-        process_var=as_floats(plain(f.process_var), STATE, "filter.process_var"),
-        input_var=as_floats(plain(f.input_var), INPUT, "filter.input_var"),
-        measurement_var=as_floats(plain(f.measurement_var), MEASUREMENT, "filter.measurement_var"),
-        initial_var=as_floats(plain(f.initial_var), STATE, "filter.initial_var"),
+        process_var=as_floats(f["process_var"], STATE, "filter.process_var"),
+        input_var=as_floats(f["input_var"], INPUT, "filter.input_var"),
+        measurement_var=as_floats(f["measurement_var"], MEASUREMENT, "filter.measurement_var"),
+        initial_var=as_floats(f["initial_var"], STATE, "filter.initial_var"),
         adapt=names,
         adapt_initial=as_floats(plain(ad.initial_scale), names, "adaptive.initial_scale"),
         adapt_initial_var=as_floats(plain(ad.initial_var), names, "adaptive.initial_var"),
@@ -233,14 +262,17 @@ def figure(
     return write_png(fig, path)
 
 
-def run_experiment(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
-    """Simulate, tabulate, draw; returns the summary written to ``summary.json``."""
+def simulate_config(
+    cfg: DictConfig, cells: list[Cell]
+) -> tuple[Trajectories, VehicleParams, TyreParams, FilterSettings, float]:
+    """Simulate ``cells`` with the config's vehicle, tyre, manoeuvre, noise, filter design
+    and integrator; returns the trajectories, the vehicle and tyre, the filter settings
+    and the wall time of the simulation, s."""
     set_threads(cfg)
     veh = VehicleParams.from_config(plain(cfg.vehicle))
     tyre = TyreParams.from_config(plain(cfg.tyre))
     manoeuvre = Manoeuvre.from_config(plain(cfg.manoeuvre))
     noise, settings = build_settings(cfg)
-    cells = build_cells(cfg)
     dt = float(cfg.sampling_step)
     if not dt > 0 or int(cfg.plant_substeps) < 1 or int(cfg.filter_substeps) < 1:
         raise DataError(CONFIG, "sampling_step > 0 and substeps >= 1 are needed")
@@ -260,6 +292,14 @@ def run_experiment(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     )
     elapsed = time.perf_counter() - start
     log.info("simulated %d cells x %d steps in %.1f s", len(cells), len(traj.time) - 1, elapsed)
+    return traj, veh, tyre, settings, elapsed
+
+
+def run_experiment(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
+    """Simulate, tabulate, draw; returns the summary written to ``summary.json``."""
+    cells = build_cells(cfg)
+    traj, veh, tyre, settings, elapsed = simulate_config(cfg, cells)
+    dt = float(cfg.sampling_step)
     errors = error_covariances(traj, cells, veh)
     tables: dict[str, pd.DataFrame] = {}
     for s in sorted({c.subset for c in cells if not c.adaptive}):
@@ -273,6 +313,7 @@ def run_experiment(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         f"- command: `python -m cpidlm.vehicle.experiment {' '.join(sys.argv[1:])}`",
         f"- git revision: `{git_revision()}`",
         f"- cells: {len(cells)} ({cfg.seeds} seeds each), {len(traj.time) - 1} steps of {dt} s",
+        f"- filter tuning: {cfg.filter.get('tuning', 'project')}",
         "- error covariance: mean squared error over the run against the true state, "
         "seed mean; units (m/s)^2, (rad/s)^2",
     ]
