@@ -14,8 +14,8 @@ Table 5 process and measurement covariances). Every run is
 :func:`cpidlm.vehicle.experiment.simulate_config` and
 :func:`~cpidlm.vehicle.experiment.error_covariances` of one config.
 
-Outputs in the run folder ``outputs/vehicle_sweep/<time>/`` (small files also in
-``results_dir``, ``results/vehicle/slip_sweep/``, all but ``cells``): ``tables.md`` with provenance and
+Outputs in the run folder ``outputs/vehicle_sweep/<time>/`` (all but ``cells`` also in
+``results_dir``, ``results/vehicle/slip_sweep/``): ``tables.md`` with provenance and
 the tables below, each also as CSV, ``provenance.json`` and ``slip_sweep.png`` (subset
 3's estimate error against the slip bound per state, both tunings, the paper's Table 7
 as lines):
