@@ -23,17 +23,34 @@ sumo:
   fuel_lhv_j_per_kg: 43.4e6
 
 # driver models: kind run (a train.py run folder; auto = newest run of that model on this
-# data under paths.runs; null = skip) or kind identify (set up on the training split here)
+# data under paths.runs; null = skip) or kind identify (set up on the training split here).
+# PrARX is identified by its simulation error (model=prarx_se): least squares alone gives
+# closed-loop models that diverge (docs/model_choices.md, "PrARX identified by its
+# simulation error")
 models:
-  prarx: {kind: identify, model: prarx}
+  prarx_se: {kind: identify, model: prarx_se}
   idm: {kind: run, model: idm, run: auto}
   cpidlm: {kind: run, model: cpidlm, run: auto}
+# PrARX identified on each driver's own recording and driven over it: the PrARX paper's
+# protocol (in sample), its identification data at min_speed or faster as the paper's
+# (speeds below 5 m/s left out), in stretches of at least min_segment samples
 personal_prarx:
-  enabled: true            # PrARX identified on each driver's own recording (paper's setting)
-  model: prarx
+  enabled: true
+  model: prarx_se
+  min_speed: 5.0           # m/s; 0: every sample
+  min_segment: 100         # samples (10 s at 0.1 s)
+# the leader's own recorded profile as the follower's: the baseline every model must beat
+# (the "lead vehicle" column of the paper's Table V)
+baseline_leader: true
+# do the models rank the drivers' energy as the recordings do? Spearman's rho of the
+# energy factors (follower over leader energy), behind their own and behind common leaders
+# (cpidlm/energy/ranking.py), with a permutation p-value
+ranking:
+  enabled: true
+  permutations: 10000
 driver_comparison:
   enabled: true            # paper Fig. 15 / Tables VI-VII
-  model: prarx
+  model: prarx_se
   soft: defensive
   aggressive: aggressive
 

@@ -19,7 +19,9 @@ horizon: 50         # steps per forward pass of the closed-loop simulation
 smoothing: {method: kalman, position_noise: 0.5, jerk_noise: 1.0}
 
 prarx:
-  model: prarx      # cpidlm/configs/model/<model>.yaml, with these net settings on top
+  # cpidlm/configs/model/<model>.yaml, with these net settings on top; identified by its
+  # simulation error (prarx_se): least squares alone gives models that diverge in closed loop
+  model: prarx_se
   net:
     decimation: {cell_width: 0.1, max_factors: [10, 8, 6, 4, 3, 2]}   # paper sec. III-D-3
 idm:                # batched per-driver calibration (cpidlm.physics.batch_calibration)
@@ -43,7 +45,20 @@ cpidlm_exported:    # the IDM parameters a trained CPIDLM emits, those of the wi
   stride: 1         # steps between the windows whose parameters are used
 pooled_prarx:
   enabled: true     # one PrARX of the training split's whole recordings, for reference
-  prior_samples: 300  # > 0: also prarx_shrunk, each driver's PrARX shrunk towards the pooled
+  prior_samples: 0  # > 0: also prarx_shrunk, each driver's PrARX shrunk towards the pooled by this
+# hierarchical models (cpidlm/drivers/hierarchical.py): each driver's IDM and PrARX shrunk
+# towards a pooled prior by a prior worth n0 samples, n0 chosen from the grid by the
+# validation pairs' held-out closed-loop speed RMSE (0: the driver's own model)
+hierarchical:
+  enabled: true
+  prarx_model: prarx   # each driver's fit: least squares shrunk towards the pooled prarx.model
+  idm_grid: [0, 100, 300, 1000, 3000, 10000]
+  prarx_grid: [0, 100, 1000, 10000]
+# Spearman's rho of the drivers' energy factors (rest energy over the leader's), recorded
+# against each model's, with a permutation p-value (cpidlm/energy/ranking.py)
+ranking:
+  enabled: true
+  permutations: 10000
 
 hydra:
   run:

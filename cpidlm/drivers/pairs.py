@@ -52,6 +52,19 @@ def split_pairs(platoons: Sequence[Platoon]) -> list[Platoon]:
     return [p.pair(i) if p.n_vehicles > 2 else p for p in platoons for i in range(1, p.n_vehicles)]
 
 
+def fast_segments(pair: Platoon, min_speed: float, min_steps: int) -> list[Platoon]:
+    """The stretches of a pair's recording where the follower drives at ``min_speed`` (m/s)
+    or faster, each at least ``min_steps`` samples long, as pairs of their own (the PrARX
+    paper leaves speeds below 5 m/s out of its identification data: creeping in a jam
+    is driven differently). ``min_speed <= 0`` returns the whole pair."""
+    if min_speed <= 0:
+        return [pair]
+    fast = np.concatenate([[False], pair.v[1] >= min_speed, [False]])
+    edges = np.flatnonzero(np.diff(fast.astype(np.int8)))
+    return [pair.slice_time(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)
+            if b - a >= min_steps]  # fmt: skip
+
+
 def prarx_model_config(section: Mapping[str, Any], key: str = "prarx") -> dict[str, Any]:
     """The model config ``cpidlm/configs/model/<section["model"]>.yaml`` with ``section["net"]``
     on top (e.g. the decimation); ``key`` names the config section in an error."""

@@ -43,7 +43,7 @@ import logging
 import sys
 import textwrap
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -54,78 +54,28 @@ from omegaconf import DictConfig, OmegaConf
 from cpidlm.data.datamodule import PreparedData, prepare_data
 from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
+from cpidlm.drivers.hierarchical import ShrinkageChoice
 from cpidlm.drivers.pairs import (
     build_prarx,
-    calibrate_pairs,
     cut_index,
     drive,
     prarx_model_config,
     smooth_pair,
     split_pairs,
 )
+from cpidlm.drivers.personal_models import (
+    hierarchical_idm,
+    hierarchical_prarx,
+    personal_idm,
+    personal_prarx,
+)
 from cpidlm.drivers.personal_tracked import tracked_rows
+from cpidlm.energy.ranking import ranking_table
 from cpidlm.energy.road_load import VehicleParams, profile_energy, relative_error
 from cpidlm.entrypoints import hydra_command, set_threads
 from cpidlm.reporting import provenance, to_markdown, write_png, write_tables
 
 log = logging.getLogger(__name__)
-
-
-def personal_prarx(
-    pairs: Sequence[Platoon],
-    cuts: Mapping[str, int],
-    model_cfg: Mapping[str, Any],
-    history: int,
-    horizon: int,
-    prior: Any = None,
-    prior_samples: float = 0.0,
-    label: str = "prarx_personal",
-) -> tuple[dict[str, np.ndarray], pd.DataFrame]:
-    """PrARX identified on each pair's first part, driving its rest; ``(profiles by pair,
-    identification table)``. A pair whose first part cannot identify every mode is left
-    out (its reason in the table). ``prior`` (a :class:`~cpidlm.drivers.prarx.PrARXModel`)
-    and ``prior_samples``: shrink each driver's model towards it."""
-    profiles, rows = {}, {}
-    for p in pairs:
-        cut = cuts[p.platoon_id]
-        model = build_prarx(model_cfg, p.dt)
-        try:
-            ident = model.identify([p.slice_time(0, cut)], prior, prior_samples)
-        except DataError as err:
-            rows[p.platoon_id] = {"identified": False, "reason": err.problem}
-            continue
-        rows[p.platoon_id] = {
-            "identified": True,
-            **{k: ident.info[k] for k in ("n_samples_before_decimation", "n_samples",
-                                           "decimation_max_factor", "one_step_rmse")},
-            "samples_per_mode": "/".join(str(c) for c in ident.info["samples_per_mode"]),
-        }  # fmt: skip
-        profiles[p.platoon_id] = drive(model, p, cut, history, horizon, label)
-    return profiles, pd.DataFrame.from_dict(rows, orient="index")
-
-
-def personal_idm(
-    pairs: Sequence[Platoon],
-    cuts: Mapping[str, int],
-    idm_cfg: Mapping[str, Any],
-    history: int,
-    horizon: int,
-) -> tuple[dict[str, np.ndarray], pd.DataFrame]:
-    """The IDM calibrated on each pair's first part (all pairs in one batched search),
-    driving its rest; ``(profiles by pair, parameter table)``."""
-    from cpidlm.physics.idm import PARAM_NAMES
-    from cpidlm.simulation.predictors import ConstantIDM
-
-    fitted = calibrate_pairs(pairs, cuts, idm_cfg)
-    profiles, rows = {}, {}
-    for p in pairs:
-        res = fitted[p.platoon_id]
-        model = ConstantIDM(res.vector(), dt=p.dt, name="idm_personal")
-        profiles[p.platoon_id] = drive(model, p, cuts[p.platoon_id], history, horizon,
-                                        "idm_personal")  # fmt: skip
-        rows[p.platoon_id] = {**res.params, "fit_rmse_speed": res.rmse_speed}
-    table = pd.DataFrame.from_dict(rows, orient="index")
-    return profiles, table[[*PARAM_NAMES, "fit_rmse_speed"]]
 
 
 def rest_energy(v: np.ndarray, cut: int, dt: float, vehicle: VehicleParams, where: str) -> float:
@@ -155,9 +105,13 @@ def error_rows(
     energy: pd.DataFrame,
     profiles: Mapping[str, Mapping[str, np.ndarray]],
     cuts: Mapping[str, int],
+    dt: float,
 ) -> pd.DataFrame:
-    """Per model: relative energy error (%) mean, std (ddof 1), median, mean |.|, and the
-    speed RMSE (m/s) over the simulated rests."""
+    """Per model: relative energy error (%) mean, std (ddof 1), median, mean |.|, the
+    speed RMSE (m/s) over the simulated rests and how many of them diverged
+    (:func:`cpidlm.energy.compare.divergent`)."""
+    from cpidlm.energy.compare import divergent
+
     rows = {}
     for name in energy.columns.drop("recorded"):
         sel = energy[name].notna()
@@ -173,7 +127,9 @@ def error_rows(
             "median_%": float(np.median(err)),
             "mean_abs_%": float(np.abs(err).mean()),
             "speed_rmse_m/s": float(np.sqrt(sq.mean())),
-        }
+            "divergent": int(sum(divergent(profiles["recorded"][k], profiles[name][k], cuts[k],
+                                           dt) for k in energy.index[sel])),
+        }  # fmt: skip
     out = pd.DataFrame.from_dict(rows, orient="index")
     out.index.name = "model"
     return out
@@ -266,6 +222,7 @@ class ModelProfiles:
         idm_parameters: the personal IDM's parameters per pair.
         tracked_tables: the EKF tracking's tables by file name.
         notes: model -> how it was made (for the provenance).
+        choices: the hierarchical models' prior strengths chosen on validation.
     """
 
     profiles: dict[str, dict[str, np.ndarray]]
@@ -273,6 +230,7 @@ class ModelProfiles:
     idm_parameters: pd.DataFrame
     tracked_tables: dict[str, pd.DataFrame]
     notes: dict[str, str]
+    choices: list[ShrinkageChoice] = field(default_factory=list)
 
 
 def chosen_platoons(data: PreparedData, split: str) -> list[Platoon]:
@@ -331,7 +289,44 @@ def pooled_prarx(
         notes["prarx_shrunk"] = (
             f"each driver's first part, shrunk towards prarx_pooled ({strength:g} samples)"
         )
-    return profiles, notes
+    return profiles, notes, pooled
+
+
+def hierarchical_profiles(
+    cfg: DictConfig,
+    data: PreparedData,
+    prepared: PreparedPairs,
+    idm_fitted: Mapping[str, Any],
+    pooled: Any,
+) -> tuple[dict[str, dict[str, np.ndarray]], list[ShrinkageChoice]]:
+    """``idm_hierarchical`` and ``prarx_hierarchical`` (:mod:`cpidlm.drivers.hierarchical`),
+    their prior strengths chosen on the validation split's pairs, cut as the evaluated
+    ones: ``(profiles by model, the choices)``."""
+    h = cfg.hierarchical
+    history, horizon = int(cfg.history), int(cfg.horizon)
+    val_pairs = prepared.smooth(data.splits.get("val") or [])
+    if not val_pairs:
+        raise DataError(data.name, "hierarchical models choose their prior on the validation "
+                        "split, which is empty: set hierarchical.enabled=false")  # fmt: skip
+    val = (val_pairs, {p.platoon_id: cut_index(p.n_steps, float(cfg.fit_fraction), history)
+                       for p in val_pairs})  # fmt: skip
+    pairs, cuts = prepared.pairs, prepared.cuts
+    log.info("hierarchical IDM: prior strength chosen on %d validation pairs", len(val_pairs))
+    idm_prof, idm_choice = hierarchical_idm(
+        pairs, cuts, idm_fitted, val, prepared.smooth(data.splits["train"]),
+        OmegaConf.to_container(cfg.idm, resolve=True), list(h.idm_grid), history, horizon,
+    )  # fmt: skip
+    log.info("hierarchical PrARX: prior strength chosen on %d validation pairs", len(val_pairs))
+    # the drivers' own fits shrunk by least squares (model h.prarx_model), the prior the
+    # pooled model of the training split (identified as prarx.model says)
+    net = OmegaConf.to_container(cfg.prarx.net, resolve=True)
+    hier_cfg = prarx_model_config({"model": h.prarx_model, "net": net},
+                                  key="hierarchical.prarx_model")  # fmt: skip
+    prarx_prof, prarx_choice = hierarchical_prarx(
+        pairs, cuts, pooled, val, hier_cfg, list(h.prarx_grid), history, horizon
+    )
+    profiles = {"idm_hierarchical": idm_prof, "prarx_hierarchical": prarx_prof}
+    return profiles, [idm_choice, prarx_choice]
 
 
 def model_profiles(
@@ -352,15 +347,24 @@ def model_profiles(
     log.info("personal PrARX on %d pairs", len(pairs))
     profiles["prarx_personal"], ident = personal_prarx(pairs, cuts, model_cfg, history, horizon)
     log.info("personal IDM on %d pairs (batched calibration)", len(pairs))
-    profiles["idm_personal"], idm_table = personal_idm(
+    profiles["idm_personal"], idm_table, idm_fitted = personal_idm(
         pairs, cuts, OmegaConf.to_container(cfg.idm, resolve=True), history, horizon
     )
     profiles |= tracked
-    if cfg.pooled_prarx.enabled:
-        pooled, pooled_notes = pooled_prarx(cfg, data, prepared, model_cfg)
-        profiles |= pooled
+    choices: list[ShrinkageChoice] = []
+    if cfg.pooled_prarx.enabled or cfg.hierarchical.enabled:
+        pooled_prof, pooled_notes, pooled = pooled_prarx(cfg, data, prepared, model_cfg)
+        profiles |= pooled_prof
         notes |= pooled_notes
-    return ModelProfiles(profiles, ident, idm_table, tracked_tables, notes)
+        if cfg.hierarchical.enabled:
+            hier, choices = hierarchical_profiles(cfg, data, prepared, idm_fitted, pooled)
+            profiles |= hier
+            for c in choices:
+                notes[f"{c.model}_hierarchical"] = (
+                    f"prior strength {c.chosen:g} samples, chosen on the validation pairs' "
+                    f"held-out rests from {list(c.grid)}"
+                )
+    return ModelProfiles(profiles, ident, idm_table, tracked_tables, notes, choices)
 
 
 def energy_per_pair(
@@ -376,6 +380,19 @@ def energy_per_pair(
     per_pair.insert(1, "fit_s", [cuts[p.platoon_id] * dt for p in pairs])
     per_pair.insert(2, "rest_s", [(p.n_steps - cuts[p.platoon_id]) * dt for p in pairs])
     return per_pair
+
+
+def personal_ranking(
+    cfg: DictConfig, models: ModelProfiles, prepared: PreparedPairs, vehicle: VehicleParams
+) -> pd.DataFrame:
+    """How every model ranks the drivers' energy factors on the rests against the recorded
+    ranking (:mod:`cpidlm.energy.ranking`; behind their own leaders: the personal models
+    are not rebuilt here to drive behind common leaders)."""
+    cuts = prepared.cuts
+    energy = lambda v, p: rest_energy(v, cuts[p.platoon_id], p.dt, vehicle,  # noqa: E731
+                                      f"profile of {p.platoon_id}")  # fmt: skip
+    return ranking_table(models.profiles, {}, prepared.pairs, drive=None, energy=energy,
+                         n_permutations=int(cfg.ranking.permutations))  # fmt: skip
 
 
 def write_run_folder(
@@ -412,10 +429,16 @@ def personal_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     models = model_profiles(cfg, data, chosen, prepared, model_cfg)
 
     energy = energy_table(models.profiles, cuts, dt, vehicle)
-    errors = error_rows(energy, models.profiles, cuts)
+    errors = error_rows(energy, models.profiles, cuts, dt)
     per_pair = energy_per_pair(energy, errors, prepared, dt)
     smooth_pp, smooth_summary = smoothing_effect(prepared.raw, pairs, cuts, vehicle)
     tables = {"energy_relative_error": errors, "smoothing_effect": smooth_summary}
+    if models.choices:
+        tables["hierarchical_prior_choice"] = pd.concat(
+            [c.table() for c in models.choices], ignore_index=True
+        ).set_index("model")
+    if cfg.ranking.enabled:
+        tables["energy_ranking"] = personal_ranking(cfg, models, prepared, vehicle)
     method = prepared.method
     head = (f"{data.name}, {split} split, {len(pairs)} pairs: first {cfg.fit_fraction:.0%} of "
             f"each recording identifies, the rest is simulated; smoothing {method}")  # fmt: skip

@@ -44,6 +44,9 @@ from cpidlm.config_dir import group_config, plain
 from cpidlm.data.datamodule import PreparedData, prepare_data
 from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
+from cpidlm.energy.driver_comparison import driver_comparison_tables
+from cpidlm.energy.in_sample import personal_prarx
+from cpidlm.energy.ranking import ranking_table
 from cpidlm.energy.road_load import VehicleParams, profile_energy, relative_error
 from cpidlm.energy.sumo_cycle import emissions_binary, sumo_profile_energy
 from cpidlm.entrypoints import CONFIG_DIR, hydra_command, set_threads
@@ -135,30 +138,6 @@ def simulate(
             )
             out[p.platoon_id] = res.simulated_v[1]
     return out
-
-
-def personal_prarx(
-    pairs: Sequence[Platoon],
-    model_cfg_name: str,
-    dt: float,
-    warmup: int,
-    history: int,
-    horizon: int,
-) -> tuple[dict[str, np.ndarray], list[str]]:
-    """PrARX identified on each pair's own recording and simulated on it (in-sample)."""
-    from cpidlm.training.runs import build_model
-
-    cfg = group_config("model", model_cfg_name)
-    out, notes = {}, []
-    for p in pairs:
-        model = build_model(cfg, dt, None)
-        try:
-            model.identify([p])
-        except DataError as err:
-            notes.append(f"{p.platoon_id}: not identified ({err.problem})")
-            continue
-        out.update(simulate(model, [p], warmup, history, horizon, "prarx_personal"))
-    return out, notes
 
 
 def energies(
@@ -312,11 +291,11 @@ def simulated_profiles(
     pairs: Sequence[Platoon],
     s: CompareSettings,
     out_dir: Path,
-) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, str]]:
+) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, str], dict[str, dict[str, Predictor]]]:
     """The recorded follower speeds and those of every model of ``cfg.models`` (and
-    ``personal_prarx``) behind the recorded leaders: ``(model -> platoon id -> speed (T,),
-    m/s, model -> where it came from)``; a model without a run is skipped (its note says
-    why)."""
+    ``personal_prarx``, and the leader baseline) behind the recorded leaders: ``(model ->
+    platoon id -> speed (T,), m/s, model -> where it came from, personal model -> platoon
+    id -> that driver's model)``; a model without a run is skipped (its note says why)."""
     profiles: dict[str, dict[str, np.ndarray]] = {"recorded": {p.platoon_id: p.v[1] for p in pairs}}
     notes: dict[str, str] = {}
     for name, spec in plain(cfg.models).items():
@@ -326,16 +305,29 @@ def simulated_profiles(
             log.warning("model %s skipped: %s", name, note)
             continue
         profiles[name] = simulate(model, pairs, s.warmup, s.history, s.horizon, name)
+    personal_models: dict[str, dict[str, Predictor]] = {}
     if cfg.personal_prarx.enabled:
-        prof, skipped = personal_prarx(
-            pairs, cfg.personal_prarx.model, s.dt, s.warmup, s.history, s.horizon
+        pp = cfg.personal_prarx
+        drive = lambda model, p: simulate(model, [p], s.warmup, s.history, s.horizon,  # noqa: E731
+                                          "prarx_personal")[p.platoon_id]  # fmt: skip
+        personal = personal_prarx(
+            pairs, pp.model, drive, float(pp.min_speed), int(pp.min_segment)
         )
-        profiles["prarx_personal"] = prof
+        skipped = personal.notes
+        if personal.profiles:
+            profiles["prarx_personal"] = personal.profiles
+            personal_models["prarx_personal"] = personal.models
+        else:
+            log.warning("prarx_personal skipped: no driver could be identified")
         notes["prarx_personal"] = (
-            f"identified on each {cfg.split} driver's own recording (in-sample)"
+            f"{pp.model} identified on each {cfg.split} driver's own recording at "
+            f"{float(pp.min_speed):g} m/s or faster, driven over all of it (in sample)"
             + (f"; {len(skipped)} not identified: {'; '.join(skipped)}" if skipped else "")
         )
-    return profiles, notes
+    if cfg.baseline_leader:
+        profiles["leader"] = {p.platoon_id: p.v[0] for p in pairs}
+        notes["leader"] = "baseline: the leader's own recorded profile as the follower's"
+    return profiles, notes, personal_models
 
 
 def relative_error_rows(
@@ -396,33 +388,6 @@ def road_load_vs_sumo(all_profiles: pd.DataFrame, sumo_classes: Sequence[str]) -
     return pd.DataFrame.from_dict(cross, orient="index")
 
 
-def driver_comparison_tables(
-    cfg: DictConfig, data: PreparedData, pairs: Sequence[Platoon], s: CompareSettings
-) -> tuple[dict[str, dict[str, np.ndarray]] | None, dict[str, pd.DataFrame], str]:
-    """The soft and aggressive drivers' PrARX behind the same leaders
-    (:func:`driver_comparison`) and how far apart their energies are: ``(profiles by
-    category or None, tables by name, note)``; no tables when the comparison is skipped."""
-    dc = cfg.driver_comparison
-    comparison, comp_table, comp_note = driver_comparison(
-        cfg, data, pairs, s.warmup, s.history, s.horizon
-    )
-    if comparison is None:
-        return None, {}, comp_note
-    comp_e = {k: energies(v, s.dt, s.start, s.vehicle, [], s.lhv, k) for k, v in comparison.items()}
-    soft, aggr = dc.soft, dc.aggressive
-    e_s, e_a = comp_e[soft]["energy_kj"], comp_e[aggr]["energy_kj"]
-    d_as, d_sa = relative_error(e_a, e_s), relative_error(e_s, e_a)
-    comp_rows = pd.DataFrame(
-        {
-            f"reference {aggr}": [np.nan, f"{d_sa.mean():.1f} +- {d_sa.std(ddof=1):.1f}"],
-            f"reference {soft}": [f"{d_as.mean():.1f} +- {d_as.std(ddof=1):.1f}", np.nan],
-        },
-        index=[f"evaluated {aggr}", f"evaluated {soft}"],
-    )
-    tables = {"driver_comparison_%": comp_rows, "driver_comparison_models": comp_table}
-    return comparison, tables, comp_note
-
-
 def _print_summary(
     head: str, tables: Mapping[str, pd.DataFrame], md: Path, figs: list[Path]
 ) -> None:
@@ -445,7 +410,7 @@ def compare_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     if s.sumo_classes:
         emissions_binary()  # a clear error now rather than after the simulations
     out_dir.mkdir(parents=True, exist_ok=True)
-    profiles, notes = simulated_profiles(cfg, data, pairs, s, out_dir)
+    profiles, notes, personal_models = simulated_profiles(cfg, data, pairs, s, out_dir)
 
     table_e = {
         name: energies(prof, s.dt, s.start, s.vehicle, s.sumo_classes, s.lhv, name)
@@ -463,11 +428,24 @@ def compare_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         tables["energy_relative_error_sumo"] = pd.DataFrame.from_dict(rows_sumo, orient="index")
         tables["road_load_vs_sumo"] = road_load_vs_sumo(all_profiles, s.sumo_classes)
 
+    if cfg.ranking.enabled:
+        tables["energy_ranking"] = ranking_table(
+            profiles, personal_models, pairs,
+            lambda model, p: simulate(model, [p], s.warmup, s.history, s.horizon,
+                                      "common leader")[p.platoon_id],
+            lambda v, p: float(profile_energy(np.asarray(v[s.start:], float), s.dt, s.vehicle,
+                                              where=f"profile of {p.platoon_id}").energy_j),
+            int(cfg.ranking.permutations),
+        )  # fmt: skip
+
     comparison = None
     if cfg.driver_comparison.enabled:
         comparison, comp_tables, notes["driver_comparison"] = driver_comparison_tables(
-            cfg, data, pairs, s
-        )
+            cfg, data, pairs,
+            lambda model, ps, label: simulate(model, ps, s.warmup, s.history, s.horizon, label),
+            lambda prof, label: energies(prof, s.dt, s.start, s.vehicle, [], s.lhv, label)[
+                "energy_kj"],
+        )  # fmt: skip
         tables |= comp_tables
 
     prov = provenance(
@@ -499,48 +477,6 @@ def compare_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     }
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=1, default=str))
     return summary
-
-
-def driver_comparison(
-    cfg: DictConfig,
-    data: PreparedData,
-    pairs: Sequence[Platoon],
-    warmup: int,
-    history: int,
-    horizon: int,
-) -> tuple[dict[str, dict[str, np.ndarray]] | None, pd.DataFrame | None, str]:
-    """PrARX of the training drivers of two categories, both behind every test leader."""
-    from cpidlm.drivers.categories import CategoryThresholds, categorize_drivers
-    from cpidlm.training.runs import build_model
-
-    dc = cfg.driver_comparison
-    all_platoons = [p for s in data.splits.values() for p in s]
-    train_drivers = [p.vehicle_ids[i] for p in data.splits["train"] for i in range(1, p.n_vehicles)]
-    cats, _ = categorize_drivers(
-        all_platoons, CategoryThresholds.from_config(cfg.categories), drivers=train_drivers
-    )
-    model_cfg = group_config("model", dc.model)
-    out, rows = {}, {}
-    for cat in (dc.soft, dc.aggressive):
-        members = set(cats.index[cats["category"] == cat])
-        train = [p for p in data.splits["train"] if p.vehicle_ids[1] in members]
-        if not train:
-            return None, None, f"no training driver is {cat!r}: comparison skipped"
-        model = build_model(model_cfg, pairs[0].dt, None)
-        try:
-            ident = model.identify(train)
-        except DataError as err:
-            return None, None, f"PrARX of the {cat} drivers not identified: {err.problem}"
-        rows[cat] = {
-            "training_drivers": len(train),
-            **{k: ident.info[k] for k in ("n_samples", "one_step_rmse")},
-        }
-        out[cat] = simulate(model, pairs, warmup, history, horizon, cat)
-    note = (
-        f"PrARX ({dc.model}) of the {dc.soft} and {dc.aggressive} training drivers, both behind "
-        f"each of the {len(pairs)} recorded {cfg.split} leaders"
-    )
-    return out, pd.DataFrame.from_dict(rows, orient="index"), note
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -20,6 +20,11 @@ window an oscillating start gives a rugged objective, over a short one a smooth 
 each stage starts from the last (a start 40 times too stiff comes back this way, tested).
 The parameters are scaled by their regressors' RMS, so one step size suits a gap in
 metres and an inverse headway in 1/s.
+
+The last stage's windows are long (40 s by default): a model fitted over 10 s windows can
+still close into a slow oscillation over a minute's drive, which only a long window sees.
+A stage longer than the longest recording allows (``history`` + horizon steps) is cut to
+it, so short identification data is refined over the longest windows it has.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import torch
 
+from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
 from cpidlm.data.windows import make_windows
 from cpidlm.drivers.arx import build_regressors, driver_series
@@ -44,8 +50,9 @@ class RefineSettings:
     """The output-error refinement.
 
     Attributes:
-        horizon: closed-loop steps per window (the last stage).
-        stages: shorter horizons refined on first, in order.
+        horizon: closed-loop steps per window (the last stage); cut to the longest
+            recording's length minus ``history`` where that is shorter.
+        stages: shorter horizons refined on first, in order (cut the same way).
         stride: steps between window starts.
         history: recorded steps each window starts from (>= the model's lags).
         iterations: L-BFGS iterations.
@@ -54,8 +61,8 @@ class RefineSettings:
         max_windows: at most this many windows (evenly spaced) per refinement.
     """
 
-    horizon: int = 100
-    stages: tuple[int, ...] = (20, 50)
+    horizon: int = 400
+    stages: tuple[int, ...] = (20, 50, 100, 200)
     stride: int = 10
     history: int = 50
     iterations: int = 40
@@ -129,9 +136,14 @@ def refine_by_simulation(
         lower the objective.
 
     Raises:
-        DataError: when the platoons give no window of ``history + horizon`` steps.
+        DataError: when no recording is longer than ``history`` steps.
     """
-    final = _windows(platoons, settings, settings.horizon)
+    longest = max(p.n_steps for p in platoons) - settings.history
+    if longest < 1:
+        raise DataError("PrARX refinement", f"no recording is longer than the {settings.history}"
+                        " history steps a window starts from")  # fmt: skip
+    final_horizon = min(settings.horizon, longest)
+    final = _windows(platoons, settings, final_horizon)
     series = [driver_series(p, i, model.structure.inputs) for p in platoons
               for i in range(1, p.n_vehicles)]  # fmt: skip
     phi = np.concatenate([build_regressors(y, u, model.structure)[0] for y, u in series])
@@ -140,7 +152,7 @@ def refine_by_simulation(
     start = model.theta.detach().clone()
     with torch.no_grad():
         before = float(closed_loop_loss(model, final, settings))
-    for horizon in [h for h in settings.stages if h < settings.horizon]:
+    for horizon in [h for h in settings.stages if h < final_horizon]:
         _stage(model, _windows(platoons, settings, horizon), scale, settings)
     _stage(model, final, scale, settings)
     with torch.no_grad():

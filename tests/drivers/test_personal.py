@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pandas as pd
 import pytest
 from hydra import compose, initialize_config_dir
 
@@ -69,12 +70,22 @@ def test_personal_command_on_synthetic_pairs(tmp_path):
         "idm.n_starts=1",
         "idm.max_iter=5",
         "prarx.net.decimation=null",
+        "hierarchical.idm_grid=[0,1000000]",
+        "hierarchical.prarx_grid=[0,1000]",
     ]
     with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
         cfg = compose(config_name="personal", overrides=overrides)
     summary = personal_main(cfg, tmp_path / "run")
     errors = summary["energy_relative_error"]
-    assert {"idm_personal", "prarx_pooled"} <= set(errors)
+    assert {"idm_personal", "prarx_pooled", "idm_hierarchical", "prarx_hierarchical"} <= set(errors)
+    choice = pd.read_csv(tmp_path / "run" / "hierarchical_prior_choice.csv")
+    assert sorted(choice["model"].unique()) == ["idm", "prarx"]
+    assert (choice.groupby("model")["chosen"].sum() == 1).all()  # one strength per model
+    best = choice.loc[choice.groupby("model")["val_speed_rmse_m/s"].idxmin()]
+    assert best["chosen"].all()  # the lowest validation error is the one chosen
+    ranking = pd.read_csv(tmp_path / "run" / "energy_ranking.csv", index_col=0)
+    assert "idm_personal" in ranking.index
+    assert ranking["own leader permutation_p"].between(0, 1).all()
     assert errors["idm_personal"]["n"] == 6
     # synthetic followers are IDM drivers (with drifting parameters): the IDM calibrated on
     # their first part reproduces the energy of the rest to some 10 %

@@ -1,5 +1,7 @@
 """PrARX refined on its simulation error: an oscillating fit comes back bounded."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
@@ -54,7 +56,7 @@ def test_an_oscillating_fit_is_refined_into_a_bounded_one(platoons):
 def test_prarx_se_refines_when_it_identifies(platoons):
     plain = build_model(group_config("model", "prarx"), 0.1, None)
     refined = build_model(group_config("model", "prarx_se"), 0.1, None)
-    assert plain.refine is None and refined.refine.horizon == 100
+    assert plain.refine is None and refined.refine.horizon == 400
     plain.identify(platoons)
     record = refined.identify(platoons).info["refine"]
     assert record["loss_after"] <= record["loss_before"] and record["windows"] > 0
@@ -69,8 +71,18 @@ def test_settings_and_short_data_are_checked(platoons):
     assert RefineSettings.from_config(None) is None
     model = build_model(group_config("model", "prarx"), 0.1, None)
     model.identify(platoons)
-    with pytest.raises(DataError, match="steps one window needs"):
-        refine_by_simulation(model, [platoons[0].slice_time(0, 80)], SETTINGS)
+    with pytest.raises(DataError, match="no recording is longer than the 50 history steps"):
+        refine_by_simulation(model, [platoons[0].slice_time(0, 50)], SETTINGS)
+
+
+def test_stages_longer_than_the_data_are_cut_to_it(platoons):
+    """A 12 s recording cannot hold the 10 s windows after 5 s of history: it is refined
+    over the one 7 s window it has."""
+    model = build_model(group_config("model", "prarx"), 0.1, None)
+    model.identify(platoons)
+    short = platoons[0].slice_time(0, 120)
+    info = refine_by_simulation(model, [short], replace(SETTINGS, iterations=3))
+    assert info["windows"] == 1 and info["loss_after"] <= info["loss_before"]
 
 
 def test_divergence_criterion():
