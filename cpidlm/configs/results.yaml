@@ -997,10 +997,11 @@ sections:
     command: python -m cpidlm.drivers.personal
     include:
       - results/drivers/README.md
+      - results/drivers/energy_compare_ngsim_test/tables.md
     figures: [results/drivers/personal_energy_ngsim_test/energy_errors.png]
   - id: vehicle
     status: final
     title: "Vehicle state estimation: the EKF on the 5-DOF bicycle model (environments A-D x tyre subsets 1-4)"
-    command: python -m cpidlm.vehicle.experiment
-    include: results/vehicle/tables.md
-    figures: [results/vehicle/velocities.png]
+    command: python -m cpidlm.vehicle.experiment; python -m cpidlm.vehicle.slip_sweep
+    include: [results/vehicle/tables.md, results/vehicle/slip_sweep/tables.md]
+    figures: [results/vehicle/velocities.png, results/vehicle/slip_sweep/slip_sweep.png]

@@ -6,6 +6,7 @@ their prior strength chosen on the validation drivers' held-out rests.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -23,6 +24,8 @@ from cpidlm.drivers.hierarchical import (
 )
 from cpidlm.drivers.pairs import build_prarx, calibrate_pairs, drive
 
+log = logging.getLogger(__name__)
+
 
 def personal_prarx(
     pairs: Sequence[Platoon],
@@ -39,7 +42,8 @@ def personal_prarx(
     out (its reason in the table). ``prior`` (a :class:`~cpidlm.drivers.prarx.PrARXModel`)
     and ``prior_samples``: shrink each driver's model towards it."""
     profiles, rows = {}, {}
-    for p in pairs:
+    for i, p in enumerate(pairs):
+        log.info("%s: pair %d of %d (%s)", label, i + 1, len(pairs), p.platoon_id)
         cut = cuts[p.platoon_id]
         model = build_prarx(model_cfg, p.dt)
         try:

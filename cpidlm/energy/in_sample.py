@@ -8,6 +8,7 @@ whole recording, standstills included, as the paper's whole-trip fuel counts the
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -19,6 +20,7 @@ from cpidlm.data.platoon import Platoon
 from cpidlm.drivers.pairs import fast_segments
 from cpidlm.models.base import Predictor
 
+log = logging.getLogger(__name__)
 
 @dataclass
 class PersonalModels:
@@ -50,7 +52,9 @@ def personal_prarx(
 
     cfg = group_config("model", model_cfg_name)
     out = PersonalModels()
-    for p in pairs:
+    for i, p in enumerate(pairs):
+        log.info("personal %s: driver %d of %d (%s)", model_cfg_name, i + 1, len(pairs),
+                 p.platoon_id)  # fmt: skip
         segments = fast_segments(p, min_speed, min_segment)
         if not segments:
             out.notes.append(f"{p.platoon_id}: not identified (no stretch of {min_segment} "
