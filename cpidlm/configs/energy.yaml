@@ -31,14 +31,22 @@ models:
   prarx_se: {kind: identify, model: prarx_se}
   idm: {kind: run, model: idm, run: auto}
   cpidlm: {kind: run, model: cpidlm, run: auto}
-# PrARX identified on each driver's own recording and driven over it: the PrARX paper's
-# protocol (in sample), its identification data at min_speed or faster as the paper's
-# (speeds below 5 m/s left out), in stretches of at least min_segment samples
+# PrARX identified on each driver's own whole recording and driven over all of it (in
+# sample); min_speed > 0 leaves slower samples out of the identification data only
 personal_prarx:
   enabled: true
   model: prarx_se
-  min_speed: 5.0           # m/s; 0: every sample
-  min_segment: 100         # samples (10 s at 0.1 s)
+  min_speed: 0.0           # m/s; 0: every sample
+  min_segment: 100         # samples, the shortest stretch identified on with min_speed > 0
+# the PrARX paper's protocol (in sample): each driver's model identified on the stretches
+# of its recording at min_speed or faster (the paper leaves speeds below 5 m/s out of its
+# identification data) and driven over those stretches, each from its own recorded start;
+# the energies of a driver's stretches summed (table paper_protocol, with the leader's)
+paper_protocol:
+  enabled: true
+  model: prarx_se
+  min_speed: 5.0           # m/s
+  min_segment: 150         # samples: 5 s of warm-up, at least 10 s driven
 # the leader's own recorded profile as the follower's: the baseline every model must beat
 # (the "lead vehicle" column of the paper's Table V)
 baseline_leader: true

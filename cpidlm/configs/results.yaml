@@ -466,6 +466,55 @@ sections:
         eval_dir: multirun/peer30_val/f50/eval/platoon-val-noise0.5-kalman
     tables: [speed_rmse]
     columns: [h=1, h=10, h=50]
+  - id: robust_val_weight_average_pair
+    status: validation
+    title: "Robustness choices on validation (7): a moving average of CPIDLM's weights, three seeds (`pair` setting, stride 1, the peer split's validation platoons)"
+    about: >-
+      A moving average of the weights (`train.weight_average=0.99`, decay per optimiser
+      step; validation, the best checkpoint and early stopping read the averaged weights,
+      `cpidlm/training/averaging.py`), alone and with the short horizons weighted more
+      (`train.objective.horizons=[1,2,5,10,20,50]`), against the default CPIDLM:
+      `python train.py experiment=peer model=cpidlm seed=<0|1|2> [train.weight_average=0.99]
+      [train.objective.horizons=[1,2,5,10,20,50]]
+      hydra.run.dir=multirun/peer34_val/<default|wa|wa_short>/cpidlm_seed<seed>`, three
+      seeds each, validation platoons only. The average alone changes nothing beyond the
+      seed spread (pair K = 10: 0.0685 against 0.0682); with the short horizons the pair
+      K = 10 and 20 errors fall by 1.6 % and the platoon h = 50 error rises by 0.9 %, the
+      gain the short horizons gave without the average (section (4)). Neither is adopted:
+      scaled to the test split, 1.6 % would bring the learned-leader K = 10 of 0.0754 to
+      about 0.074, still above the paper code's 0.072. No test split was read.
+    combine:
+      "default":
+        evaluate: python evaluate.py runs_dir=multirun/peer34_val/default eval.split=val eval.setting=pair eval.stride=1 eval.horizons=[1,5,10,20] eval.reference_rows=false eval.figures.enabled=false eval.out_dir=multirun/peer34_val/default/eval/pair-val
+        eval_dir: multirun/peer34_val/default/eval/pair-val
+      "weight average 0.99":
+        evaluate: python evaluate.py runs_dir=multirun/peer34_val/wa eval.split=val eval.setting=pair eval.stride=1 eval.horizons=[1,5,10,20] eval.reference_rows=false eval.figures.enabled=false eval.out_dir=multirun/peer34_val/wa/eval/pair-val
+        eval_dir: multirun/peer34_val/wa/eval/pair-val
+      "weight average 0.99, horizons 1, 2, 5, 10, 20, 50":
+        evaluate: python evaluate.py runs_dir=multirun/peer34_val/wa_short eval.split=val eval.setting=pair eval.stride=1 eval.horizons=[1,5,10,20] eval.reference_rows=false eval.figures.enabled=false eval.out_dir=multirun/peer34_val/wa_short/eval/pair-val
+        eval_dir: multirun/peer34_val/wa_short/eval/pair-val
+    tables: [speed_rmse, gap_rmse]
+    columns: [h=1, h=10, h=20]
+    digits: 4
+  - id: robust_val_weight_average_platoon
+    status: validation
+    title: "Robustness choices on validation (8): the same runs in the `platoon` setting, h = 1 ... 50 (the peer split's validation platoons)"
+    about: >-
+      The runs of section (7), every follower of the validation platoons predicted behind
+      the recorded front vehicle.
+    combine:
+      "default":
+        evaluate: python evaluate.py runs_dir=multirun/peer34_val/default eval.split=val eval.setting=platoon eval.horizons=[1,5,10,20,30,50] eval.reference_rows=false eval.figures.enabled=false eval.out_dir=multirun/peer34_val/default/eval/platoon-val
+        eval_dir: multirun/peer34_val/default/eval/platoon-val
+      "weight average 0.99":
+        evaluate: python evaluate.py runs_dir=multirun/peer34_val/wa eval.split=val eval.setting=platoon eval.horizons=[1,5,10,20,30,50] eval.reference_rows=false eval.figures.enabled=false eval.out_dir=multirun/peer34_val/wa/eval/platoon-val
+        eval_dir: multirun/peer34_val/wa/eval/platoon-val
+      "weight average 0.99, horizons 1, 2, 5, 10, 20, 50":
+        evaluate: python evaluate.py runs_dir=multirun/peer34_val/wa_short eval.split=val eval.setting=platoon eval.horizons=[1,5,10,20,30,50] eval.reference_rows=false eval.figures.enabled=false eval.out_dir=multirun/peer34_val/wa_short/eval/platoon-val
+        eval_dir: multirun/peer34_val/wa_short/eval/platoon-val
+    tables: [speed_rmse, gap_rmse]
+    columns: [h=1, h=10, h=50]
+    digits: 4
   - id: peer
     status: superseded
     title: "The peer comparison, earlier configuration (CPIDLM-H trained on the 20 steps the comparison reads): follower speed RMSE (m/s) pooled over steps 1..K on every pair window (stride 1) of the peer split's 15 test platoons"

@@ -70,6 +70,7 @@ from cpidlm.drivers.personal_models import (
     personal_prarx,
 )
 from cpidlm.drivers.personal_tracked import tracked_rows
+from cpidlm.energy.metrics import divergent
 from cpidlm.energy.ranking import ranking_table
 from cpidlm.energy.road_load import VehicleParams, profile_energy, relative_error
 from cpidlm.entrypoints import hydra_command, set_threads
@@ -109,9 +110,7 @@ def error_rows(
 ) -> pd.DataFrame:
     """Per model: relative energy error (%) mean, std (ddof 1), median, mean |.|, the
     speed RMSE (m/s) over the simulated rests and how many of them diverged
-    (:func:`cpidlm.energy.compare.divergent`)."""
-    from cpidlm.energy.compare import divergent
-
+    (:func:`cpidlm.energy.metrics.divergent`)."""
     rows = {}
     for name in energy.columns.drop("recorded"):
         sel = energy[name].notna()

@@ -45,10 +45,11 @@ from cpidlm.data.datamodule import PreparedData, prepare_data
 from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
 from cpidlm.energy.driver_comparison import driver_comparison_tables
-from cpidlm.energy.in_sample import personal_prarx
+from cpidlm.energy.in_sample import paper_protocol, paper_protocol_table, personal_prarx
+from cpidlm.energy.metrics import divergent, energies, error_summary
 from cpidlm.energy.ranking import ranking_table
-from cpidlm.energy.road_load import VehicleParams, profile_energy, relative_error
-from cpidlm.energy.sumo_cycle import emissions_binary, sumo_profile_energy
+from cpidlm.energy.road_load import VehicleParams, profile_energy
+from cpidlm.energy.sumo_cycle import emissions_binary
 from cpidlm.entrypoints import CONFIG_DIR, hydra_command, set_threads
 from cpidlm.models.base import Predictor
 from cpidlm.reporting import provenance, to_markdown, write_png, write_tables
@@ -138,67 +139,6 @@ def simulate(
             )
             out[p.platoon_id] = res.simulated_v[1]
     return out
-
-
-def energies(
-    profiles: Mapping[str, np.ndarray],
-    dt: float,
-    start: int,
-    vehicle: VehicleParams,
-    sumo_classes: Sequence[str],
-    lhv: float,
-    label: str,
-) -> pd.DataFrame:
-    """Road-load (and SUMO) energy of each profile's samples ``start..``, by platoon id."""
-    rows = []
-    for pid, v in profiles.items():
-        seg = np.asarray(v[start:], dtype=float)
-        where = f"{label} profile of {pid}"
-        rl = profile_energy(seg, dt, vehicle, where=where)
-        row = {
-            "platoon": pid,
-            "energy_kj": float(rl.energy_j) / 1e3,
-            "distance_m": float(rl.distance_m),
-            "kwh_per_100km": float(rl.kwh_per_100km),
-        }
-        for cls in sumo_classes:
-            row[f"sumo_kj[{cls}]"] = (
-                sumo_profile_energy(seg, dt, cls, vehicle, lhv, where).energy_j / 1e3
-            )
-        rows.append(row)
-    return pd.DataFrame(rows).set_index("platoon")
-
-
-def error_summary(rec: pd.DataFrame, sim: pd.DataFrame, column: str) -> dict[str, float]:
-    """Mean, std (ddof 1), median, mean |.|, min and max of the relative error (%)."""
-    common = sim.index.intersection(rec.index)
-    err = relative_error(sim.loc[common, column].to_numpy(), rec.loc[common, column].to_numpy())
-    return {
-        "n": int(len(err)),
-        "mean_%": float(err.mean()),
-        "std_%": float(err.std(ddof=1)) if len(err) > 1 else float("nan"),
-        "median_%": float(np.median(err)),
-        "mean_abs_%": float(np.abs(err).mean()),
-        "min_%": float(err.min()),
-        "max_%": float(err.max()),
-    }
-
-
-DIVERGENCE_FACTOR = 3.0
-"""A simulated profile diverges when its acceleration's RMS exceeds this many times the
-recorded one's (see :func:`divergent`)."""
-
-
-def divergent(rec_v: np.ndarray, sim_v: np.ndarray, start: int, dt: float) -> bool:
-    """Whether a closed-loop profile diverged: over samples ``start..``, its acceleration
-    RMS above :data:`DIVERGENCE_FACTOR` times the recorded one's (an oscillating or
-    runaway model), or a speed outside [0, 1.5 x the recorded maximum], or non-finite."""
-    sim, rec = np.asarray(sim_v[start:], float), np.asarray(rec_v[start:], float)
-    if not np.isfinite(sim).all():
-        return True
-    rms = lambda v: float(np.sqrt(np.mean((np.diff(v) / dt) ** 2)))  # noqa: E731
-    too_fast = sim.max() > 1.5 * rec.max() or sim.min() < -1e-9
-    return bool(too_fast or rms(sim) > DIVERGENCE_FACTOR * max(rms(rec), 1e-9))
 
 
 def _speed_rmse(rec: Mapping[str, np.ndarray], sim: Mapping[str, np.ndarray], start: int) -> float:
@@ -363,6 +303,32 @@ def relative_error_rows(
     return rows, rows_sumo
 
 
+def paper_protocol_rows(
+    cfg: DictConfig, pairs: Sequence[Platoon], s: CompareSettings, out_dir: Path
+) -> tuple[pd.DataFrame, str]:
+    """The PrARX paper's protocol (:func:`cpidlm.energy.in_sample.paper_protocol`): its
+    summary rows and a note; the per-driver table goes to ``paper_protocol_per_driver.csv``."""
+    pp = cfg.paper_protocol
+    sp = paper_protocol(
+        pairs, pp.model,
+        lambda model, seg: simulate(model, [seg], s.warmup, s.history, s.horizon,
+                                    "paper protocol")[seg.platoon_id],
+        float(pp.min_speed), int(pp.min_segment),
+    )  # fmt: skip
+    rows, per_driver = paper_protocol_table(
+        sp, pp.model,
+        lambda prof, label: energies(prof, s.dt, s.start, s.vehicle, s.sumo_classes, s.lhv, label),
+        s.dt, s.start,
+    )  # fmt: skip
+    per_driver.to_csv(out_dir / "paper_protocol_per_driver.csv")
+    left_out = f"; {len(sp.notes)} left out: {'; '.join(sp.notes)}" if sp.notes else ""
+    note = (f"{pp.model} identified on each {cfg.split} driver's stretches at "
+            f"{float(pp.min_speed):g} m/s or faster (at least {int(pp.min_segment)} samples; "
+            f"{len(sp.simulated)} stretches of {len(set(sp.driver.values()))} drivers) and driven "
+            f"over them, each from its first {s.warmup} recorded samples (in sample){left_out}")
+    return rows, note
+
+
 def road_load_vs_sumo(all_profiles: pd.DataFrame, sumo_classes: Sequence[str]) -> pd.DataFrame:
     """SUMO's energy over the road-load model's, recorded and simulated profiles apart:
     the ratio's mean, std (ddof 1), min and max, and the Spearman rank correlation."""
@@ -428,6 +394,9 @@ def compare_main(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         tables["energy_relative_error_sumo"] = pd.DataFrame.from_dict(rows_sumo, orient="index")
         tables["road_load_vs_sumo"] = road_load_vs_sumo(all_profiles, s.sumo_classes)
 
+    if cfg.paper_protocol.enabled:
+        pp_rows, notes["paper_protocol"] = paper_protocol_rows(cfg, pairs, s, out_dir)
+        tables["paper_protocol"] = pp_rows
     if cfg.ranking.enabled:
         tables["energy_ranking"] = ranking_table(
             profiles, personal_models, pairs,

@@ -26,6 +26,7 @@ def _cfg(tmp_path, *extra):
         # the synthetic drivers creep below 5 m/s for much of their 25 s, too little of
         # the paper's identification data is left: a lower floor, the same protocol
         "personal_prarx.min_speed=1.0",
+        "paper_protocol.min_speed=1.0",
         *extra,
     ]
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
@@ -59,6 +60,16 @@ def test_compare_reports_relative_errors_per_model(tmp_path):
     assert row["common leaders drivers"] == n_test and -1 <= row["own leader spearman_rho"] <= 1
     assert 0 < row["common leaders permutation_p"] <= 1
     assert (out / "speed_profiles.png").exists()
+    # the paper's protocol: the model and the leader baseline, road load and SUMO's energy
+    paper = pd.read_csv(out / "paper_protocol.csv", index_col=0)
+    assert set(paper.index) == {"prarx_se [road load]", "leader [road load]",
+                                "prarx_se [Energy/unknown]", "leader [Energy/unknown]"}  # fmt: skip
+    assert (paper["n"] >= 1).all() and (paper["n"] <= n_test).all()
+    per_driver = pd.read_csv(out / "paper_protocol_per_driver.csv", index_col=0)
+    assert len(per_driver) == paper.loc["prarx_se [road load]", "n"]
+    assert per_driver["error_%[prarx_se road load]"].mean() == pytest.approx(
+        paper.loc["prarx_se [road load]", "mean_%"])
+    assert "1 m/s or faster" in summary["notes"]["paper_protocol"]
     assert json.loads((out / "summary.json").read_text())["notes"]
 
 

@@ -9,7 +9,7 @@ import torch
 from cpidlm.config_dir import group_config
 from cpidlm.data.errors import DataError
 from cpidlm.data.synthetic import generate_platoons
-from cpidlm.energy.compare import divergent
+from cpidlm.energy.metrics import divergent
 from cpidlm.models.prarx_refine import RefineSettings, refine_by_simulation
 from cpidlm.simulation.closed_loop import simulate_closed_loop
 from cpidlm.training.runs import build_model
