@@ -40,6 +40,13 @@ class SeedEnsemble(nn.Module):
         self.dt = dts.pop()
         self.name = name or f"ensemble of {len(members)}"
 
+    @property
+    def min_gap(self) -> float | None:
+        """The members' collision-guard gap, m (None when a member has no guard): the
+        mean of guarded members keeps it, so the ensemble is guarded the same way."""
+        gaps = [getattr(m, "min_gap", None) for m in self.members]
+        return None if any(g is None for g in gaps) else min(gaps)
+
     def forward(self, batch: WindowBatch) -> Prediction:
         trajectories = [member(batch).trajectory for member in self.members]
         first = trajectories[0]

@@ -56,3 +56,21 @@ def test_an_ensemble_needs_two_members_with_one_step(members_and_batch):
     other.dt = 0.2
     with pytest.raises(ValueError, match="different steps"):
         SeedEnsemble([members[0], other])
+
+
+def test_an_ensemble_drives_closed_loop_with_its_members_guard(members_and_batch):
+    """closed_loop_states reads the model's collision-guard gap; an ensemble has its
+    members' (it failed before: the ensemble had no min_gap)."""
+    from cpidlm.simulation.closed_loop import closed_loop_states
+
+    members, _ = members_and_batch
+    ensemble = SeedEnsemble(members)
+    assert ensemble.min_gap == members[0].min_gap is not None
+    platoon = generate_platoons(n_platoons=1, duration=12.0, seed=6).platoons[0]
+    with torch.no_grad():
+        states = closed_loop_states(
+            ensemble, platoon.x[None], platoon.v[None], platoon.a[None], platoon.length[None],
+            warmup=50, history=50, horizon=20,
+        )
+    assert np.isfinite(states.v).all() and states.guarded is not None
+    assert states.guarded.shape == (1, platoon.n_vehicles - 1, platoon.n_steps)
