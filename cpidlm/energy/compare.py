@@ -259,9 +259,11 @@ def simulated_profiles(
             personal_models["prarx_personal"] = personal.models
         else:
             log.warning("prarx_personal skipped: no driver could be identified")
+        on = (f"own recording at {float(pp.min_speed):g} m/s or faster" if pp.min_speed > 0
+              else "own whole recording")  # fmt: skip
         notes["prarx_personal"] = (
-            f"{pp.model} identified on each {cfg.split} driver's own recording at "
-            f"{float(pp.min_speed):g} m/s or faster, driven over all of it (in sample)"
+            f"{pp.model} identified on each {cfg.split} driver's {on}, driven over all of it "
+            "(in sample)"
             + (f"; {len(skipped)} not identified: {'; '.join(skipped)}" if skipped else "")
         )
     if cfg.baseline_leader:
