@@ -224,7 +224,11 @@ PLAN: dict[str, Run | Skip] = {
     "python -m cpidlm.energy.compare data=ngsim_i80_platoons models.cpidlm.run=<run>": Run(
         fill={"<run>": "{cpidlm}"}
     ),
-    "python -m cpidlm.drivers.personal": Run(extra="idm.n_design=32 idm.max_iter=5"),
+    # least-squares PrARX: the simulation-error refinement of prarx_se takes some 40 s per
+    # driver (tested on synthetic pairs in tests/drivers/test_personal.py)
+    "python -m cpidlm.drivers.personal": Run(
+        extra="idm.n_design=32 idm.max_iter=5 prarx.model=prarx"
+    ),
     "python -m cpidlm.drivers.ekf_recorded learned.run=<run>": Run(
         extra="calibration.n_design=16 calibration.max_iter=3 noise.trials=2 "
         "noise.observations=40 noise.converge_by=30 noise.calibration.n_design=8 "
