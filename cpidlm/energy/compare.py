@@ -45,7 +45,7 @@ from cpidlm.data.datamodule import PreparedData, prepare_data
 from cpidlm.data.errors import DataError
 from cpidlm.data.platoon import Platoon
 from cpidlm.energy.driver_comparison import driver_comparison_tables
-from cpidlm.energy.in_sample import paper_protocol, paper_protocol_table, personal_prarx
+from cpidlm.energy.in_sample import paper_protocol, paper_protocol_table, whole_recording_prarx
 from cpidlm.energy.metrics import divergent, energies, error_summary
 from cpidlm.energy.ranking import ranking_table
 from cpidlm.energy.road_load import VehicleParams, profile_energy
@@ -250,7 +250,7 @@ def simulated_profiles(
         pp = cfg.personal_prarx
         drive = lambda model, p: simulate(model, [p], s.warmup, s.history, s.horizon,  # noqa: E731
                                           "prarx_personal")[p.platoon_id]  # fmt: skip
-        personal = personal_prarx(
+        personal = whole_recording_prarx(
             pairs, pp.model, drive, float(pp.min_speed), int(pp.min_segment)
         )
         skipped = personal.notes

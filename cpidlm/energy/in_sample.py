@@ -40,7 +40,26 @@ class PersonalModels:
     notes: list[str] = field(default_factory=list)
 
 
-def personal_prarx(
+def _own_model(cfg: dict, pair: Platoon, stretches: Sequence[Platoon], min_speed: float,
+               min_segment: int, notes: list[str]) -> Predictor | None:
+    """A driver's PrARX of ``cfg`` identified on ``stretches`` of its pair, or None (with a
+    line in ``notes``) when there is no stretch or a mode cannot be identified."""
+    from cpidlm.training.runs import build_model
+
+    if not stretches:
+        notes.append(f"{pair.platoon_id}: not identified (no stretch of {min_segment} "
+                     f"samples at {min_speed:g} m/s or faster)")  # fmt: skip
+        return None
+    model = build_model(cfg, pair.dt, None)
+    try:
+        model.identify(stretches)
+    except DataError as err:
+        notes.append(f"{pair.platoon_id}: not identified ({err.problem})")
+        return None
+    return model
+
+
+def whole_recording_prarx(
     pairs: Sequence[Platoon],
     model_cfg_name: str,
     simulate,
@@ -51,26 +70,16 @@ def personal_prarx(
     own recording, its stretches at ``min_speed`` m/s or faster of at least
     ``min_segment`` samples (:func:`cpidlm.drivers.pairs.fast_segments`), and driven over
     the whole recording by ``simulate(model, pair) -> speed (T,)``."""
-    from cpidlm.training.runs import build_model
-
     cfg = group_config("model", model_cfg_name)
     out = PersonalModels()
     for i, p in enumerate(pairs):
         log.info("personal %s: driver %d of %d (%s)", model_cfg_name, i + 1, len(pairs),
                  p.platoon_id)  # fmt: skip
-        segments = fast_segments(p, min_speed, min_segment)
-        if not segments:
-            out.notes.append(f"{p.platoon_id}: not identified (no stretch of {min_segment} "
-                             f"samples at {min_speed:g} m/s or faster)")  # fmt: skip
-            continue
-        model = build_model(cfg, p.dt, None)
-        try:
-            model.identify(segments)
-        except DataError as err:
-            out.notes.append(f"{p.platoon_id}: not identified ({err.problem})")
-            continue
-        out.models[p.platoon_id] = model
-        out.profiles[p.platoon_id] = simulate(model, p)
+        stretches = fast_segments(p, min_speed, min_segment)
+        model = _own_model(cfg, p, stretches, min_speed, min_segment, out.notes)
+        if model is not None:
+            out.models[p.platoon_id] = model
+            out.profiles[p.platoon_id] = simulate(model, p)
     return out
 
 
@@ -106,8 +115,6 @@ def paper_protocol(
     was identified, as the paper's reference profiles stay above the speeds it excludes."""
     from dataclasses import replace
 
-    from cpidlm.training.runs import build_model
-
     cfg = group_config("model", model_cfg_name)
     out = StretchProfiles()
     for i, p in enumerate(pairs):
@@ -115,15 +122,8 @@ def paper_protocol(
                  p.platoon_id)  # fmt: skip
         stretches = [replace(s, platoon_id=f"{p.platoon_id}#{k}")
                      for k, s in enumerate(fast_segments(p, min_speed, min_segment))]  # fmt: skip
-        if not stretches:
-            out.notes.append(f"{p.platoon_id}: no stretch of {min_segment} samples at "
-                             f"{min_speed:g} m/s or faster")  # fmt: skip
-            continue
-        model = build_model(cfg, p.dt, None)
-        try:
-            model.identify(stretches)
-        except DataError as err:
-            out.notes.append(f"{p.platoon_id}: not identified ({err.problem})")
+        model = _own_model(cfg, p, stretches, min_speed, min_segment, out.notes)
+        if model is None:
             continue
         for s in stretches:
             out.recorded[s.platoon_id], out.leader[s.platoon_id] = s.v[1], s.v[0]
